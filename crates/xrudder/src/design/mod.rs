@@ -1,0 +1,3 @@
+//! Offline design (std): Riccati / LQR, and later L1 and MRAC design matrices.
+
+pub mod lqr;
