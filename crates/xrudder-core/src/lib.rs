@@ -1,5 +1,10 @@
 //! xrudder-core: the online part of xrudder, `no_std` and allocation-free.
+//!
+//! Controllers are pure step functions (`update`, `reset`, `status`); gains come from the
+//! offline design in the `xrudder` crate as plain structs.
 #![no_std]
 #![deny(missing_docs)]
 
 pub mod allocation;
+pub mod autopilot;
+pub mod plane;

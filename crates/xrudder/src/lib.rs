@@ -1,4 +1,21 @@
 //! xrudder: AUV X-rudder modelling, controller design and simulation (std side).
+//!
+//! Data flow, in module order: [`params`] (vehicle files) → [`model`] (6-DOF ẋ = f) →
+//! [`trim`] and [`linearise`] (plane models; [`calibrate`] builds the paper's vehicle from its
+//! Table 1) → [`design`] (LQR, plain gain structs) → [`sim`] (RK4 plant from
+//! [`integrate`], controllers from `xrudder-core`, allocation) → [`log`] (CSV).
 #![deny(missing_docs)]
 
+pub mod calibrate;
 pub mod design;
+pub mod error;
+pub mod integrate;
+pub mod linearise;
+pub mod log;
+pub mod model;
+pub mod params;
+pub mod scenario;
+pub mod sim;
+pub mod trim;
+
+pub use error::{Error, InputError, Result};

@@ -1,3 +1,4 @@
-//! Offline design (std): Riccati / LQR, and later L1 and MRAC design matrices.
+//! Offline design (std): Riccati / LQR and the autopilot gains built from a vehicle.
 
+pub mod autopilot;
 pub mod lqr;

@@ -1,0 +1,148 @@
+//! Text and JSON renderings for the CLI.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use nalgebra::DMatrix;
+use serde_json::{json, Value};
+use xrudder::design::autopilot::{LqrDesign, PlaneDesign};
+use xrudder::params::{FinModel, Vehicle};
+use xrudder::scenario::Scenario;
+use xrudder::sim::Summary;
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+fn fmt_matrix(m: &DMatrix<f64>) -> String {
+    let mut s = String::new();
+    for i in 0..m.nrows() {
+        s.push_str("    [");
+        for j in 0..m.ncols() {
+            let _ = write!(s, "{:>11.6}", m[(i, j)]);
+        }
+        s.push_str(" ]\n");
+    }
+    s
+}
+
+fn eig_text(p: &PlaneDesign) -> String {
+    p.lqr
+        .closed_loop_eigenvalues
+        .iter()
+        .map(|e| {
+            if e.im.abs() < 1e-9 {
+                format!("{:.4}", e.re)
+            } else {
+                format!("{:.4}{:+.4}j", e.re, e.im)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Human-readable design report.
+pub fn design_text(veh: &Vehicle, d: &LqrDesign) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "vehicle: {} ({})", veh.name, veh.source.display());
+    if let Some(p) = &veh.preset {
+        let _ = writeln!(s, "preset:  {p}");
+    }
+    let _ = writeln!(
+        s,
+        "trim at {:.3} m/s: pitch {:.3} deg, heave {:.4} m/s, delta_s {:.3} deg, delta_p {:.3} deg, thrust {:.3} N",
+        d.trim.nu[0],
+        d.trim.eta[4].to_degrees(),
+        d.trim.nu[2],
+        d.trim.virtual_deflection[1].to_degrees(),
+        d.trim.virtual_deflection[2].to_degrees(),
+        d.trim.thrust_n
+    );
+    if veh.calibrated {
+        let h = &veh.hydro;
+        let _ = writeln!(
+            s,
+            "calibrated from the linear model: Z_uw {:.3}, Z_uq {:.3}, Z_theta {:.3}, M_uw {:.3}, M_uq {:.3}, M_theta {:.3}, Y_uv {:.3}, Y_ur {:.3}, N_uv {:.3}, N_ur {:.3}",
+            h.z_uw, h.z_uq, h.z_theta, h.m_uw, h.m_uq, h.m_theta, h.y_uv, h.y_ur, h.n_uv, h.n_ur
+        );
+        if let FinModel::Virtual { z_ds, m_ds, y_dr, n_dr, .. } = veh.fins.model {
+            let _ = writeln!(s, "  fin derivatives at u0: Z_ds {z_ds:.3} N/rad, M_ds {m_ds:.3} N m/rad, Y_dr {y_dr:.3} N/rad, N_dr {n_dr:.3} N m/rad");
+        }
+    }
+    for (name, input, p) in [
+        ("vertical plane", "delta_s", &d.vertical),
+        ("horizontal plane", "delta_r", &d.horizontal),
+        ("roll", "delta_p", &d.roll),
+    ] {
+        let _ = writeln!(s, "\n{name}: x = [{}], u = {input}", p.model.states.join(", "));
+        let _ = write!(s, "  A =\n{}", fmt_matrix(&p.model.a));
+        let _ = write!(s, "  B =\n{}", fmt_matrix(&p.model.b.transpose()));
+        let _ = write!(s, "  Q = diag({}), R = {:.6}\n", p.q.diagonal().iter().map(|v| format!("{v:.6}")).collect::<Vec<_>>().join(", "), p.r);
+        let _ = write!(s, "  K =\n{}", fmt_matrix(&p.lqr.k));
+        let _ = writeln!(s, "  eig(A - B K) = {}", eig_text(p));
+        let _ = writeln!(s, "  Riccati residual = {:.2e}", p.lqr.residual);
+    }
+    s
+}
+
+fn plane_json(p: &PlaneDesign) -> Value {
+    json!({
+        "states": p.model.states,
+        "A": rows(&p.model.a),
+        "B": rows(&p.model.b),
+        "Q": rows(&p.q),
+        "R": p.r,
+        "K": rows(&p.lqr.k),
+        "S": rows(&p.lqr.s),
+        "closed_loop_eigenvalues": p.lqr.closed_loop_eigenvalues.iter().map(|e| [e.re, e.im]).collect::<Vec<_>>(),
+        "riccati_residual": p.lqr.residual,
+        "x_trim": p.x_trim,
+        "u_trim_rad": p.u_trim,
+        "u_max_rad": p.u_max,
+    })
+}
+
+/// Machine-readable design report.
+pub fn design_json(veh: &Vehicle, d: &LqrDesign) -> Value {
+    json!({
+        "vehicle": veh.name,
+        "file": veh.source.display().to_string(),
+        "preset": veh.preset,
+        "calibrated": veh.calibrated,
+        "hydrodynamics": veh.hydro,
+        "fins": veh.fins,
+        "effectiveness_matrix": (0..3).map(|r| (0..4).map(|c| veh.effectiveness_matrix[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "trim": d.trim,
+        "lqr": {
+            "vertical": plane_json(&d.vertical),
+            "horizontal": plane_json(&d.horizontal),
+            "roll": plane_json(&d.roll),
+        }
+    })
+}
+
+/// Summary printed after a run.
+pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "scenario:   {} ({})", scn.name, scn.source.display());
+    let _ = writeln!(
+        o,
+        "vehicle:    {}{}",
+        scn.vehicle.name,
+        scn.vehicle.preset.as_ref().map(|p| format!(", preset {p}")).unwrap_or_default()
+    );
+    let _ = writeln!(o, "controller: {controller}");
+    let _ = writeln!(o, "final depth error:   {:+.4} m", s.final_depth_error_m);
+    let _ = writeln!(o, "final heading error: {:+.4} deg", s.final_heading_error_deg);
+    let _ = writeln!(o, "max fin angle:       {:.2} deg", s.max_fin_deg);
+    let _ = writeln!(o, "max pitch, roll:     {:.2} deg, {:.2} deg", s.max_pitch_deg, s.max_roll_deg);
+    let _ = writeln!(
+        o,
+        "wall time:           {:.2} ms for {:.1} s simulated ({:.0}x real time)",
+        s.wall_s * 1e3,
+        s.simulated_s,
+        s.real_time_factor
+    );
+    let _ = writeln!(o, "log:                 {}", csv.display());
+    o
+}

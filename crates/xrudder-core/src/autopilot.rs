@@ -1,0 +1,146 @@
+//! The depth-and-heading autopilot: three plane laws (vertical, horizontal, roll) and the
+//! X-rudder allocation, in one allocation-free step.
+
+use nalgebra::{SVector, Vector2, Vector3, Vector4};
+
+use crate::allocation::{Allocation, Allocator, Virtual};
+use crate::plane::{PlaneController, PlaneStatus};
+
+/// Wrap an angle to (−π, π].
+#[inline]
+pub fn wrap_pi(a: f64) -> f64 {
+    let two_pi = 2.0 * core::f64::consts::PI;
+    let mut x = a % two_pi;
+    if x > core::f64::consts::PI {
+        x -= two_pi;
+    } else if x <= -core::f64::consts::PI {
+        x += two_pi;
+    }
+    x
+}
+
+/// The plane states the controllers need (measured or estimated), SI and rad.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Measurement {
+    /// [w, q, θ, ζ].
+    pub vertical: Vector4<f64>,
+    /// [v, r, ψ]; ψ may be in any turn, it is wrapped against the reference.
+    pub horizontal: Vector3<f64>,
+    /// [p, φ].
+    pub roll: Vector2<f64>,
+}
+
+/// What the autopilot is asked to hold.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    /// Commanded depth ζc, m (positive down).
+    pub depth_m: f64,
+    /// Commanded heading ψc, rad.
+    pub heading_rad: f64,
+}
+
+/// One step's output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// Virtual commands of the plane laws before allocation.
+    pub demand: Virtual,
+    /// Fin angles and what could not be delivered.
+    pub allocation: Allocation,
+}
+
+/// Status of the whole autopilot.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AutopilotStatus {
+    /// Vertical plane.
+    pub vertical: PlaneStatus,
+    /// Horizontal plane.
+    pub horizontal: PlaneStatus,
+    /// Roll.
+    pub roll: PlaneStatus,
+    /// Allocation saturated.
+    pub allocation_saturated: bool,
+}
+
+/// Depth, heading and roll laws plus allocation.
+#[derive(Debug, Clone, Copy)]
+pub struct Autopilot<V, H, R> {
+    /// Depth law (vertical plane, output ζ).
+    pub vertical: V,
+    /// Heading law (horizontal plane, output ψ).
+    pub horizontal: H,
+    /// Roll law.
+    pub roll: R,
+    /// Fin allocation.
+    pub allocator: Allocator,
+    status: AutopilotStatus,
+}
+
+impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopilot<V, H, R> {
+    /// Assemble an autopilot.
+    pub fn new(vertical: V, horizontal: H, roll: R, allocator: Allocator) -> Self {
+        Autopilot {
+            vertical,
+            horizontal,
+            roll,
+            allocator,
+            status: AutopilotStatus::default(),
+        }
+    }
+
+    /// One control step. The heading is unwrapped against the command
+    /// (ψ ← ψc + wrap(ψ − ψc)), so a turn from 350° to 10° goes the short way.
+    pub fn update(&mut self, m: &Measurement, r: &Reference) -> Command {
+        let mut xh = m.horizontal;
+        xh[2] = r.heading_rad + wrap_pi(m.horizontal[2] - r.heading_rad);
+        let ds = self.vertical.update(&m.vertical, r.depth_m);
+        let dr = self.horizontal.update(&xh, r.heading_rad);
+        let dp = self.roll.update(&m.roll, 0.0);
+        let demand = Virtual::new(dr, ds, dp);
+        let allocation = self.allocator.allocate(demand);
+        self.vertical.applied(allocation.delivered.stern);
+        self.horizontal.applied(allocation.delivered.rudder);
+        self.roll.applied(allocation.delivered.roll);
+        self.status = AutopilotStatus {
+            vertical: self.vertical.status(),
+            horizontal: self.horizontal.status(),
+            roll: self.roll.status(),
+            allocation_saturated: allocation.saturated,
+        };
+        Command { demand, allocation }
+    }
+
+    /// Reset every law.
+    pub fn reset(&mut self) {
+        self.vertical.reset();
+        self.horizontal.reset();
+        self.roll.reset();
+        self.status = AutopilotStatus::default();
+    }
+
+    /// Status of the last step.
+    pub fn status(&self) -> AutopilotStatus {
+        self.status
+    }
+}
+
+/// Convenience: a plane state from a slice of its components.
+pub fn plane_state<const N: usize>(v: [f64; N]) -> SVector<f64, N> {
+    SVector::<f64, N>::from(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_pi_is_in_range_and_preserves_angle() {
+        for k in -40..40 {
+            let a = k as f64 * 0.7;
+            let w = wrap_pi(a);
+            assert!(w > -core::f64::consts::PI - 1e-12 && w <= core::f64::consts::PI + 1e-12);
+            let d = (a - w) / (2.0 * core::f64::consts::PI);
+            assert!((d - d.round()).abs() < 1e-9);
+        }
+        assert!((wrap_pi(350f64.to_radians() - 10f64.to_radians()) + 20f64.to_radians()).abs() < 1e-12);
+    }
+}

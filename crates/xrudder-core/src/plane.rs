@@ -1,0 +1,172 @@
+//! Per-plane control laws and the LQR state feedback (paper eqs. 11, 13; math.md section 2).
+
+use nalgebra::SVector;
+
+/// What a plane controller reports about its last step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlaneStatus {
+    /// Command of the last step, rad (after the plane's own limit).
+    pub command: f64,
+    /// The command hit the plane's limit `u_max`.
+    pub saturated: bool,
+    /// The last measurement or reference was not finite: the previous command was held.
+    pub input_rejected: bool,
+}
+
+/// A single-input plane control law: the online step, pure and allocation-free.
+pub trait PlaneController<const N: usize> {
+    /// One control step: measured plane state `x` (SI, rad) and the commanded output
+    /// (depth in m for the vertical plane, heading in rad for the horizontal plane, unused
+    /// for roll). Returns the virtual deflection, rad. Never fails: non-finite input holds
+    /// the last command and sets `input_rejected`.
+    fn update(&mut self, x: &SVector<f64, N>, reference: f64) -> f64;
+    /// Tell the law what was actually applied after allocation (saturation feedback).
+    fn applied(&mut self, _u_applied: f64) {}
+    /// Back to the initial state.
+    fn reset(&mut self);
+    /// Status of the last step.
+    fn status(&self) -> PlaneStatus;
+}
+
+/// Gains of an LQR plane law, designed offline (`xrudder::design`).
+///
+/// `δ = u_trim − k · (x − x_trim − x_c)`, where `x_c` is zero except at `output`, which holds
+/// the commanded output (math.md section 2: δ = −K (x − x_c)). The result is limited to
+/// ±`u_max`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LqrGains<const N: usize> {
+    /// Feedback gain K (as a column; the law uses kᵀ x).
+    pub k: SVector<f64, N>,
+    /// Plane state at trim.
+    pub x_trim: SVector<f64, N>,
+    /// Virtual deflection at trim, rad.
+    pub u_trim: f64,
+    /// Limit of the command, rad.
+    pub u_max: f64,
+    /// Index of the tracked output (ζ or ψ), or `None` for a pure regulator (roll).
+    pub output: Option<usize>,
+}
+
+/// LQR state feedback for one plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LqrPlane<const N: usize> {
+    gains: LqrGains<N>,
+    status: PlaneStatus,
+}
+
+/// `x` limited to ±`max`; NaN maps to 0.
+#[inline]
+pub fn clamp_finite(x: f64, max: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-max, max)
+    }
+}
+
+/// Whether every component of `x` is finite.
+#[inline]
+pub fn all_finite<const N: usize>(x: &SVector<f64, N>) -> bool {
+    x.iter().all(|v| v.is_finite())
+}
+
+impl<const N: usize> LqrPlane<N> {
+    /// A law with the given gains; the held command starts at the trim deflection.
+    pub fn new(gains: LqrGains<N>) -> Self {
+        let mut s = LqrPlane {
+            gains,
+            status: PlaneStatus::default(),
+        };
+        s.reset();
+        s
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &LqrGains<N> {
+        &self.gains
+    }
+
+    /// The unsaturated feedback `u_trim − k · (x − x_trim − x_c)`.
+    #[inline]
+    pub fn feedback(&self, x: &SVector<f64, N>, reference: f64) -> f64 {
+        let g = &self.gains;
+        let mut e = x - g.x_trim;
+        if let Some(i) = g.output {
+            e[i] -= reference;
+        }
+        g.u_trim - g.k.dot(&e)
+    }
+}
+
+impl<const N: usize> PlaneController<N> for LqrPlane<N> {
+    fn update(&mut self, x: &SVector<f64, N>, reference: f64) -> f64 {
+        if !all_finite(x) || !reference.is_finite() {
+            self.status.input_rejected = true;
+            return self.status.command;
+        }
+        let u = self.feedback(x, reference);
+        let um = self.gains.u_max;
+        let c = clamp_finite(u, um);
+        self.status = PlaneStatus {
+            command: c,
+            saturated: u.abs() > um || !u.is_finite(),
+            input_rejected: false,
+        };
+        c
+    }
+
+    fn reset(&mut self) {
+        self.status = PlaneStatus {
+            command: clamp_finite(self.gains.u_trim, self.gains.u_max),
+            ..PlaneStatus::default()
+        };
+    }
+
+    fn status(&self) -> PlaneStatus {
+        self.status
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector4;
+
+    fn vertical() -> LqrPlane<4> {
+        // math.md section 2, vertical plane, literal Table 1.
+        LqrPlane::new(LqrGains {
+            k: Vector4::new(-0.994972, 0.473876, 0.738647, -0.872665),
+            x_trim: Vector4::zeros(),
+            u_trim: 0.0,
+            u_max: 25f64.to_radians(),
+            output: Some(3),
+        })
+    }
+
+    #[test]
+    fn law_is_minus_k_times_error_from_command() {
+        // δs = −K (x − x_c): ζ = 5, ζc = 5.1, K_ζ = −0.872665 (literal Table 1, where a
+        // positive δs makes the vehicle rise in steady state) → δs = 0.872665 · (−0.1).
+        let mut p = vertical();
+        let u = p.update(&Vector4::new(0.0, 0.0, 0.0, 5.0), 5.1);
+        assert!((u + 0.0872665).abs() < 1e-12, "{u}");
+        // A pitch-up state adds −k_θ θ.
+        let u2 = p.update(&Vector4::new(0.0, 0.0, 0.1, 5.0), 5.0);
+        assert!((u2 + 0.0738647).abs() < 1e-12, "{u2}");
+        assert!(!p.status().saturated);
+    }
+
+    #[test]
+    fn large_error_saturates_and_nan_holds() {
+        let mut p = vertical();
+        let u = p.update(&Vector4::new(0.0, 0.0, 0.0, 0.0), 10.0);
+        assert!((u + 25f64.to_radians()).abs() < 1e-15, "{u}");
+        assert!(p.status().saturated);
+        let held = p.update(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0), 10.0);
+        assert_eq!(held, u);
+        assert!(p.status().input_rejected);
+        let held = p.update(&Vector4::new(0.0, 0.0, 0.0, 0.0), f64::INFINITY);
+        assert_eq!(held, u);
+        assert!(p.status().input_rejected);
+    }
+}

@@ -1,0 +1,239 @@
+//! The nonlinear 6-DOF vehicle model, `ẋ = f(t, x, u, params)` (paper eqs. 1–3, math.md 7).
+//!
+//! Equations of motion about the centre of buoyancy (Fossen 2011, eq. 7.190, with an
+//! irrotational current):
+//! ```text
+//! (M_RB + M_A) ν̇ + C_RB(ν) ν + C_A(ν_r) ν_r = τ_hydro(ν_r, η) + g(η) + τ_prop + τ_fins(ν_r, δ)
+//! η̇ = J(η) ν,          ν_r = ν − [R(Θ)ᵀ v_water; 0]
+//! δ̇ᵢ = clamp((sat(δcᵢ) − δᵢ)/τ_fin, ±δ̇_max)                 (fin actuators)
+//! ```
+//! C_RB and C_A are both written in the Kirchhoff form of their mass matrix (Fossen Thm 3.2),
+//! which for M_RB with r_g = (0, 0, z_g) is the paper's eq. 1 left-hand side. The model is a
+//! function only; integration is in [`crate::integrate`].
+
+use nalgebra::{Matrix3, SVector, Vector3, Vector6};
+
+use crate::params::{FinModel, Vehicle, N_FINS};
+
+/// Number of states: η (6), ν (6), fin angles (4).
+pub const NX: usize = 12 + N_FINS;
+
+/// The full state vector `[x, y, z, φ, θ, ψ, u, v, w, p, q, r, δ1, δ2, δ3, δ4]` (SI, rad).
+pub type State = SVector<f64, NX>;
+
+/// Index of north position x.
+pub const IX: usize = 0;
+/// Index of east position y.
+pub const IY: usize = 1;
+/// Index of depth z (= ζ, positive down).
+pub const IZ: usize = 2;
+/// Index of roll φ.
+pub const IPHI: usize = 3;
+/// Index of pitch θ (positive nose up).
+pub const ITHETA: usize = 4;
+/// Index of heading ψ.
+pub const IPSI: usize = 5;
+/// Index of surge u.
+pub const IU: usize = 6;
+/// Index of sway v.
+pub const IV: usize = 7;
+/// Index of heave w.
+pub const IW: usize = 8;
+/// Index of roll rate p.
+pub const IP: usize = 9;
+/// Index of pitch rate q.
+pub const IQ: usize = 10;
+/// Index of yaw rate r.
+pub const IR: usize = 11;
+/// Index of the first fin angle.
+pub const IFIN: usize = 12;
+
+/// Rotation body → NED, zyx Euler angles (Fossen eq. 2.18).
+pub fn ned_from_body(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
+    let (sf, cf) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = psi.sin_cos();
+    Matrix3::new(
+        cp * ct,
+        -sp * cf + cp * st * sf,
+        sp * sf + cp * cf * st,
+        sp * ct,
+        cp * cf + sf * st * sp,
+        -cp * sf + st * sp * cf,
+        -st,
+        ct * sf,
+        ct * cf,
+    )
+}
+
+/// `C(ν) ν` of a symmetric 6×6 mass matrix in Kirchhoff form:
+/// with p₁ = M₁₁v + M₁₂ω, p₂ = M₂₁v + M₂₂ω, `C(ν)ν = [ω × p₁; v × p₁ + ω × p₂]`.
+pub fn coriolis_times_nu(m: &nalgebra::Matrix6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
+    let mnu = m * nu;
+    let p1 = Vector3::new(mnu[0], mnu[1], mnu[2]);
+    let p2 = Vector3::new(mnu[3], mnu[4], mnu[5]);
+    let v = Vector3::new(nu[0], nu[1], nu[2]);
+    let w = Vector3::new(nu[3], nu[4], nu[5]);
+    let a = w.cross(&p1);
+    let b = v.cross(&p1) + w.cross(&p2);
+    Vector6::new(a[0], a[1], a[2], b[0], b[1], b[2])
+}
+
+/// Generalised force of the fins at angles `fins` (rad), in the relative velocity `nu_r`.
+pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> Vector6<f64> {
+    let f = &veh.fins;
+    match f.model {
+        FinModel::Virtual { z_ds, m_ds, y_dr, n_dr, k_dp, x_dd } => {
+            let u0 = veh.design_speed_mps;
+            let scale = nu_r[0] * nu_r[0].abs() / (u0 * u0);
+            let mut eff = [0.0; N_FINS];
+            let mut sq = 0.0;
+            for i in 0..N_FINS {
+                eff[i] = f.effectiveness[i] * fins[i];
+                sq += f.effectiveness[i] * fins[i] * fins[i];
+            }
+            let t = &veh.effectiveness_matrix;
+            let mut d = [0.0; 3];
+            for (r, dr) in d.iter_mut().enumerate() {
+                *dr = (0..N_FINS).map(|i| t[(r, i)] * eff[i]).sum();
+            }
+            let (dr, ds, dp) = (d[0], d[1], d[2]);
+            Vector6::new(
+                -x_dd * sq * scale.abs(),
+                y_dr * dr * scale,
+                z_ds * ds * scale,
+                k_dp * dp * scale,
+                m_ds * ds * scale,
+                n_dr * dr * scale,
+            )
+        }
+        FinModel::Lift { x, radius, area, cl_alpha, cd0, cd2, inflow } => {
+            let v = Vector3::new(nu_r[0], nu_r[1], nu_r[2]);
+            let w = Vector3::new(nu_r[3], nu_r[4], nu_r[5]);
+            let mut tau = Vector6::zeros();
+            for i in 0..N_FINS {
+                let (sg, cg) = f.roll_angle_rad[i].sin_cos();
+                let r = Vector3::new(x, radius * cg, radius * sg);
+                let n = Vector3::new(0.0, -sg, cg);
+                let vf = v + w.cross(&r);
+                let uf = vf[0];
+                let alpha_in = if inflow { vf.dot(&n).atan2(uf.abs().max(1e-6)) } else { 0.0 };
+                let alpha = f.sign[i] * fins[i] - alpha_in;
+                let qs = 0.5 * veh.rho_kgm3 * area * uf * uf;
+                let lift = qs * cl_alpha * alpha * f.effectiveness[i];
+                let drag = qs * (cd0 + cd2 * alpha * alpha);
+                let force = n * lift - Vector3::new(drag * uf.signum(), 0.0, 0.0);
+                let moment = r.cross(&force);
+                tau += Vector6::new(force[0], force[1], force[2], moment[0], moment[1], moment[2]);
+            }
+            tau
+        }
+    }
+}
+
+/// Hydrodynamic (Prestero-form), restoring and propeller forces, everything but the fins and
+/// the Coriolis terms. `nu_r` is the velocity relative to the water.
+pub fn hull_forces(veh: &Vehicle, nu_r: &Vector6<f64>, phi: f64, theta: f64) -> Vector6<f64> {
+    let h = &veh.hydro;
+    let (u, v, w, p, q, r) = (nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5]);
+    let (sf, cf) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    let wb = veh.weight_n - veh.buoyancy_n;
+    let zw = veh.z_g_m * veh.weight_n;
+    Vector6::new(
+        h.x_uabsu * u * u.abs() + h.x_wq * w * q + h.x_qq * q * q + h.x_vr * v * r + h.x_rr * r * r - wb * st
+            + veh.thrust_n,
+        h.y_vabsv * v * v.abs()
+            + h.y_rabsr * r * r.abs()
+            + h.y_uv * u * v
+            + h.y_ur * u * r
+            + h.y_wp * w * p
+            + h.y_pq * p * q
+            + wb * ct * sf,
+        h.z_wabsw * w * w.abs()
+            + h.z_qabsq * q * q.abs()
+            + h.z_uw * u * w
+            + h.z_uq * u * q
+            + h.z_vp * v * p
+            + h.z_rp * r * p
+            + h.z_theta * st
+            + wb * ct * cf,
+        h.k_pabsp * p * p.abs() + h.k_p * p - zw * ct * sf + veh.roll_torque_nm,
+        h.m_wabsw * w * w.abs()
+            + h.m_qabsq * q * q.abs()
+            + h.m_uw * u * w
+            + h.m_uq * u * q
+            + h.m_vp * v * p
+            + h.m_rp * r * p
+            + h.m_theta * st
+            - zw * st,
+        h.n_vabsv * v * v.abs() + h.n_rabsr * r * r.abs() + h.n_uv * u * v + h.n_ur * u * r + h.n_wp * w * p + h.n_pq * p * q,
+    )
+}
+
+/// Rigid-body part of the model: `(η̇, ν̇)` for pose `eta`, body velocity `nu`, fin angles
+/// `fins` (the actual, not the commanded ones) and water velocity `water_ned` (current plus
+/// wave orbital velocity, NED, m/s).
+pub fn rigid_derivative(
+    veh: &Vehicle,
+    eta: &Vector6<f64>,
+    nu: &Vector6<f64>,
+    fins: &[f64; N_FINS],
+    water_ned: &Vector3<f64>,
+) -> (Vector6<f64>, Vector6<f64>) {
+    let (phi, theta, psi) = (eta[3], eta[4], eta[5]);
+    let rot = ned_from_body(phi, theta, psi);
+    let vc_body = rot.transpose() * water_ned;
+    let nu_r = Vector6::new(nu[0] - vc_body[0], nu[1] - vc_body[1], nu[2] - vc_body[2], nu[3], nu[4], nu[5]);
+
+    let mut tau = hull_forces(veh, &nu_r, phi, theta) + fin_forces(veh, &nu_r, fins);
+    tau -= coriolis_times_nu(&veh.m_rb, nu);
+    if veh.added_mass_coriolis {
+        tau -= coriolis_times_nu(&veh.m_a, &nu_r);
+    }
+    let nu_dot = veh.m_inv * tau;
+
+    let lin = rot * Vector3::new(nu[0], nu[1], nu[2]);
+    let (sf, cf) = phi.sin_cos();
+    let ct = theta.cos();
+    let tt = theta.tan();
+    let (p, q, r) = (nu[3], nu[4], nu[5]);
+    let eta_dot = Vector6::new(
+        lin[0],
+        lin[1],
+        lin[2],
+        p + sf * tt * q + cf * tt * r,
+        cf * q - sf * r,
+        (sf * q + cf * r) / ct,
+    );
+    (eta_dot, nu_dot)
+}
+
+/// The whole model `ẋ = f(t, x, δc, v_water)` including the fin actuators: commanded angles
+/// `fin_cmd` are saturated at the fin limit and followed with a first-order lag whose rate is
+/// limited.
+pub fn derivative(veh: &Vehicle, x: &State, fin_cmd: &[f64; N_FINS], water_ned: &Vector3<f64>) -> State {
+    let eta = x.fixed_rows::<6>(0).into_owned();
+    let nu = x.fixed_rows::<6>(6).into_owned();
+    let fins = fin_angles(x);
+    let (eta_dot, nu_dot) = rigid_derivative(veh, &eta, &nu, &fins, water_ned);
+    let mut dx = State::zeros();
+    dx.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
+    dx.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
+    let f = &veh.fins;
+    for i in 0..N_FINS {
+        let c = fin_cmd[i].clamp(-f.max_rad, f.max_rad);
+        let rate = (c - fins[i]) / f.time_constant_s;
+        dx[IFIN + i] = rate.clamp(-f.rate_max_radps, f.rate_max_radps);
+    }
+    dx
+}
+
+/// The fin angles held in a state.
+pub fn fin_angles(x: &State) -> [f64; N_FINS] {
+    let mut a = [0.0; N_FINS];
+    for (i, ai) in a.iter_mut().enumerate() {
+        *ai = x[IFIN + i];
+    }
+    a
+}

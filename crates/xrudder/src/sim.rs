@@ -1,0 +1,221 @@
+//! The simulation runner: it owns time and I/O. The plant is integrated by RK4 at the plant
+//! step; the autopilot runs every control period T with its fin commands held (zero-order
+//! hold) in between. One log row per control step.
+
+use std::time::Instant;
+
+use nalgebra::{Vector2, Vector3, Vector4};
+use xrudder_core::autopilot::{wrap_pi, Autopilot, Measurement, Reference};
+use xrudder_core::plane::PlaneController;
+
+use crate::error::{Error, Result};
+use crate::integrate::rk4_step;
+use crate::log::Log;
+use crate::model::{self, State, IFIN, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ};
+use crate::params::N_FINS;
+use crate::scenario::Scenario;
+use crate::trim::trim;
+
+/// The base columns of every run's log, with units in the names.
+pub const BASE_COLUMNS: &[&str] = &[
+    "time_s",
+    "x_m",
+    "y_m",
+    "depth_m",
+    "roll_deg",
+    "pitch_deg",
+    "heading_deg",
+    "surge_mps",
+    "sway_mps",
+    "heave_mps",
+    "roll_rate_dps",
+    "pitch_rate_dps",
+    "yaw_rate_dps",
+    "speed_mps",
+    "depth_cmd_m",
+    "heading_cmd_deg",
+    "delta_s_deg",
+    "delta_r_deg",
+    "delta_p_deg",
+    "undelivered_s_deg",
+    "undelivered_r_deg",
+    "fin1_deg",
+    "fin2_deg",
+    "fin3_deg",
+    "fin4_deg",
+    "fin1_actual_deg",
+    "fin2_actual_deg",
+    "fin3_actual_deg",
+    "fin4_actual_deg",
+    "saturated",
+    "input_rejected",
+];
+
+/// Extra log columns a controller contributes (σ̂, u1, u2, θ̂, …).
+pub trait ControllerLog {
+    /// Column names, units in the names.
+    fn column_names(&self) -> Vec<String>;
+    /// Values of the last step, in the same order.
+    fn column_values(&self, out: &mut Vec<f64>);
+}
+
+/// Summary figures of a run.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Summary {
+    /// Final depth minus final depth command, m.
+    pub final_depth_error_m: f64,
+    /// Final heading minus final heading command, wrapped, degrees.
+    pub final_heading_error_deg: f64,
+    /// Largest |fin command|, degrees.
+    pub max_fin_deg: f64,
+    /// Largest |pitch|, degrees.
+    pub max_pitch_deg: f64,
+    /// Largest |roll|, degrees.
+    pub max_roll_deg: f64,
+    /// Simulated time, s.
+    pub simulated_s: f64,
+    /// Wall-clock time of the run (without writing files), s.
+    pub wall_s: f64,
+    /// Simulated seconds per wall second.
+    pub real_time_factor: f64,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// One row per control step.
+    pub log: Log,
+    /// Summary.
+    pub summary: Summary,
+}
+
+/// The true plane states of the full state (perfect sensing).
+#[inline]
+pub fn measure(x: &State) -> Measurement {
+    Measurement {
+        vertical: Vector4::new(x[IW], x[IQ], x[ITHETA], x[IZ]),
+        horizontal: Vector3::new(x[IV], x[IR], x[IPSI]),
+        roll: Vector2::new(x[IP], x[IPHI]),
+    }
+}
+
+/// The initial state of a scenario: trim, at the initial depth, heading and speed.
+pub fn initial_state(scn: &Scenario) -> Result<State> {
+    let t = trim(&scn.vehicle)?;
+    let mut x = State::zeros();
+    x[IX] = scn.initial.north_m;
+    x[IY] = scn.initial.east_m;
+    x[IZ] = scn.initial.depth_m;
+    x[IPHI] = t.eta[3];
+    x[ITHETA] = t.eta[4];
+    x[IPSI] = scn.initial.heading_rad;
+    x[IU] = scn.initial.speed_mps;
+    x[IW] = t.nu[2];
+    for i in 0..N_FINS {
+        x[IFIN + i] = t.fins[i];
+    }
+    Ok(x)
+}
+
+/// Run `scn` with autopilot `ap`; `extra` adds the controller's own log columns.
+pub fn run<V, H, R>(scn: &Scenario, ap: &mut Autopilot<V, H, R>, extra: Option<&dyn Fn(&Autopilot<V, H, R>, &mut Vec<f64>)>, extra_names: &[String]) -> Result<Run>
+where
+    V: PlaneController<4>,
+    H: PlaneController<3>,
+    R: PlaneController<2>,
+{
+    let veh = &scn.vehicle;
+    let mut x = initial_state(scn)?;
+    let water = Vector3::from(scn.environment.current_ned);
+    let dt = scn.plant_dt_s;
+    let n_sub = (scn.control_dt_s / dt).round() as usize;
+    let n_ctrl = (scn.duration_s / scn.control_dt_s).round() as usize;
+    let mut names: Vec<String> = BASE_COLUMNS.iter().map(|s| s.to_string()).collect();
+    names.extend(extra_names.iter().cloned());
+    let mut log = Log::with_capacity(names, n_ctrl + 1);
+    let mut row: Vec<f64> = Vec::with_capacity(log.width());
+    ap.reset();
+    let start = Instant::now();
+    let (mut max_fin, mut max_pitch, mut max_roll) = (0.0f64, 0.0f64, 0.0f64);
+    let deg = f64::to_degrees;
+    for k in 0..=n_ctrl {
+        let t = k as f64 * scn.control_dt_s;
+        let (depth_c, heading_c) = scn.reference_at(t);
+        let cmd = ap.update(&measure(&x), &Reference { depth_m: depth_c, heading_rad: heading_c });
+        let fins = cmd.allocation.fins;
+        let st = ap.status();
+        row.clear();
+        let speed = (x[IU] * x[IU] + x[IV] * x[IV] + x[IW] * x[IW]).sqrt();
+        row.extend_from_slice(&[
+            t,
+            x[IX],
+            x[IY],
+            x[IZ],
+            deg(x[IPHI]),
+            deg(x[ITHETA]),
+            deg(x[IPSI]),
+            x[IU],
+            x[IV],
+            x[IW],
+            deg(x[IP]),
+            deg(x[IQ]),
+            deg(x[IR]),
+            speed,
+            depth_c,
+            deg(heading_c),
+            deg(cmd.demand.stern),
+            deg(cmd.demand.rudder),
+            deg(cmd.demand.roll),
+            deg(cmd.allocation.undelivered.stern),
+            deg(cmd.allocation.undelivered.rudder),
+            deg(fins[0]),
+            deg(fins[1]),
+            deg(fins[2]),
+            deg(fins[3]),
+            deg(x[IFIN]),
+            deg(x[IFIN + 1]),
+            deg(x[IFIN + 2]),
+            deg(x[IFIN + 3]),
+            f64::from(u8::from(
+                st.allocation_saturated || st.vertical.saturated || st.horizontal.saturated,
+            )),
+            f64::from(u8::from(
+                st.vertical.input_rejected || st.horizontal.input_rejected || st.roll.input_rejected,
+            )),
+        ]);
+        if let Some(f) = extra {
+            f(ap, &mut row);
+        }
+        log.push(&row);
+        max_fin = fins.iter().fold(max_fin, |m, f| m.max(f.abs()));
+        max_pitch = max_pitch.max(x[ITHETA].abs());
+        max_roll = max_roll.max(x[IPHI].abs());
+        if k == n_ctrl {
+            break;
+        }
+        for _ in 0..n_sub {
+            x = rk4_step(|s| model::derivative(veh, s, &fins, &water), &x, dt);
+        }
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "{}: the simulation diverged (non-finite state) at t = {:.2} s",
+                scn.source.display(),
+                t + scn.control_dt_s
+            )));
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let (depth_c, heading_c) = scn.reference_at(scn.duration_s);
+    let simulated = n_ctrl as f64 * scn.control_dt_s;
+    let summary = Summary {
+        final_depth_error_m: x[IZ] - depth_c,
+        final_heading_error_deg: deg(wrap_pi(x[IPSI] - heading_c)),
+        max_fin_deg: deg(max_fin),
+        max_pitch_deg: deg(max_pitch),
+        max_roll_deg: deg(max_roll),
+        simulated_s: simulated,
+        wall_s: wall,
+        real_time_factor: simulated / wall.max(1e-12),
+    };
+    Ok(Run { log, summary })
+}
