@@ -1,4 +1,104 @@
-//! `xrudder bench`: stub replaced below.
-pub fn run(_quick: bool) -> anyhow::Result<()> {
-    anyhow::bail!("bench: not built yet")
+//! `xrudder bench`: medians of the simulator's real-time factor and of the controller step.
+//!
+//! Timing lives here, never in unit tests: the machines are shared and noisy, so each figure
+//! is the median of repeated measurements.
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use nalgebra::{Vector2, Vector3, Vector4};
+use xrudder::design::autopilot::{design_lqr, lqr_autopilot};
+use xrudder::scenario::Scenario;
+use xrudder_core::autopilot::{Measurement, Reference};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!("{cpu}, {cores} cores available, single-threaded runs")
+}
+
+/// Run the benchmarks on `scenario` and print the medians.
+pub fn run(quick: bool, scenario: &Path) -> Result<()> {
+    let scn = Scenario::from_file(scenario, None).with_context(|| {
+        "bench needs a scenario (run from the repository root or pass --scenario)"
+    })?;
+    let d = design_lqr(&scn.vehicle, &scn.weights)?;
+    let reps = if quick { 5 } else { 41 };
+    println!("machine: {}", machine());
+    println!(
+        "scenario: {} ({:.0} s simulated, plant step {} s, control {} s)",
+        scn.name, scn.duration_s, scn.plant_dt_s, scn.control_dt_s
+    );
+
+    // 1. Whole run with in-memory logging (one row per control step).
+    let mut rtf = Vec::with_capacity(reps);
+    let mut rtf_csv = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let mut ap = lqr_autopilot(&d, &scn.vehicle);
+        let t0 = Instant::now();
+        let run = xrudder::sim::run(&scn, &mut ap, 1, None)?;
+        let t_run = t0.elapsed().as_secs_f64();
+        let csv = run.log.to_csv();
+        let t_all = t0.elapsed().as_secs_f64();
+        black_box(csv);
+        rtf.push(run.summary.simulated_s / t_run);
+        rtf_csv.push(run.summary.simulated_s / t_all);
+    }
+    println!(
+        "simulate (lqr, logging to memory): median {:.0}x real time over {reps} runs (target >= 10000x)",
+        median(rtf)
+    );
+    println!(
+        "simulate (lqr, logging + CSV text): median {:.0}x real time",
+        median(rtf_csv)
+    );
+
+    // 2. Controller step + allocation.
+    let mut ap = lqr_autopilot(&d, &scn.vehicle);
+    let batches = if quick { 5 } else { 31 };
+    let per_batch = 100_000usize;
+    let mut ns = Vec::with_capacity(batches);
+    let r = Reference {
+        depth_m: 6.0,
+        heading_rad: 1.0,
+    };
+    for b in 0..batches {
+        let t0 = Instant::now();
+        for i in 0..per_batch {
+            let s = (i as f64) * 1e-6 + b as f64 * 1e-3;
+            let m = Measurement {
+                vertical: Vector4::new(0.01 * s, -0.02, 0.03 + s, 5.0 + s),
+                horizontal: Vector3::new(0.02, 0.01 * s, 0.5 - s),
+                roll: Vector2::new(0.001, s),
+            };
+            black_box(ap.update(black_box(&m), black_box(&r)));
+        }
+        ns.push(t0.elapsed().as_secs_f64() * 1e9 / per_batch as f64);
+    }
+    println!(
+        "lqr controller step (3 planes) + allocation: median {:.1} ns per step over {batches} batches of {per_batch} (target <= 1000 ns)",
+        median(ns)
+    );
+    Ok(())
 }

@@ -4,7 +4,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use xrudder::controllers::{design_all, simulate_with, ControllerKind};
+use xrudder::design::l1::L1Config;
+use xrudder::design::mrac::MracConfig;
 
 mod bench;
 mod report;
@@ -18,18 +21,89 @@ struct Cli {
     command: Command,
 }
 
+/// Controller parameters that can be set on the command line (they override the scenario).
+#[derive(Args, Clone, Default)]
+struct Tuning {
+    /// L1 adaptation period Ts, s (the controller period must be a whole multiple of it).
+    #[arg(long)]
+    l1_ts: Option<f64>,
+    /// L1 filter bandwidth ω, rad/s (C(s) = ω/(s + ω)).
+    #[arg(long)]
+    l1_bandwidth: Option<f64>,
+    /// L1 filter order (1 or 2).
+    #[arg(long)]
+    l1_order: Option<u8>,
+    /// L1 unmatched input matrix: orthogonal or paper.
+    #[arg(long)]
+    l1_bum: Option<String>,
+    /// L1 non-minimum-phase handling: static or mirror.
+    #[arg(long)]
+    l1_nmp: Option<String>,
+    /// MRAC adaptation gain Γ.
+    #[arg(long)]
+    mrac_gamma: Option<f64>,
+    /// MRAC parameter bound θmax.
+    #[arg(long)]
+    mrac_theta_max: Option<f64>,
+}
+
+impl Tuning {
+    fn apply(&self, l1: &mut L1Config, mrac: &mut MracConfig) -> Result<()> {
+        if let Some(v) = self.l1_ts {
+            l1.ts_s = v;
+        }
+        if let Some(v) = self.l1_bandwidth {
+            l1.bandwidth_radps = v;
+        }
+        if let Some(v) = self.l1_order {
+            l1.filter_order = v;
+        }
+        if let Some(v) = &self.l1_bum {
+            l1.bum = xrudder::scenario::parse_bum(v).ok_or_else(|| {
+                anyhow::anyhow!("--l1-bum: unknown value \"{v}\": expected orthogonal or paper")
+            })?;
+        }
+        if let Some(v) = &self.l1_nmp {
+            l1.nmp = xrudder::scenario::parse_nmp(v).ok_or_else(|| {
+                anyhow::anyhow!("--l1-nmp: unknown value \"{v}\": expected static or mirror")
+            })?;
+        }
+        if let Some(v) = self.mrac_gamma {
+            anyhow::ensure!(
+                v.is_finite() && v >= 0.0,
+                "--mrac-gamma must be a non-negative number, got {v}"
+            );
+            mrac.gamma = v;
+        }
+        if let Some(v) = self.mrac_theta_max {
+            anyhow::ensure!(
+                v.is_finite() && v > 0.0,
+                "--mrac-theta-max must be positive, got {v}"
+            );
+            mrac.theta_max = v;
+        }
+        Ok(())
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Linearise a vehicle at trim and design its controllers; print A, B, K and eigenvalues.
+    /// Linearise a vehicle at trim and design its controllers; print A, B, K, eigenvalues
+    /// and the L1 and MRAC design matrices.
     Design {
         /// Vehicle file (TOML), e.g. vehicles/paper-xrudder.toml.
         vehicle: PathBuf,
         /// Linear-model preset (paper-literal or paper-corrected for the paper's vehicle).
         #[arg(long)]
         preset: Option<String>,
+        /// Controller period T, s, for the L1 and MRAC discretisation.
+        #[arg(long, default_value_t = 0.1)]
+        control_dt: f64,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        tuning: Tuning,
     },
     /// Run a scenario; write DIR/<controller>.csv and print a summary.
     Simulate {
@@ -44,12 +118,17 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        #[command(flatten)]
+        tuning: Tuning,
     },
-    /// Benchmark the simulator and the controller step; print medians.
+    /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
         #[arg(long)]
         quick: bool,
+        /// Scenario to time.
+        #[arg(long, default_value = "scenarios/paper-heading.toml")]
+        scenario: PathBuf,
     },
 }
 
@@ -58,12 +137,18 @@ enum Command {
 enum Controller {
     /// LQR state feedback per plane (paper eqs. 11, 13).
     Lqr,
+    /// L1 adaptive control on top of the LQR (paper eqs. 14–21).
+    L1ac,
+    /// Model-reference adaptive control (the paper's third comparison).
+    Mrac,
 }
 
 impl Controller {
-    fn name(self) -> &'static str {
+    fn kind(self) -> ControllerKind {
         match self {
-            Controller::Lqr => "lqr",
+            Controller::Lqr => ControllerKind::Lqr,
+            Controller::L1ac => ControllerKind::L1ac,
+            Controller::Mrac => ControllerKind::Mrac,
         }
     }
 }
@@ -75,8 +160,10 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             let input = e.chain().any(|c| {
-                matches!(c.downcast_ref::<xrudder::Error>(), Some(xrudder::Error::Input(_)))
-                    || c.downcast_ref::<xrudder::InputError>().is_some()
+                matches!(
+                    c.downcast_ref::<xrudder::Error>(),
+                    Some(xrudder::Error::Input(_))
+                ) || c.downcast_ref::<xrudder::InputError>().is_some()
             });
             ExitCode::from(if input { 2 } else { 1 })
         }
@@ -85,40 +172,82 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Design { vehicle, preset, json } => design(&vehicle, preset.as_deref(), json),
+        Command::Design {
+            vehicle,
+            preset,
+            control_dt,
+            json,
+            tuning,
+        } => design(&vehicle, preset.as_deref(), control_dt, json, &tuning),
         Command::Simulate {
             scenario,
             controller,
             preset,
             out,
-        } => simulate(&scenario, controller, preset.as_deref(), &out),
-        Command::Bench { quick } => bench::run(quick),
+            tuning,
+        } => simulate(&scenario, controller, preset.as_deref(), &out, &tuning),
+        Command::Bench { quick, scenario } => bench::run(quick, &scenario),
     }
 }
 
-fn design(path: &Path, preset: Option<&str>, json: bool) -> Result<()> {
+fn design(
+    path: &Path,
+    preset: Option<&str>,
+    control_dt: f64,
+    json: bool,
+    tuning: &Tuning,
+) -> Result<()> {
+    anyhow::ensure!(
+        control_dt.is_finite() && control_dt > 0.0,
+        "--control-dt must be positive, got {control_dt}"
+    );
     let veh = xrudder::params::Vehicle::from_file(path, preset)?;
-    let d = xrudder::design::autopilot::design_lqr(&veh, &veh.controller)?;
+    let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
+    tuning.apply(&mut l1, &mut mrac)?;
+    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report::design_json(&veh, &d))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::design_json(&veh, &d))?
+        );
     } else {
         print!("{}", report::design_text(&veh, &d));
     }
     Ok(())
 }
 
-fn simulate(path: &Path, controller: Controller, preset: Option<&str>, out: &Path) -> Result<()> {
-    let scn = xrudder::scenario::Scenario::from_file(path, preset)?;
-    let d = xrudder::design::autopilot::design_lqr(&scn.vehicle, &scn.weights)?;
-    let run = match controller {
-        Controller::Lqr => {
-            let mut ap = xrudder::design::autopilot::lqr_autopilot(&d, &scn.vehicle);
-            xrudder::sim::run(&scn, &mut ap, None, &[])?
+fn simulate(
+    path: &Path,
+    controller: Controller,
+    preset: Option<&str>,
+    out: &Path,
+    tuning: &Tuning,
+) -> Result<()> {
+    let mut scn = xrudder::scenario::Scenario::from_file(path, preset)?;
+    tuning.apply(&mut scn.l1, &mut scn.mrac)?;
+    let kind = controller.kind();
+    let d = design_all(
+        &scn.vehicle,
+        &scn.weights,
+        &scn.l1,
+        &scn.mrac,
+        scn.control_dt_s,
+    )?;
+    if kind == ControllerKind::Mrac {
+        for m in [&d.mrac.0, &d.mrac.1] {
+            if let Some(r) = &m.risk {
+                eprintln!("warning: MRAC: {r}");
+            }
         }
-    };
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
-    let csv = out.join(format!("{}.csv", controller.name()));
+    }
+    let run = simulate_with(&scn, &d, kind)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
+    let csv = out.join(format!("{}.csv", kind.name()));
     run.log.write_csv(&csv)?;
-    print!("{}", report::summary_text(&scn, controller.name(), &run.summary, &csv));
+    print!(
+        "{}",
+        report::summary_text(&scn, kind.name(), &run.summary, &csv)
+    );
     Ok(())
 }

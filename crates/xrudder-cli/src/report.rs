@@ -5,13 +5,18 @@ use std::path::Path;
 
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
-use xrudder::design::autopilot::{LqrDesign, PlaneDesign};
+use xrudder::controllers::Designs;
+use xrudder::design::autopilot::PlaneDesign;
+use xrudder::design::l1::L1PlaneDesign;
+use xrudder::design::mrac::MracPlaneDesign;
 use xrudder::params::{FinModel, Vehicle};
 use xrudder::scenario::Scenario;
 use xrudder::sim::Summary;
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
 }
 
 fn fmt_matrix(m: &DMatrix<f64>) -> String {
@@ -42,7 +47,8 @@ fn eig_text(p: &PlaneDesign) -> String {
 }
 
 /// Human-readable design report.
-pub fn design_text(veh: &Vehicle, d: &LqrDesign) -> String {
+pub fn design_text(veh: &Vehicle, all: &Designs) -> String {
+    let d = &all.lqr;
     let mut s = String::new();
     let _ = writeln!(s, "vehicle: {} ({})", veh.name, veh.source.display());
     if let Some(p) = &veh.preset {
@@ -65,7 +71,14 @@ pub fn design_text(veh: &Vehicle, d: &LqrDesign) -> String {
             "calibrated from the linear model: Z_uw {:.3}, Z_uq {:.3}, Z_theta {:.3}, M_uw {:.3}, M_uq {:.3}, M_theta {:.3}, Y_uv {:.3}, Y_ur {:.3}, N_uv {:.3}, N_ur {:.3}",
             h.z_uw, h.z_uq, h.z_theta, h.m_uw, h.m_uq, h.m_theta, h.y_uv, h.y_ur, h.n_uv, h.n_ur
         );
-        if let FinModel::Virtual { z_ds, m_ds, y_dr, n_dr, .. } = veh.fins.model {
+        if let FinModel::Virtual {
+            z_ds,
+            m_ds,
+            y_dr,
+            n_dr,
+            ..
+        } = veh.fins.model
+        {
             let _ = writeln!(s, "  fin derivatives at u0: Z_ds {z_ds:.3} N/rad, M_ds {m_ds:.3} N m/rad, Y_dr {y_dr:.3} N/rad, N_dr {n_dr:.3} N m/rad");
         }
     }
@@ -74,15 +87,119 @@ pub fn design_text(veh: &Vehicle, d: &LqrDesign) -> String {
         ("horizontal plane", "delta_r", &d.horizontal),
         ("roll", "delta_p", &d.roll),
     ] {
-        let _ = writeln!(s, "\n{name}: x = [{}], u = {input}", p.model.states.join(", "));
+        let _ = writeln!(
+            s,
+            "\n{name}: x = [{}], u = {input}",
+            p.model.states.join(", ")
+        );
         let _ = write!(s, "  A =\n{}", fmt_matrix(&p.model.a));
         let _ = write!(s, "  B =\n{}", fmt_matrix(&p.model.b.transpose()));
-        let _ = write!(s, "  Q = diag({}), R = {:.6}\n", p.q.diagonal().iter().map(|v| format!("{v:.6}")).collect::<Vec<_>>().join(", "), p.r);
+        let _ = write!(
+            s,
+            "  Q = diag({}), R = {:.6}\n",
+            p.q.diagonal()
+                .iter()
+                .map(|v| format!("{v:.6}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            p.r
+        );
         let _ = write!(s, "  K =\n{}", fmt_matrix(&p.lqr.k));
         let _ = writeln!(s, "  eig(A - B K) = {}", eig_text(p));
         let _ = writeln!(s, "  Riccati residual = {:.2e}", p.lqr.residual);
     }
+    for (name, l1, m) in [
+        ("vertical plane", &all.l1.0, &all.mrac.0),
+        ("horizontal plane", &all.l1.1, &all.mrac.1),
+    ] {
+        let _ = writeln!(
+            s,
+            "\nL1AC, {name} (Ts = {} s, C(s) order {}, bandwidth {} rad/s, B_um {:?}):",
+            l1.config.ts_s, l1.config.filter_order, l1.config.bandwidth_radps, l1.config.bum
+        );
+        let _ = write!(s, "  A_m = A - B K =\n{}", fmt_matrix(&l1.a_m));
+        let _ = write!(s, "  B_um =\n{}", fmt_matrix(&l1.b_um));
+        let _ = write!(
+            s,
+            "  adaptation gain -[B_m B_um]^-1 Phi(Ts)^-1 exp(A_m Ts) =\n{}",
+            fmt_matrix(&l1.adapt)
+        );
+        let _ = writeln!(s, "  K_g = {:.6}", l1.k_g);
+        let _ = writeln!(
+            s,
+            "  C(s) H_m^-1 H_um: {:?}: {}",
+            l1.variant, l1.variant_reason
+        );
+        let _ = writeln!(
+            s,
+            "  static gains H_m(0)^-1 H_um(0) = [{}]",
+            l1.f0
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "  u2 filter: {} states, inputs [sigma_1 .. sigma_n, r]",
+            l1.filter_a.nrows()
+        );
+        let _ = writeln!(
+            s,
+            "MRAC, {name} (Gamma = {}, theta_max = {}):",
+            m.config.gamma, m.config.theta_max
+        );
+        let _ = write!(s, "  P (A_m' P + P A_m = -I) =\n{}", fmt_matrix(&m.p));
+        let _ = write!(s, "  P B =\n{}", fmt_matrix(&m.pb.transpose()));
+        let _ = writeln!(
+            s,
+            "  K_g = {:.6}, command activity vs LQR in a linear step test of {}: {:.2}x{}",
+            m.k_g,
+            m.probe_step,
+            m.activity_ratio,
+            m.risk
+                .as_ref()
+                .map(|r| format!("  WARNING: {r}"))
+                .unwrap_or_default()
+        );
+    }
     s
+}
+
+fn l1_json(l: &L1PlaneDesign) -> Value {
+    json!({
+        "A_m": rows(&l.a_m),
+        "B_m": rows(&l.b_m),
+        "B_um": rows(&l.b_um),
+        "exp_Am_Ts": rows(&l.exp_am),
+        "Phi_Ts": rows(&l.phi),
+        "adaptation_gain": rows(&l.adapt),
+        "K_g": l.k_g,
+        "zeros_of_H_m": l.zeros,
+        "minimum_phase": l.minimum_phase,
+        "filter_variant": l.variant,
+        "filter_variant_reason": l.variant_reason,
+        "static_gains_F0": l.f0,
+        "u2_filter": {"A": rows(&l.filter_a), "B": rows(&l.filter_b), "C": rows(&l.filter_c), "D": rows(&l.filter_d),
+                      "Ad": rows(&l.filter_ad), "Bd": rows(&l.filter_bd)},
+        "hold": l.hold,
+        "config": l.config,
+    })
+}
+
+fn mrac_json(m: &MracPlaneDesign) -> Value {
+    json!({
+        "A_m": rows(&m.a_m),
+        "P": rows(&m.p),
+        "PB": rows(&m.pb),
+        "K_g": m.k_g,
+        "reference_model_Ad": rows(&m.ref_a),
+        "reference_model_Bd": rows(&m.ref_b),
+        "activity_ratio_vs_lqr": m.activity_ratio,
+        "probe_step": m.probe_step,
+        "risk": m.risk,
+        "config": m.config,
+    })
 }
 
 fn plane_json(p: &PlaneDesign) -> Value {
@@ -103,7 +220,8 @@ fn plane_json(p: &PlaneDesign) -> Value {
 }
 
 /// Machine-readable design report.
-pub fn design_json(veh: &Vehicle, d: &LqrDesign) -> Value {
+pub fn design_json(veh: &Vehicle, all: &Designs) -> Value {
+    let d = &all.lqr;
     json!({
         "vehicle": veh.name,
         "file": veh.source.display().to_string(),
@@ -117,7 +235,9 @@ pub fn design_json(veh: &Vehicle, d: &LqrDesign) -> Value {
             "vertical": plane_json(&d.vertical),
             "horizontal": plane_json(&d.horizontal),
             "roll": plane_json(&d.roll),
-        }
+        },
+        "l1ac": {"vertical": l1_json(&all.l1.0), "horizontal": l1_json(&all.l1.1)},
+        "mrac": {"vertical": mrac_json(&all.mrac.0), "horizontal": mrac_json(&all.mrac.1)},
     })
 }
 
@@ -129,13 +249,25 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         o,
         "vehicle:    {}{}",
         scn.vehicle.name,
-        scn.vehicle.preset.as_ref().map(|p| format!(", preset {p}")).unwrap_or_default()
+        scn.vehicle
+            .preset
+            .as_ref()
+            .map(|p| format!(", preset {p}"))
+            .unwrap_or_default()
     );
     let _ = writeln!(o, "controller: {controller}");
     let _ = writeln!(o, "final depth error:   {:+.4} m", s.final_depth_error_m);
-    let _ = writeln!(o, "final heading error: {:+.4} deg", s.final_heading_error_deg);
+    let _ = writeln!(
+        o,
+        "final heading error: {:+.4} deg",
+        s.final_heading_error_deg
+    );
     let _ = writeln!(o, "max fin angle:       {:.2} deg", s.max_fin_deg);
-    let _ = writeln!(o, "max pitch, roll:     {:.2} deg, {:.2} deg", s.max_pitch_deg, s.max_roll_deg);
+    let _ = writeln!(
+        o,
+        "max pitch, roll:     {:.2} deg, {:.2} deg",
+        s.max_pitch_deg, s.max_roll_deg
+    );
     let _ = writeln!(
         o,
         "wall time:           {:.2} ms for {:.1} s simulated ({:.0}x real time)",

@@ -73,6 +73,7 @@ pub struct Autopilot<V, H, R> {
     /// Fin allocation.
     pub allocator: Allocator,
     status: AutopilotStatus,
+    heading_unwrapped: Option<f64>,
 }
 
 impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopilot<V, H, R> {
@@ -84,16 +85,27 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             roll,
             allocator,
             status: AutopilotStatus::default(),
+            heading_unwrapped: None,
         }
     }
 
-    /// One control step. The heading is unwrapped against the command
-    /// (ψ ← ψc + wrap(ψ − ψc)), so a turn from 350° to 10° goes the short way.
+    /// One control step. The measured heading is unwrapped against the previous step (so it
+    /// is continuous for the laws' internal states), and the command is taken the short way
+    /// round from it (ψc ← ψ + wrap(ψc − ψ)): a turn from 350° to 10° is a 20° turn.
     pub fn update(&mut self, m: &Measurement, r: &Reference) -> Command {
         let mut xh = m.horizontal;
-        xh[2] = r.heading_rad + wrap_pi(m.horizontal[2] - r.heading_rad);
+        let mut heading_ref = r.heading_rad;
+        if xh[2].is_finite() && heading_ref.is_finite() {
+            let psi = match self.heading_unwrapped {
+                Some(prev) => prev + wrap_pi(xh[2] - prev),
+                None => xh[2],
+            };
+            self.heading_unwrapped = Some(psi);
+            xh[2] = psi;
+            heading_ref = psi + wrap_pi(heading_ref - psi);
+        }
         let ds = self.vertical.update(&m.vertical, r.depth_m);
-        let dr = self.horizontal.update(&xh, r.heading_rad);
+        let dr = self.horizontal.update(&xh, heading_ref);
         let dp = self.roll.update(&m.roll, 0.0);
         let demand = Virtual::new(dr, ds, dp);
         let allocation = self.allocator.allocate(demand);
@@ -115,6 +127,7 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         self.horizontal.reset();
         self.roll.reset();
         self.status = AutopilotStatus::default();
+        self.heading_unwrapped = None;
     }
 
     /// Status of the last step.
@@ -141,6 +154,8 @@ mod tests {
             let d = (a - w) / (2.0 * core::f64::consts::PI);
             assert!((d - d.round()).abs() < 1e-9);
         }
-        assert!((wrap_pi(350f64.to_radians() - 10f64.to_radians()) + 20f64.to_radians()).abs() < 1e-12);
+        assert!(
+            (wrap_pi(350f64.to_radians() - 10f64.to_radians()) + 20f64.to_radians()).abs() < 1e-12
+        );
     }
 }

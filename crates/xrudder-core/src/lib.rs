@@ -7,4 +7,6 @@
 
 pub mod allocation;
 pub mod autopilot;
+pub mod l1;
+pub mod mrac;
 pub mod plane;

@@ -30,8 +30,12 @@ fn minv_block(veh: &Vehicle, rows: [usize; 2], cols: [usize; 2]) -> Result<Matri
         veh.m_inv[(rows[1], cols[0])],
         veh.m_inv[(rows[1], cols[1])],
     );
-    m.try_inverse()
-        .ok_or_else(|| Error::Numerical(format!("{}: calibration: singular mass-matrix block", veh.source.display())))
+    m.try_inverse().ok_or_else(|| {
+        Error::Numerical(format!(
+            "{}: calibration: singular mass-matrix block",
+            veh.source.display()
+        ))
+    })
 }
 
 /// Solve for the linear hydrodynamic and fin derivatives so that the linearised model equals
@@ -48,8 +52,16 @@ pub fn calibrate(veh: &mut Vehicle) -> Result<()> {
     // Start with the unknowns at zero.
     let h = &mut veh.hydro;
     for c in [
-        &mut h.z_uw, &mut h.z_uq, &mut h.m_uw, &mut h.m_uq, &mut h.z_theta, &mut h.m_theta, &mut h.y_uv, &mut h.y_ur,
-        &mut h.n_uv, &mut h.n_ur,
+        &mut h.z_uw,
+        &mut h.z_uq,
+        &mut h.m_uw,
+        &mut h.m_uq,
+        &mut h.z_theta,
+        &mut h.m_theta,
+        &mut h.y_uv,
+        &mut h.y_ur,
+        &mut h.n_uv,
+        &mut h.n_ur,
     ] {
         *c = 0.0;
     }
@@ -112,7 +124,13 @@ pub fn calibrate(veh: &mut Vehicle) -> Result<()> {
 
 fn set_fin_derivatives(veh: &mut Vehicle, d: [f64; 4]) -> Result<()> {
     match &mut veh.fins.model {
-        FinModel::Virtual { z_ds, m_ds, y_dr, n_dr, .. } => {
+        FinModel::Virtual {
+            z_ds,
+            m_ds,
+            y_dr,
+            n_dr,
+            ..
+        } => {
             *z_ds = d[0];
             *m_ds = d[1];
             *y_dr = d[2];

@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
     /// The file could not be read.
-    #[error("{file}: cannot read the file: {source}")]
+    #[error("{file}: cannot read the file: {error}")]
     Io {
         /// The file.
         file: PathBuf,
         /// The operating-system error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file is not valid TOML, or a key is missing, unknown or of the wrong type.
     #[error("{file}: {message}")]
@@ -51,23 +51,23 @@ pub enum Error {
     #[error(transparent)]
     Input(#[from] InputError),
     /// A design step failed (Riccati, controllability, ...).
-    #[error("{context}: {source}")]
+    #[error("{context}: {error}")]
     Design {
         /// Which design (e.g. "vertical-plane LQR").
         context: String,
         /// The underlying error.
-        source: crate::design::lqr::DesignError,
+        error: crate::design::lqr::DesignError,
     },
     /// A numerical step other than design failed (trim, calibration, linearisation).
     #[error("{0}")]
     Numerical(String),
     /// Writing an output failed.
-    #[error("{file}: cannot write: {source}")]
+    #[error("{file}: cannot write: {error}")]
     Output {
         /// The file.
         file: PathBuf,
         /// The operating-system error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 

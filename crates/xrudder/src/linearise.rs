@@ -91,7 +91,10 @@ pub fn plane_models(veh: &Vehicle, trim: &Trim) -> PlaneModels {
     let (a, b_fins) = linearise_rigid(veh, trim);
     let t = veh.effectiveness_matrix;
     let t_d = DMatrix::from_fn(3, N_FINS, |r, c| t[(r, c)]);
-    let pinv = t_d.transpose() * (&t_d * t_d.transpose()).try_inverse().unwrap_or_else(|| DMatrix::zeros(3, 3));
+    let pinv = t_d.transpose()
+        * (&t_d * t_d.transpose())
+            .try_inverse()
+            .unwrap_or_else(|| DMatrix::zeros(3, 3));
     let b_virtual = b_fins * pinv; // 12 × 3, columns δr, δs, δp
     let cut = |idx: &[usize], input: usize, names: &[&'static str]| PlaneModel {
         states: names.to_vec(),
@@ -115,10 +118,17 @@ pub fn table1_matrices(
     let av = DMatrix::from_row_slice(
         4,
         4,
-        &[c.av11, c.av12, c.av13, 0.0, c.av21, c.av22, c.av23, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, -u0, 0.0],
+        &[
+            c.av11, c.av12, c.av13, 0.0, c.av21, c.av22, c.av23, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0,
+            -u0, 0.0,
+        ],
     );
     let bv = DMatrix::from_row_slice(4, 1, &[c.bv1, c.bv2, 0.0, 0.0]);
-    let ah = DMatrix::from_row_slice(3, 3, &[c.ah11, c.ah12, 0.0, c.ah21, c.ah22, 0.0, 0.0, 1.0, 0.0]);
+    let ah = DMatrix::from_row_slice(
+        3,
+        3,
+        &[c.ah11, c.ah12, 0.0, c.ah21, c.ah22, 0.0, 0.0, 1.0, 0.0],
+    );
     let bh = DMatrix::from_row_slice(3, 1, &[c.bh1, c.bh2, 0.0]);
     (av, bv, ah, bh)
 }
@@ -134,7 +144,12 @@ mod tests {
         let f = |x: &SVector<f64, 2>, u: &SVector<f64, 1>| {
             Vector2::new(x[1], -9.81 * x[0].sin() - 0.3 * x[1] + 2.0 * u[0])
         };
-        let (a, b) = jacobian(f, &Vector2::new(0.4, 0.1), &SVector::<f64, 1>::new(0.2), 1e-6);
+        let (a, b) = jacobian(
+            f,
+            &Vector2::new(0.4, 0.1),
+            &SVector::<f64, 1>::new(0.2),
+            1e-6,
+        );
         assert!((a[(0, 0)]).abs() < 1e-9);
         assert!((a[(0, 1)] - 1.0).abs() < 1e-9);
         assert!((a[(1, 0)] + 9.81 * 0.4f64.cos()).abs() < 1e-7);

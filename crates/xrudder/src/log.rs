@@ -62,7 +62,11 @@ impl Log {
     /// The values of column `name`, if it exists.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let j = self.names.iter().position(|n| n == name)?;
-        Some((0..self.len()).map(|i| self.data[i * self.width() + j]).collect())
+        Some(
+            (0..self.len())
+                .map(|i| self.data[i * self.width() + j])
+                .collect(),
+        )
     }
 
     /// The log as CSV text.
@@ -86,9 +90,9 @@ impl Log {
     /// previous file intact).
     pub fn write_csv(&self, path: &Path) -> Result<()> {
         let tmp = path.with_extension("csv.tmp");
-        let err = |source| Error::Output {
+        let err = |error| Error::Output {
             file: path.to_path_buf(),
-            source,
+            error,
         };
         std::fs::write(&tmp, self.to_csv()).map_err(err)?;
         std::fs::rename(&tmp, path).map_err(err)
@@ -107,7 +111,13 @@ mod tests {
         let csv = l.to_csv();
         let mut lines = csv.lines();
         assert_eq!(lines.next(), Some("a,b"));
-        let vals: Vec<f64> = lines.flat_map(|r| r.split(',').map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>()).collect();
+        let vals: Vec<f64> = lines
+            .flat_map(|r| {
+                r.split(',')
+                    .map(|v| v.parse::<f64>().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .collect();
         assert_eq!(vals[0].to_bits(), (0.1f64 + 0.2).to_bits());
         assert_eq!(vals[1].to_bits(), (-1e-300f64).to_bits());
         assert_eq!(vals[2].to_bits(), std::f64::consts::PI.to_bits());

@@ -83,7 +83,14 @@ pub fn coriolis_times_nu(m: &nalgebra::Matrix6<f64>, nu: &Vector6<f64>) -> Vecto
 pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> Vector6<f64> {
     let f = &veh.fins;
     match f.model {
-        FinModel::Virtual { z_ds, m_ds, y_dr, n_dr, k_dp, x_dd } => {
+        FinModel::Virtual {
+            z_ds,
+            m_ds,
+            y_dr,
+            n_dr,
+            k_dp,
+            x_dd,
+        } => {
             let u0 = veh.design_speed_mps;
             let scale = nu_r[0] * nu_r[0].abs() / (u0 * u0);
             let mut eff = [0.0; N_FINS];
@@ -107,7 +114,15 @@ pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> V
                 n_dr * dr * scale,
             )
         }
-        FinModel::Lift { x, radius, area, cl_alpha, cd0, cd2, inflow } => {
+        FinModel::Lift {
+            x,
+            radius,
+            area,
+            cl_alpha,
+            cd0,
+            cd2,
+            inflow,
+        } => {
             let v = Vector3::new(nu_r[0], nu_r[1], nu_r[2]);
             let w = Vector3::new(nu_r[3], nu_r[4], nu_r[5]);
             let mut tau = Vector6::zeros();
@@ -117,14 +132,20 @@ pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> V
                 let n = Vector3::new(0.0, -sg, cg);
                 let vf = v + w.cross(&r);
                 let uf = vf[0];
-                let alpha_in = if inflow { vf.dot(&n).atan2(uf.abs().max(1e-6)) } else { 0.0 };
+                let alpha_in = if inflow {
+                    vf.dot(&n).atan2(uf.abs().max(1e-6))
+                } else {
+                    0.0
+                };
                 let alpha = f.sign[i] * fins[i] - alpha_in;
                 let qs = 0.5 * veh.rho_kgm3 * area * uf * uf;
                 let lift = qs * cl_alpha * alpha * f.effectiveness[i];
                 let drag = qs * (cd0 + cd2 * alpha * alpha);
                 let force = n * lift - Vector3::new(drag * uf.signum(), 0.0, 0.0);
                 let moment = r.cross(&force);
-                tau += Vector6::new(force[0], force[1], force[2], moment[0], moment[1], moment[2]);
+                tau += Vector6::new(
+                    force[0], force[1], force[2], moment[0], moment[1], moment[2],
+                );
             }
             tau
         }
@@ -141,7 +162,8 @@ pub fn hull_forces(veh: &Vehicle, nu_r: &Vector6<f64>, phi: f64, theta: f64) -> 
     let wb = veh.weight_n - veh.buoyancy_n;
     let zw = veh.z_g_m * veh.weight_n;
     Vector6::new(
-        h.x_uabsu * u * u.abs() + h.x_wq * w * q + h.x_qq * q * q + h.x_vr * v * r + h.x_rr * r * r - wb * st
+        h.x_uabsu * u * u.abs() + h.x_wq * w * q + h.x_qq * q * q + h.x_vr * v * r + h.x_rr * r * r
+            - wb * st
             + veh.thrust_n,
         h.y_vabsv * v * v.abs()
             + h.y_rabsr * r * r.abs()
@@ -167,7 +189,12 @@ pub fn hull_forces(veh: &Vehicle, nu_r: &Vector6<f64>, phi: f64, theta: f64) -> 
             + h.m_rp * r * p
             + h.m_theta * st
             - zw * st,
-        h.n_vabsv * v * v.abs() + h.n_rabsr * r * r.abs() + h.n_uv * u * v + h.n_ur * u * r + h.n_wp * w * p + h.n_pq * p * q,
+        h.n_vabsv * v * v.abs()
+            + h.n_rabsr * r * r.abs()
+            + h.n_uv * u * v
+            + h.n_ur * u * r
+            + h.n_wp * w * p
+            + h.n_pq * p * q,
     )
 }
 
@@ -184,7 +211,14 @@ pub fn rigid_derivative(
     let (phi, theta, psi) = (eta[3], eta[4], eta[5]);
     let rot = ned_from_body(phi, theta, psi);
     let vc_body = rot.transpose() * water_ned;
-    let nu_r = Vector6::new(nu[0] - vc_body[0], nu[1] - vc_body[1], nu[2] - vc_body[2], nu[3], nu[4], nu[5]);
+    let nu_r = Vector6::new(
+        nu[0] - vc_body[0],
+        nu[1] - vc_body[1],
+        nu[2] - vc_body[2],
+        nu[3],
+        nu[4],
+        nu[5],
+    );
 
     let mut tau = hull_forces(veh, &nu_r, phi, theta) + fin_forces(veh, &nu_r, fins);
     tau -= coriolis_times_nu(&veh.m_rb, nu);
@@ -212,7 +246,12 @@ pub fn rigid_derivative(
 /// The whole model `ẋ = f(t, x, δc, v_water)` including the fin actuators: commanded angles
 /// `fin_cmd` are saturated at the fin limit and followed with a first-order lag whose rate is
 /// limited.
-pub fn derivative(veh: &Vehicle, x: &State, fin_cmd: &[f64; N_FINS], water_ned: &Vector3<f64>) -> State {
+pub fn derivative(
+    veh: &Vehicle,
+    x: &State,
+    fin_cmd: &[f64; N_FINS],
+    water_ned: &Vector3<f64>,
+) -> State {
     let eta = x.fixed_rows::<6>(0).into_owned();
     let nu = x.fixed_rows::<6>(6).into_owned();
     let fins = fin_angles(x);

@@ -442,7 +442,10 @@ impl<'a> Checker<'a> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(InputError::invalid(self.file, key, format!("must be a finite number, got {v}")).into())
+            Err(
+                InputError::invalid(self.file, key, format!("must be a finite number, got {v}"))
+                    .into(),
+            )
         }
     }
     pub(crate) fn positive(&self, key: &str, v: f64) -> Result<f64> {
@@ -471,35 +474,93 @@ impl<'a> Checker<'a> {
         if (lo..=hi).contains(&v) {
             Ok(v)
         } else {
-            Err(InputError::invalid(self.file, key, format!("must be within [{lo}, {hi}], got {v}")).into())
+            Err(InputError::invalid(
+                self.file,
+                key,
+                format!("must be within [{lo}, {hi}], got {v}"),
+            )
+            .into())
         }
     }
     pub(crate) fn required(&self, key: &str, v: Option<f64>, why: &str) -> Result<f64> {
         match v {
             Some(v) => self.finite(key, v),
-            None => Err(InputError::invalid(self.file, key, format!("missing: required {why}")).into()),
+            None => {
+                Err(InputError::invalid(self.file, key, format!("missing: required {why}")).into())
+            }
         }
     }
     pub(crate) fn absent(&self, key: &str, v: Option<f64>, why: &str) -> Result<()> {
         match v {
             None => Ok(()),
-            Some(_) => Err(InputError::invalid(self.file, key, format!("must not be given {why}")).into()),
+            Some(_) => {
+                Err(InputError::invalid(self.file, key, format!("must not be given {why}")).into())
+            }
         }
     }
 }
 
 /// Read a TOML file into a schema struct, mapping errors to [`InputError`].
 pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| InputError::Io {
         file: path.to_path_buf(),
-        source,
+        error,
     })?;
     toml::from_str(&text).map_err(|e| {
+        let key = e
+            .span()
+            .and_then(|sp| dotted_key(&text, sp.start, e.message()));
+        let message = match key {
+            Some(k) => format!("key `{k}`: {}", e.to_string().trim_end()),
+            None => e.to_string().trim_end().to_string(),
+        };
         InputError::Parse {
             file: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+            message,
         }
         .into()
+    })
+}
+
+/// The dotted key a TOML error is about: the table header above the error's position
+/// joined with the field named in the message (`missing field \`x\``) or the key on the
+/// error's line.
+fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
+    let before = &text[..pos.min(text.len())];
+    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let header = |l: &str| {
+        l.trim()
+            .trim_matches(|c| c == '[' || c == ']')
+            .trim()
+            .to_string()
+    };
+    let table = if line.trim_start().starts_with('[') {
+        Some(header(line))
+    } else {
+        before[..line_start]
+            .lines()
+            .rev()
+            .find(|l| l.trim_start().starts_with('['))
+            .map(header)
+    };
+    let field = if let Some(i) = message.find('`') {
+        let rest = &message[i + 1..];
+        rest.find('`').map(|j| rest[..j].to_string())
+    } else {
+        None
+    };
+    let field = field.or_else(|| {
+        let l = line.trim();
+        if l.starts_with('[') || !l.contains('=') {
+            None
+        } else {
+            l.split('=').next().map(|k| k.trim().to_string())
+        }
+    })?;
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{field}"),
+        _ => field,
     })
 }
 
@@ -587,26 +648,35 @@ impl Vehicle {
             .into());
         }
         let m_inv = m_total.try_inverse().ok_or_else(|| {
-            Error::from(InputError::invalid(path, "added_mass", "the mass matrix M_RB + M_A is singular"))
+            Error::from(InputError::invalid(
+                path,
+                "added_mass",
+                "the mass matrix M_RB + M_A is singular",
+            ))
         })?;
 
         let h = &f.hydrodynamics;
-        let calibrated = match h.linear_from.as_str() {
-            "coefficients" => false,
-            "linear-model" => true,
-            other => {
-                return Err(InputError::invalid(
+        let calibrated =
+            match h.linear_from.as_str() {
+                "coefficients" => false,
+                "linear-model" => true,
+                other => return Err(InputError::invalid(
                     path,
                     "hydrodynamics.linear_from",
-                    format!("unknown value \"{other}\": expected \"coefficients\" or \"linear-model\""),
+                    format!(
+                        "unknown value \"{other}\": expected \"coefficients\" or \"linear-model\""
+                    ),
                 )
-                .into())
-            }
-        };
+                .into()),
+            };
         let lin = |k: &str, v: Option<f64>| -> Result<f64> {
             let key = format!("hydrodynamics.{k}");
             if calibrated {
-                c.absent(&key, v, "when linear_from = \"linear-model\" (it is computed from the linear model)")?;
+                c.absent(
+                    &key,
+                    v,
+                    "when linear_from = \"linear-model\" (it is computed from the linear model)",
+                )?;
                 Ok(0.0)
             } else {
                 c.required(&key, v, "when linear_from = \"coefficients\"")
@@ -693,7 +763,10 @@ impl Vehicle {
                     return Err(InputError::invalid(
                         path,
                         "linear_model.preset",
-                        format!("unknown preset \"{name}\": this file defines {}", known.join(", ")),
+                        format!(
+                            "unknown preset \"{name}\": this file defines {}",
+                            known.join(", ")
+                        ),
                     )
                     .into());
                 };
@@ -765,13 +838,25 @@ impl Vehicle {
         let mut sign = [0.0; N_FINS];
         let mut eff = [0.0; N_FINS];
         for i in 0..N_FINS {
-            roll_angle_rad[i] = c.finite(&format!("fins.roll_angles_deg[{i}]"), f.roll_angles_deg[i])?.to_radians();
+            roll_angle_rad[i] = c
+                .finite(&format!("fins.roll_angles_deg[{i}]"), f.roll_angles_deg[i])?
+                .to_radians();
             let s = f.deflection_sign[i];
             if s != 1.0 && s != -1.0 {
-                return Err(InputError::invalid(c.file, format!("fins.deflection_sign[{i}]"), format!("must be 1 or -1, got {s}")).into());
+                return Err(InputError::invalid(
+                    c.file,
+                    format!("fins.deflection_sign[{i}]"),
+                    format!("must be 1 or -1, got {s}"),
+                )
+                .into());
             }
             sign[i] = s;
-            eff[i] = c.range(&format!("fins.effectiveness[{i}]"), f.effectiveness[i], 0.0, 1.0)?;
+            eff[i] = c.range(
+                &format!("fins.effectiveness[{i}]"),
+                f.effectiveness[i],
+                0.0,
+                1.0,
+            )?;
         }
         let model = match f.model.as_str() {
             "virtual" => {
@@ -802,12 +887,17 @@ impl Vehicle {
                     )
                     .into());
                 }
-                let need = |k: &str, v: Option<f64>| c.required(&format!("fins.{k}"), v, "for fins.model = \"lift\"");
+                let need = |k: &str, v: Option<f64>| {
+                    c.required(&format!("fins.{k}"), v, "for fins.model = \"lift\"")
+                };
                 FinModel::Lift {
                     x: need("x_m", f.x_m)?,
                     radius: c.positive("fins.radius_m", need("radius_m", f.radius_m)?)?,
                     area: c.positive("fins.area_m2", need("area_m2", f.area_m2)?)?,
-                    cl_alpha: c.positive("fins.lift_slope_per_rad", need("lift_slope_per_rad", f.lift_slope_per_rad)?)?,
+                    cl_alpha: c.positive(
+                        "fins.lift_slope_per_rad",
+                        need("lift_slope_per_rad", f.lift_slope_per_rad)?,
+                    )?,
                     cd0: need("drag_coefficient_0", f.drag_coefficient_0)?,
                     cd2: need("drag_coefficient_per_rad2", f.drag_coefficient_per_rad2)?,
                     inflow: f.inflow.unwrap_or(true),
@@ -875,31 +965,45 @@ pub fn effectiveness_matrix(fins: &Fins) -> SMatrix<f64, 3, N_FINS> {
     t
 }
 
-pub(crate) fn vertical_weights(c: &Checker, key: &str, w: &VerticalWeightsFile) -> Result<PlaneWeights> {
+pub(crate) fn vertical_weights(
+    c: &Checker,
+    key: &str,
+    w: &VerticalWeightsFile,
+) -> Result<PlaneWeights> {
     let k = |n: &str| format!("{key}.{n}");
     Ok(PlaneWeights {
         state_max: [
             c.positive(&k("w_max_mps"), w.w_max_mps)?,
             c.positive(&k("q_max_radps"), w.q_max_radps)?,
-            c.positive(&k("pitch_max_deg"), w.pitch_max_deg)?.to_radians(),
+            c.positive(&k("pitch_max_deg"), w.pitch_max_deg)?
+                .to_radians(),
             c.positive(&k("depth_max_m"), w.depth_max_m)?,
         ],
         n: 4,
-        input_max: c.positive(&k("stern_max_deg"), w.stern_max_deg)?.to_radians(),
+        input_max: c
+            .positive(&k("stern_max_deg"), w.stern_max_deg)?
+            .to_radians(),
     })
 }
 
-pub(crate) fn horizontal_weights(c: &Checker, key: &str, w: &HorizontalWeightsFile) -> Result<PlaneWeights> {
+pub(crate) fn horizontal_weights(
+    c: &Checker,
+    key: &str,
+    w: &HorizontalWeightsFile,
+) -> Result<PlaneWeights> {
     let k = |n: &str| format!("{key}.{n}");
     Ok(PlaneWeights {
         state_max: [
             c.positive(&k("v_max_mps"), w.v_max_mps)?,
             c.positive(&k("r_max_radps"), w.r_max_radps)?,
-            c.positive(&k("heading_max_deg"), w.heading_max_deg)?.to_radians(),
+            c.positive(&k("heading_max_deg"), w.heading_max_deg)?
+                .to_radians(),
             1.0,
         ],
         n: 3,
-        input_max: c.positive(&k("rudder_max_deg"), w.rudder_max_deg)?.to_radians(),
+        input_max: c
+            .positive(&k("rudder_max_deg"), w.rudder_max_deg)?
+            .to_radians(),
     })
 }
 
@@ -913,6 +1017,8 @@ pub(crate) fn roll_weights(c: &Checker, key: &str, w: &RollWeightsFile) -> Resul
             1.0,
         ],
         n: 2,
-        input_max: c.positive(&k("roll_fin_max_deg"), w.roll_fin_max_deg)?.to_radians(),
+        input_max: c
+            .positive(&k("roll_fin_max_deg"), w.roll_fin_max_deg)?
+            .to_radians(),
     })
 }

@@ -5,7 +5,27 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::design::l1::{BumChoice, L1Config, NmpPolicy};
+use crate::design::mrac::MracConfig;
 use crate::error::{InputError, Result};
+
+/// `"orthogonal"` or `"paper"`.
+pub fn parse_bum(s: &str) -> Option<BumChoice> {
+    match s {
+        "orthogonal" => Some(BumChoice::Orthogonal),
+        "paper" => Some(BumChoice::Paper),
+        _ => None,
+    }
+}
+
+/// `"static"` or `"mirror"`.
+pub fn parse_nmp(s: &str) -> Option<NmpPolicy> {
+    match s {
+        "static" => Some(NmpPolicy::Static),
+        "mirror" => Some(NmpPolicy::Mirror),
+        _ => None,
+    }
+}
 use crate::params::{
     horizontal_weights, read_toml, roll_weights, vertical_weights, Checker, ControllerWeights,
     HorizontalWeightsFile, RollWeightsFile, Vehicle, VerticalWeightsFile,
@@ -30,6 +50,28 @@ struct ScenarioFile {
     environment: EnvironmentFile,
     #[serde(default)]
     controller: ControllerOverrideFile,
+    l1: Option<L1File>,
+    mrac: Option<MracFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct L1File {
+    ts_s: Option<f64>,
+    bandwidth_radps: Option<f64>,
+    filter_order: Option<u8>,
+    filter_damping: Option<f64>,
+    bum: Option<String>,
+    nmp: Option<String>,
+    sigma_max: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MracFile {
+    gamma: Option<f64>,
+    theta_max: Option<f64>,
+    epsilon: Option<f64>,
 }
 
 fn default_plant_dt() -> f64 {
@@ -134,6 +176,10 @@ pub struct Scenario {
     pub environment: Environment,
     /// Controller weights (vehicle file, with the scenario's overrides).
     pub weights: ControllerWeights,
+    /// L1 parameters (defaults of `L1Config` with the scenario's `[l1]` keys).
+    pub l1: L1Config,
+    /// MRAC parameters.
+    pub mrac: MracConfig,
 }
 
 impl Scenario {
@@ -147,7 +193,10 @@ impl Scenario {
             return Err(InputError::invalid(
                 path,
                 "vehicle",
-                format!("vehicle file {} does not exist (paths are relative to the scenario file)", vpath.display()),
+                format!(
+                    "vehicle file {} does not exist (paths are relative to the scenario file)",
+                    vpath.display()
+                ),
             )
             .into());
         }
@@ -161,7 +210,20 @@ impl Scenario {
             return Err(InputError::invalid(
                 path,
                 "control_dt_s",
-                format!("must be a whole multiple of plant_dt_s ({plant_dt} s), got {control_dt} s"),
+                format!(
+                    "must be a whole multiple of plant_dt_s ({plant_dt} s), got {control_dt} s"
+                ),
+            )
+            .into());
+        }
+        let periods = duration / control_dt;
+        if (periods - periods.round()).abs() > 1e-6 * periods.max(1.0) {
+            return Err(InputError::invalid(
+                path,
+                "duration_s",
+                format!(
+                    "must be a whole multiple of control_dt_s ({control_dt} s), got {duration} s"
+                ),
             )
             .into());
         }
@@ -182,7 +244,12 @@ impl Scenario {
             let key = |n: &str| format!("commands[{k}].{n}");
             let t = c.range(&key("time_s"), cmd.time_s, 0.0, 1e6)?;
             if t < last_t {
-                return Err(InputError::invalid(path, key("time_s"), "commands must be in time order").into());
+                return Err(InputError::invalid(
+                    path,
+                    key("time_s"),
+                    "commands must be in time order",
+                )
+                .into());
             }
             last_t = t;
             let depth = match cmd.depth_m {
@@ -194,7 +261,12 @@ impl Scenario {
                 None => None,
             };
             if depth.is_none() && heading.is_none() {
-                return Err(InputError::invalid(path, format!("commands[{k}]"), "gives neither depth_m nor heading_deg").into());
+                return Err(InputError::invalid(
+                    path,
+                    format!("commands[{k}]"),
+                    "gives neither depth_m nor heading_deg",
+                )
+                .into());
             }
             commands.push(CommandPoint {
                 time_s: t,
@@ -203,8 +275,15 @@ impl Scenario {
             });
         }
         let e = &f.environment;
-        let speed = c.range("environment.current_speed_mps", e.current_speed_mps, 0.0, 5.0)?;
-        let dir_rad = c.finite("environment.current_direction_deg", e.current_direction_deg)?.to_radians();
+        let speed = c.range(
+            "environment.current_speed_mps",
+            e.current_speed_mps,
+            0.0,
+            5.0,
+        )?;
+        let dir_rad = c
+            .finite("environment.current_direction_deg", e.current_direction_deg)?
+            .to_radians();
         let environment = Environment {
             current_ned: [speed * dir_rad.cos(), speed * dir_rad.sin(), 0.0],
         };
@@ -218,7 +297,65 @@ impl Scenario {
         if let Some(w) = &f.controller.roll {
             weights.roll = roll_weights(&c, "controller.roll", w)?;
         }
+        let mut l1 = L1Config::default();
+        if let Some(l) = &f.l1 {
+            if let Some(v) = l.ts_s {
+                l1.ts_s = c.range("l1.ts_s", v, 1e-4, control_dt)?;
+            }
+            if let Some(v) = l.bandwidth_radps {
+                l1.bandwidth_radps = c.range("l1.bandwidth_radps", v, 1e-3, 1e3)?;
+            }
+            if let Some(v) = l.filter_order {
+                if v != 1 && v != 2 {
+                    return Err(InputError::invalid(
+                        path,
+                        "l1.filter_order",
+                        format!("must be 1 or 2, got {v}"),
+                    )
+                    .into());
+                }
+                l1.filter_order = v;
+            }
+            if let Some(v) = l.filter_damping {
+                l1.filter_damping = c.range("l1.filter_damping", v, 0.05, 5.0)?;
+            }
+            if let Some(v) = &l.bum {
+                l1.bum = parse_bum(v).ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        "l1.bum",
+                        format!("unknown value \"{v}\": expected \"orthogonal\" or \"paper\""),
+                    )
+                })?;
+            }
+            if let Some(v) = &l.nmp {
+                l1.nmp = parse_nmp(v).ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        "l1.nmp",
+                        format!("unknown value \"{v}\": expected \"static\" or \"mirror\""),
+                    )
+                })?;
+            }
+            if let Some(v) = l.sigma_max {
+                l1.sigma_max = c.positive("l1.sigma_max", v)?;
+            }
+        }
+        let mut mrac = MracConfig::default();
+        if let Some(m) = &f.mrac {
+            if let Some(v) = m.gamma {
+                mrac.gamma = c.range("mrac.gamma", v, 0.0, 1e9)?;
+            }
+            if let Some(v) = m.theta_max {
+                mrac.theta_max = c.positive("mrac.theta_max", v)?;
+            }
+            if let Some(v) = m.epsilon {
+                mrac.epsilon = c.range("mrac.epsilon", v, 1e-6, 10.0)?;
+            }
+        }
         Ok(Scenario {
+            l1,
+            mrac,
             name: f.name,
             description: f.description,
             source: path.to_path_buf(),

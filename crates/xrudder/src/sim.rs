@@ -117,8 +117,17 @@ pub fn initial_state(scn: &Scenario) -> Result<State> {
     Ok(x)
 }
 
-/// Run `scn` with autopilot `ap`; `extra` adds the controller's own log columns.
-pub fn run<V, H, R>(scn: &Scenario, ap: &mut Autopilot<V, H, R>, extra: Option<&dyn Fn(&Autopilot<V, H, R>, &mut Vec<f64>)>, extra_names: &[String]) -> Result<Run>
+/// A controller's extra log columns: names and a function that appends the values.
+pub type ExtraColumns<'a, A> = (&'a [String], &'a dyn Fn(&A, &mut Vec<f64>));
+
+/// Run `scn` with autopilot `ap`, calling it `calls` times per control period (the L1 law's
+/// T / Ts; 1 otherwise). `extra` adds the controller's own log columns.
+pub fn run<V, H, R>(
+    scn: &Scenario,
+    ap: &mut Autopilot<V, H, R>,
+    calls: usize,
+    extra: Option<ExtraColumns<'_, Autopilot<V, H, R>>>,
+) -> Result<Run>
 where
     V: PlaneController<4>,
     H: PlaneController<3>,
@@ -129,9 +138,19 @@ where
     let water = Vector3::from(scn.environment.current_ned);
     let dt = scn.plant_dt_s;
     let n_sub = (scn.control_dt_s / dt).round() as usize;
+    let calls = calls.max(1);
+    if n_sub % calls != 0 {
+        return Err(Error::Numerical(format!(
+            "{}: the controller is called {calls} times per control period, which must divide the {n_sub} plant steps of a period (plant_dt_s)",
+            scn.source.display()
+        )));
+    }
+    let n_inner = n_sub / calls;
     let n_ctrl = (scn.duration_s / scn.control_dt_s).round() as usize;
     let mut names: Vec<String> = BASE_COLUMNS.iter().map(|s| s.to_string()).collect();
-    names.extend(extra_names.iter().cloned());
+    if let Some((extra_names, _)) = extra {
+        names.extend(extra_names.iter().cloned());
+    }
     let mut log = Log::with_capacity(names, n_ctrl + 1);
     let mut row: Vec<f64> = Vec::with_capacity(log.width());
     ap.reset();
@@ -141,8 +160,12 @@ where
     for k in 0..=n_ctrl {
         let t = k as f64 * scn.control_dt_s;
         let (depth_c, heading_c) = scn.reference_at(t);
-        let cmd = ap.update(&measure(&x), &Reference { depth_m: depth_c, heading_rad: heading_c });
-        let fins = cmd.allocation.fins;
+        let reference = Reference {
+            depth_m: depth_c,
+            heading_rad: heading_c,
+        };
+        let cmd = ap.update(&measure(&x), &reference);
+        let mut fins = cmd.allocation.fins;
         let st = ap.status();
         row.clear();
         let speed = (x[IU] * x[IU] + x[IV] * x[IV] + x[IW] * x[IW]).sqrt();
@@ -177,13 +200,19 @@ where
             deg(x[IFIN + 2]),
             deg(x[IFIN + 3]),
             f64::from(u8::from(
-                st.allocation_saturated || st.vertical.saturated || st.horizontal.saturated,
+                st.allocation_saturated
+                    || st.vertical.saturated
+                    || st.horizontal.saturated
+                    || st.roll.saturated,
             )),
             f64::from(u8::from(
-                st.vertical.input_rejected || st.horizontal.input_rejected || st.roll.input_rejected,
+                st.vertical.input_rejected
+                    || st.horizontal.input_rejected
+                    || st.roll.input_rejected
+                    || cmd.allocation.input_rejected,
             )),
         ]);
-        if let Some(f) = extra {
+        if let Some((_, f)) = extra {
             f(ap, &mut row);
         }
         log.push(&row);
@@ -193,8 +222,16 @@ where
         if k == n_ctrl {
             break;
         }
-        for _ in 0..n_sub {
-            x = rk4_step(|s| model::derivative(veh, s, &fins, &water), &x, dt);
+        for call in 0..calls {
+            if call > 0 {
+                // Intermediate controller calls (adaptation at Ts); the command they return is
+                // the held one except for the L1 law's own refresh logic.
+                let c = ap.update(&measure(&x), &reference);
+                fins = c.allocation.fins;
+            }
+            for _ in 0..n_inner {
+                x = rk4_step(|s| model::derivative(veh, s, &fins, &water), &x, dt);
+            }
         }
         if !x.iter().all(|v| v.is_finite()) {
             return Err(Error::Numerical(format!(

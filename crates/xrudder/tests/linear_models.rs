@@ -9,7 +9,9 @@ use xrudder::params::Vehicle;
 use xrudder::trim::trim;
 
 fn vehicle_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../vehicles")
+        .join(name)
 }
 
 #[test]
@@ -26,26 +28,41 @@ fn paper_vehicle_linearises_to_table1_for_each_preset() {
             (&pm.horizontal.b, &bh, "B_h"),
         ] {
             let d = max_diff(got, want);
-            assert!(d < 1e-3, "{preset} {what}: max entry error {d}\n got {got}\n want {want}");
-            assert!(d < 1e-6, "{preset} {what}: calibration should be exact, error {d}");
+            assert!(
+                d < 1e-3,
+                "{preset} {what}: max entry error {d}\n got {got}\n want {want}"
+            );
+            assert!(
+                d < 1e-6,
+                "{preset} {what}: calibration should be exact, error {d}"
+            );
         }
         // The ζ row is the kinematics ζ̇ = w − u0 θ (math.md 1).
         assert!((pm.vertical.a[(3, 2)] + 1.543).abs() < 1e-6);
         // Trim: neutrally buoyant, level, fins centred, thrust against hull drag.
         assert!(t.eta[4].abs() < 1e-9 && t.fins.iter().all(|f| f.abs() < 1e-9));
-        assert!((t.thrust_n - 2.8 * 1.543 * 1.543).abs() < 1e-6, "thrust {}", t.thrust_n);
+        assert!(
+            (t.thrust_n - 2.8 * 1.543 * 1.543).abs() < 1e-6,
+            "thrust {}",
+            t.thrust_n
+        );
     }
 }
 
 #[test]
 fn presets_differ_only_where_math_md_says() {
-    let lit = Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-literal")).unwrap();
-    let cor = Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-corrected")).unwrap();
+    let lit =
+        Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-literal")).unwrap();
+    let cor =
+        Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-corrected")).unwrap();
     let (l, c) = (lit.linear.unwrap(), cor.linear.unwrap());
     assert_eq!(c.bv2, -1.143);
     assert_eq!(c.ah21, -l.ah21);
     assert_eq!(c.bh1, -l.bh1);
-    assert_eq!((c.av11, c.av23, c.bv1, c.bh2), (l.av11, l.av23, l.bv1, l.bh2));
+    assert_eq!(
+        (c.av11, c.av23, c.bv1, c.bh2),
+        (l.av11, l.av23, l.bv1, l.bh2)
+    );
 }
 
 #[test]
@@ -55,14 +72,29 @@ fn remus_trims_and_has_physical_signs() {
     // 7 N positively buoyant: it needs a little nose-down pitch or down-force to stay level.
     assert!(t.nu[0] > 1.5 && t.nu[0] < 1.6, "trim speed {}", t.nu[0]);
     // Hull drag 1.62 u² = 3.86 N (Prestero's X_prop) plus the trim fins' drag.
-    assert!(t.thrust_n > 3.85 && t.thrust_n < 5.0, "thrust {}", t.thrust_n);
-    assert!(t.eta[4].abs() < 5f64.to_radians(), "trim pitch {}", t.eta[4]);
+    assert!(
+        t.thrust_n > 3.85 && t.thrust_n < 5.0,
+        "thrust {}",
+        t.thrust_n
+    );
+    assert!(
+        t.eta[4].abs() < 5f64.to_radians(),
+        "trim pitch {}",
+        t.eta[4]
+    );
     let pm = plane_models(&v, &t);
     // Positive δs pitches the nose down: q̇ < 0; positive δr turns to port: ṙ < 0 (math.md 6).
     assert!(pm.vertical.b[(1, 0)] < 0.0, "M_ds sign: {}", pm.vertical.b);
-    assert!(pm.horizontal.b[(1, 0)] < 0.0, "N_dr sign: {}", pm.horizontal.b);
+    assert!(
+        pm.horizontal.b[(1, 0)] < 0.0,
+        "N_dr sign: {}",
+        pm.horizontal.b
+    );
     // Prestero: Z_uuds = -9.64 → ẇ per rad of δs at 1.54 m/s ≈ -9.64 u² / (m - Z_ẇ) (plus coupling).
     let expected = -9.64 * t.nu[0] * t.nu[0] / (30.48 + 35.5);
-    assert!((pm.vertical.b[(0, 0)] - expected).abs() < 0.3 * expected.abs(), "{}", pm.vertical.b);
+    assert!(
+        (pm.vertical.b[(0, 0)] - expected).abs() < 0.3 * expected.abs(),
+        "{}",
+        pm.vertical.b
+    );
 }
-

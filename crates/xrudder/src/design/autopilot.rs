@@ -77,9 +77,9 @@ fn plane(
     u_trim: f64,
     u_max: f64,
 ) -> Result<PlaneDesign> {
-    let ctx = |source| Error::Design {
+    let ctx = |error| Error::Design {
         context: format!("{name} LQR"),
-        source,
+        error,
     };
     let q = bryson(w.maxima()).map_err(ctx)?;
     let r = 1.0 / (w.input_max * w.input_max);
@@ -116,7 +116,14 @@ pub fn design_lqr(veh: &Vehicle, weights: &ControllerWeights) -> Result<LqrDesig
         t.virtual_deflection[0],
         u_max,
     )?;
-    let rd = plane("roll", pm.roll, &weights.roll, vec![0.0, 0.0], t.virtual_deflection[2], u_max)?;
+    let rd = plane(
+        "roll",
+        pm.roll,
+        &weights.roll,
+        vec![0.0, 0.0],
+        t.virtual_deflection[2],
+        u_max,
+    )?;
     Ok(LqrDesign {
         trim: t,
         vertical: vd,

@@ -16,10 +16,16 @@
 //! python-control convention `u = -K x`.
 //!
 //! * CARE: matrix sign function of the Hamiltonian matrix by the
-//!   determinant-scaled Newton iteration, followed by Newton–Kleinman
-//!   polishing steps.
+//!   determinant-scaled Newton iteration; `S` from the stable invariant
+//!   subspace (null space of `sign(H) + I`); then Newton–Kleinman polishing
+//!   steps while the residual decreases.
 //! * DARE: structure-preserving doubling algorithm (SDA), followed by
-//!   Newton (Hewer) polishing steps.
+//!   Newton (Hewer) polishing steps. If `(A, Q)` is not detectable (but has no
+//!   unobservable mode on the unit circle) the doubling iteration is restarted
+//!   from a slightly regularised `Q` and Newton steps converge back to the
+//!   true stabilising solution.
+//! * Eigenvalues: balancing, Hessenberg reduction and the Francis
+//!   double-shift QR algorithm with exceptional shifts.
 //!
 //! Both solvers validate their inputs first (dimensions, finiteness,
 //! symmetry, `R > 0`, `Q >= 0`, controllability of `(A, B)`) and verify that
@@ -66,6 +72,14 @@ pub enum DesignError {
          detectable or the pair (A, B) is not stabilisable"
     )]
     ImaginaryAxisEigenvalue,
+    /// The discrete-time analogue of [`DesignError::ImaginaryAxisEigenvalue`]:
+    /// `A` has a mode on the unit circle that `Q` does not observe.
+    #[error(
+        "the symplectic pencil has eigenvalues on (or numerically too close to) the unit circle, \
+         so the discrete Riccati equation has no stabilising solution: the pair (A, Q) has an \
+         unobservable mode on the unit circle (not detectable)"
+    )]
+    UnitCircleEigenvalue,
     /// An iterative algorithm did not converge (the payload names it).
     #[error("the {0} did not converge")]
     NotConverged(&'static str),
@@ -124,12 +138,34 @@ const IMAG_AXIS_TOL: f64 = 1e-9;
 const MAX_SIGN_ITER: usize = 100;
 /// Convergence tolerance of the sign iteration (relative, 1-norm).
 const SIGN_TOL: f64 = 1e-12;
+/// Largest ratio between the `(n+1)`-th and `n`-th singular value of
+/// `sign(H) + I` for the null space to count as `n`-dimensional.
+const SUBSPACE_GAP_TOL: f64 = 1e-6;
 /// Maximum number of doubling steps for the DARE.
 const MAX_SDA_ITER: usize = 100;
 /// Convergence tolerance of the doubling iteration (relative, 1-norm).
 const SDA_TOL: f64 = 1e-13;
-/// Maximum number of Newton polishing steps.
-const MAX_POLISH_STEPS: usize = 3;
+/// Maximum number of Newton polishing steps. Usually one to three are taken:
+/// polishing stops as soon as a step fails to reduce the residual by the
+/// factor [`POLISH_STALL_RATIO`]; more are only needed when the initial
+/// solution is poor (large `||S||`, where the sign-function solution loses
+/// accuracy).
+const MAX_POLISH_STEPS: usize = 10;
+/// A polishing step that leaves more than this fraction of the residual
+/// ends the polishing.
+const POLISH_STALL_RATIO: f64 = 0.9;
+/// Relative regularisation `Q + eps max(1, ||Q||) I` used to restart the
+/// doubling iteration when `(A, Q)` is not detectable.
+const DARE_REGULARISATION: f64 = 1e-6;
+/// Newton steps allowed after a regularised doubling start.
+const MAX_REGULARISED_POLISH_STEPS: usize = 20;
+/// Relative residual (against the size of the DARE terms) required after a
+/// regularised doubling start.
+const REGULARISED_RESIDUAL_TOL: f64 = 1e-10;
+/// Relative tolerance of the unit-circle / unobservability test of the
+/// discrete design (loose, because eigenvalues of Jordan blocks are only
+/// accurate to a fractional power of the machine precision).
+const UNIT_CIRCLE_TOL: f64 = 1e-6;
 
 // ---------------------------------------------------------------------------
 // Small helpers
@@ -477,7 +513,8 @@ fn balance(a: &mut DMatrix<f64>) {
 /// algorithm with exceptional shifts (EISPACK `hqr`). Entries below the first
 /// subdiagonal are ignored. Returns `None` if some eigenvalue needs more than
 /// [`MAX_QR_SWEEPS`] sweeps or the result is not finite.
-#[allow(clippy::many_single_char_names)]
+// Index loops mirror the classical (EISPACK) formulation on purpose.
+#[allow(clippy::needless_range_loop)]
 fn hessenberg_qr_eigenvalues(h: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
     let n = h.nrows();
     if n == 0 {
@@ -716,6 +753,49 @@ fn matrix_sign(h: &DMatrix<f64>) -> Result<DMatrix<f64>, DesignError> {
     ))
 }
 
+/// Riccati solution from the matrix sign `W = sign(H)`.
+///
+/// The stable invariant subspace of `H`, spanned by `[I; S]`, is the null
+/// space of `W + I`; it is taken from the `n` smallest right singular vectors
+/// `[X1; X2]` of `W + I`, and `S = X2 X1^-1`. (This is better conditioned than
+/// the least-squares form `[W12; W22 + I] S = -[W11 + I; W21]`, whose error
+/// grows like `||S||^2`.)
+fn stable_subspace_solution(w: &DMatrix<f64>, n: usize) -> Result<DMatrix<f64>, DesignError> {
+    let wi = w + DMatrix::<f64>::identity(2 * n, 2 * n);
+    let svd = SVD::try_new(wi, false, true, f64::EPSILON, decomposition_budget(4 * n)).ok_or(
+        DesignError::NotConverged("singular value decomposition of sign(H) + I"),
+    )?;
+    let sv = &svd.singular_values;
+    // sign(H) + I = 2 P (P the spectral projector on the unstable subspace):
+    // exactly n singular values must be (numerically) zero.
+    let big = sv[n - 1];
+    let small = sv[n];
+    if !(big.is_finite() && small.is_finite()) || small > SUBSPACE_GAP_TOL * big {
+        return Err(DesignError::ImaginaryAxisEigenvalue);
+    }
+    let v_t = svd
+        .v_t
+        .ok_or(DesignError::NotConverged("singular vectors of sign(H) + I"))?;
+    // Rows n..2n of V' are the null-space basis vectors (as rows).
+    let basis = v_t.rows(n, n).transpose();
+    let x1 = basis.rows(0, n).into_owned();
+    let x2 = basis.rows(n, n).into_owned();
+    // S = X2 X1^-1  <=>  X1' S' = X2'.
+    let st = solve_dense(
+        x1.transpose(),
+        &x2.transpose(),
+        Pivoting::Strict,
+        "upper block of the stable invariant subspace of the Hamiltonian",
+    )
+    .map_err(|_| DesignError::ImaginaryAxisEigenvalue)?;
+    let s = symmetrise(&st.transpose());
+    if all_finite(&s) {
+        Ok(s)
+    } else {
+        Err(DesignError::ImaginaryAxisEigenvalue)
+    }
+}
+
 /// Solves the CARE for validated data; returns the stabilising `S`.
 fn care_solve(
     a: &DMatrix<f64>,
@@ -740,37 +820,7 @@ fn care_solve(
     }
 
     let w = matrix_sign(&h)?;
-    let eye = DMatrix::<f64>::identity(n, n);
-    let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n))
-        .copy_from(&w.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(w.view((n, n), (n, n)) + &eye));
-    let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
-    rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
-    rhs.view_mut((n, 0), (n, n))
-        .copy_from(&(-w.view((n, 0), (n, n))));
-
-    let svd = SVD::try_new(lhs, true, true, f64::EPSILON, decomposition_budget(3 * n)).ok_or(
-        DesignError::NotConverged("singular value decomposition of the sign-function system"),
-    )?;
-    let s_max = svd.singular_values.iter().copied().fold(0.0, f64::max);
-    let s_min = svd
-        .singular_values
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    if !(s_max > 0.0) || s_min <= 1e-12 * s_max {
-        return Err(DesignError::ImaginaryAxisEigenvalue);
-    }
-    let s = svd
-        .solve(&rhs, 0.0)
-        .map_err(|_| DesignError::Singular("stacked sign-function system [W12; W22 + I]"))?;
-    let mut s = symmetrise(&s);
-    if !all_finite(&s) {
-        return Err(DesignError::ImaginaryAxisEigenvalue);
-    }
+    let mut s = stable_subspace_solution(&w, n)?;
 
     // Newton–Kleinman polishing: (A - B K)' D + D (A - B K) + Res(S) = 0.
     let (res, mut k) = care_residual_and_gain(a, b, &p.r_chol, &p.q, &s);
@@ -788,12 +838,16 @@ fn care_solve(
         let (res_new, k_new) = care_residual_and_gain(a, b, &p.r_chol, &p.q, &s_new);
         let res_new = symmetrise(&res_new);
         let res_new_norm = res_new.norm();
-
         if res_new_norm.is_finite() && res_new_norm < res_norm {
+            let stalled = res_new_norm > POLISH_STALL_RATIO * res_norm;
             s = s_new;
             k = k_new;
             res = res_new;
             res_norm = res_new_norm;
+            if stalled {
+                // Rounding level reached.
+                break;
+            }
         } else {
             break;
         }
@@ -801,18 +855,61 @@ fn care_solve(
     Ok(s)
 }
 
+/// `true` if `A` has an eigenvalue on (or within [`UNIT_CIRCLE_TOL`] of) the
+/// unit circle whose eigenvector `Q` does not see (PBH test on
+/// `[A - lambda I; Q]`).
+fn has_unobservable_unit_circle_mode(a: &DMatrix<f64>, q: &DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    let scale = a.norm().max(q.norm()).max(1.0);
+    for lambda in eigenvalues(a) {
+        let distance = (lambda.norm() - 1.0).abs();
+        if distance.is_nan() || distance > UNIT_CIRCLE_TOL {
+            continue;
+        }
+        let mut pbh = DMatrix::<Complex<f64>>::zeros(2 * n, n);
+        for j in 0..n {
+            for i in 0..n {
+                let shift = if i == j {
+                    lambda
+                } else {
+                    Complex::new(0.0, 0.0)
+                };
+                pbh[(i, j)] = Complex::new(a[(i, j)], 0.0) - shift;
+                pbh[(n + i, j)] = Complex::new(q[(i, j)], 0.0);
+            }
+        }
+        let Some(svd) = SVD::try_new(pbh, false, false, f64::EPSILON, decomposition_budget(3 * n))
+        else {
+            return true;
+        };
+        let s_min = svd
+            .singular_values
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        if s_min <= UNIT_CIRCLE_TOL * scale {
+            return true;
+        }
+    }
+    false
+}
+
 /// Solves the DARE for validated data by the structure-preserving doubling
-/// algorithm; returns the stabilising `S`.
+/// algorithm started from the state weight `q_start`, then polishes with at
+/// most `polish_steps` Newton steps on the true equation (weight `p.q`).
+/// Returns the solution (stabilising if the doubling iteration found it).
 fn dare_solve(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     p: &Problem,
+    q_start: &DMatrix<f64>,
+    polish_steps: usize,
 ) -> Result<DMatrix<f64>, DesignError> {
     let n = a.nrows();
     let eye = DMatrix::<f64>::identity(n, n);
     let mut ak = a.clone();
     let mut gk = p.g.clone();
-    let mut hk = p.q.clone();
+    let mut hk = q_start.clone();
     let mut converged = false;
     let mut prev_diff = f64::INFINITY;
     for _ in 0..MAX_SDA_ITER {
@@ -829,7 +926,7 @@ fn dare_solve(
         let h_next = symmetrise(&(&hk + ak.transpose() * &hk * &w_inv_a));
         if !(all_finite(&a_next) && all_finite(&g_next) && all_finite(&h_next)) {
             return Err(DesignError::NotConverged(
-                "doubling iteration for the discrete Riccati equation (it diverged)",
+                "doubling iteration for the discrete Riccati equation (its iterates overflowed)",
             ));
         }
         let diff = norm1(&(&h_next - &hk));
@@ -850,8 +947,9 @@ fn dare_solve(
     }
     if !converged {
         return Err(DesignError::NotConverged(
-            "doubling iteration for the discrete Riccati equation (the symplectic pencil may \
-             have eigenvalues on the unit circle)",
+            "doubling iteration for the discrete Riccati equation within 100 steps (the \
+             symplectic pencil probably has eigenvalues on or near the unit circle: (A, Q) not \
+             detectable)",
         ));
     }
     let mut s = hk;
@@ -859,7 +957,7 @@ fn dare_solve(
     // Newton (Hewer) polishing: Ac' D Ac - D + Res(S) = 0.
     let (mut res, mut k) = dare_residual_matrix(a, b, &p.q, &p.r, &s)?;
     let mut res_norm = res.norm();
-    for _ in 0..MAX_POLISH_STEPS {
+    for _ in 0..polish_steps {
         if res_norm == 0.0 {
             break;
         }
@@ -873,10 +971,15 @@ fn dare_solve(
         };
         let res_new_norm = res_new.norm();
         if res_new_norm.is_finite() && res_new_norm < res_norm {
+            let stalled = res_new_norm > POLISH_STALL_RATIO * res_norm;
             s = s_new;
-            res = res_new;
             k = k_new;
+            res = res_new;
             res_norm = res_new_norm;
+            if stalled {
+                // Rounding level reached.
+                break;
+            }
         } else {
             break;
         }
@@ -891,9 +994,13 @@ fn dare_solve(
 /// Eigenvalues of a square matrix, sorted by real part descending, then by
 /// imaginary part descending (so a conjugate pair appears as `+j` first).
 ///
-/// Uses nalgebra's real Schur decomposition. A non-square matrix yields an
-/// empty vector; if the QR algorithm fails to converge (in practice only for
-/// non-finite input) every entry is NaN.
+/// Balances the matrix, reduces it to Hessenberg form (Householder) and runs
+/// the Francis double-shift QR algorithm with exceptional shifts (EISPACK
+/// `hqr`); nalgebra's own Schur iteration has no exceptional shifts and
+/// stalls on some Hamiltonian matrices, so it is only a fallback here.
+/// A non-square or empty matrix yields an empty vector; if no eigenvalue
+/// algorithm converges (in practice only for non-finite input) every entry
+/// is NaN.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
     let n = a.nrows();
     if a.ncols() != n {
@@ -982,7 +1089,8 @@ pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> usize {
         return 0;
     };
     let s_max = svd.singular_values.iter().copied().fold(0.0, f64::max);
-    if !(s_max > 0.0) {
+    // `s_max` is a max-fold from 0, so it is never NaN.
+    if s_max <= 0.0 {
         return 0;
     }
     let tol = RANK_TOL * s_max * n as f64;
@@ -1066,10 +1174,11 @@ pub fn care(
 /// [`DesignError::DimensionMismatch`], [`DesignError::NonFinite`],
 /// [`DesignError::NotSymmetric`], [`DesignError::NotPositiveDefinite`],
 /// [`DesignError::NotPositiveSemidefinite`], [`DesignError::Uncontrollable`]
-/// for invalid input; [`DesignError::ImaginaryAxisEigenvalue`] if `(A, Q)` is
-/// not detectable; [`DesignError::NotConverged`] or [`DesignError::Singular`]
-/// on numerical failure; [`DesignError::NotStabilising`] if `A - B K` is not
-/// Hurwitz.
+/// for invalid input; [`DesignError::ImaginaryAxisEigenvalue`] if the
+/// Hamiltonian has eigenvalues on the imaginary axis (a mode of `A` on the
+/// imaginary axis that `Q` does not observe, e.g. an unweighted integrator);
+/// [`DesignError::NotConverged`] or [`DesignError::Singular`] on numerical
+/// failure; [`DesignError::NotStabilising`] if `A - B K` is not Hurwitz.
 pub fn lqr(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -1079,9 +1188,8 @@ pub fn lqr(
     let p = validate(a, b, q, r)?;
     let s = care_solve(a, b, &p)?;
     let (res, k) = care_residual_and_gain(a, b, &p.r_chol, &p.q, &s);
-    let ac = a - b * &k;
-    let closed_loop_eigenvalues = eigenvalues(&ac);
-    if !is_hurwitz(&ac) {
+    let closed_loop_eigenvalues = eigenvalues(&(a - b * &k));
+    if !closed_loop_eigenvalues.iter().all(|l| l.re < 0.0) {
         return Err(DesignError::NotStabilising);
     }
     let residual = res.norm() / p.q.norm().max(1.0);
@@ -1104,9 +1212,12 @@ pub fn lqr(
 ///
 /// # Errors
 ///
-/// The same validation errors as [`lqr`]; [`DesignError::NotConverged`] if
-/// the doubling iteration fails (typically `(A_d, Q)` not detectable);
-/// [`DesignError::NotStabilising`] if `A_d - B_d K` is not Schur stable.
+/// The same validation errors as [`lqr`];
+/// [`DesignError::UnitCircleEigenvalue`] if `A_d` has a mode on the unit
+/// circle that `Q` does not observe (no stabilising solution exists);
+/// [`DesignError::NotConverged`] or [`DesignError::Singular`] on numerical
+/// failure; [`DesignError::NotStabilising`] if `A_d - B_d K` is not Schur
+/// stable.
 pub fn dlqr(
     a_d: &DMatrix<f64>,
     b_d: &DMatrix<f64>,
@@ -1114,13 +1225,39 @@ pub fn dlqr(
     r: &DMatrix<f64>,
 ) -> Result<LqrSolution, DesignError> {
     let p = validate(a_d, b_d, q, r)?;
-    let s = dare_solve(a_d, b_d, &p)?;
-    let (res, k) = dare_residual_matrix(a_d, b_d, &p.q, &p.r, &s)?;
-    let ac = a_d - b_d * &k;
-    let closed_loop_eigenvalues = eigenvalues(&ac);
+    let mut s = dare_solve(a_d, b_d, &p, &p.q, MAX_POLISH_STEPS)?;
+    let (mut res, mut k) = dare_residual_matrix(a_d, b_d, &p.q, &p.r, &s)?;
+    let mut ac = a_d - b_d * &k;
     if !is_schur_stable(&ac) {
-        return Err(DesignError::NotStabilising);
+        // The doubling iteration started from Q converges to the stabilising
+        // solution only if (A, Q) is detectable. Otherwise start it from a
+        // slightly regularised weight (which makes it detectable) and let
+        // Newton steps, which stay stabilising, converge to the true solution.
+        if has_unobservable_unit_circle_mode(a_d, &p.q) {
+            return Err(DesignError::UnitCircleEigenvalue);
+        }
+        let n = a_d.nrows();
+        let q_reg =
+            &p.q + DMatrix::<f64>::identity(n, n) * (DARE_REGULARISATION * p.q.norm().max(1.0));
+        s = dare_solve(a_d, b_d, &p, &q_reg, MAX_REGULARISED_POLISH_STEPS)?;
+        (res, k) = dare_residual_matrix(a_d, b_d, &p.q, &p.r, &s)?;
+        ac = a_d - b_d * &k;
+        if !is_schur_stable(&ac) {
+            return Err(DesignError::NotStabilising);
+        }
+        // Newton converges quadratically to a stabilising solution; demand a
+        // residual at the rounding level of the Riccati terms.
+        let rbsb = &p.r + b_d.transpose() * &s * b_d;
+        let scale =
+            p.q.norm() + (1.0 + a_d.norm().powi(2)) * s.norm() + (k.transpose() * rbsb * &k).norm();
+        let res_norm = res.norm();
+        if res_norm.is_nan() || res_norm > REGULARISED_RESIDUAL_TOL * scale {
+            return Err(DesignError::NotConverged(
+                "Newton iteration for the discrete Riccati equation after a regularised start",
+            ));
+        }
     }
+    let closed_loop_eigenvalues = eigenvalues(&ac);
     let residual = res.norm() / p.q.norm().max(1.0);
     Ok(LqrSolution {
         k,
@@ -1494,6 +1631,56 @@ mod tests {
     }
 
     #[test]
+    fn discrete_undetectable_modes() {
+        let r = m(1, 1, &[1.0]);
+        // x[k+1] = x[k] + u[k] with zero state weight: the mode at 1 is not
+        // detectable, so no stabilising solution exists.
+        let err = dlqr(&m(1, 1, &[1.0]), &m(1, 1, &[1.0]), &m(1, 1, &[0.0]), &r).unwrap_err();
+        assert_eq!(err, DesignError::UnitCircleEigenvalue);
+        // ZOH double integrator weighting only the velocity: position (mode 1) unobserved.
+        let h = 0.1;
+        let ad = m(2, 2, &[1.0, h, 0.0, 1.0]);
+        let bd = m(2, 1, &[h * h / 2.0, h]);
+        let q_vel = m(2, 2, &[0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(
+            dlqr(&ad, &bd, &q_vel, &r).unwrap_err(),
+            DesignError::UnitCircleEigenvalue
+        );
+        assert_eq!(
+            dlqr(&ad, &bd, &DMatrix::zeros(2, 2), &r).unwrap_err(),
+            DesignError::UnitCircleEigenvalue
+        );
+        // An unstable but unweighted mode is still stabilised (pole mirrored
+        // to 1/a): S = r (a^2 - 1) / b^2 = 3 for a = 2, b = r = 1.
+        let sol = dlqr(&m(1, 1, &[2.0]), &m(1, 1, &[1.0]), &m(1, 1, &[0.0]), &r).unwrap();
+        assert_close(sol.s[(0, 0)], 3.0, 1e-12, "S");
+        assert_close(sol.k[(0, 0)], 1.5, 1e-12, "K = a b S / (r + b^2 S)");
+        assert_close(
+            sol.closed_loop_eigenvalues[0].re,
+            0.5,
+            1e-12,
+            "mirrored pole",
+        );
+        assert!(sol.residual < 1e-14);
+        // Same in continuous time: pole mirrored from +2 to -2, S = 2 a r / b^2 = 4.
+        let sol = lqr(&m(1, 1, &[2.0]), &m(1, 1, &[1.0]), &m(1, 1, &[0.0]), &r).unwrap();
+        assert_close(sol.s[(0, 0)], 4.0, 1e-12, "continuous S");
+        assert_close(
+            sol.closed_loop_eigenvalues[0].re,
+            -2.0,
+            1e-12,
+            "continuous mirrored pole",
+        );
+        // Continuous double integrator weighting only the velocity.
+        let a = m(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+        let b = m(2, 1, &[0.0, 1.0]);
+        assert_eq!(
+            lqr(&a, &b, &q_vel, &r).unwrap_err(),
+            DesignError::ImaginaryAxisEigenvalue
+        );
+    }
+
+    #[test]
     fn bryson_rule() {
         let w = bryson(&[0.5, 2.0, deg(20.0)]).unwrap();
         assert_close(w[(0, 0)], 4.0, 1e-15, "1/0.5^2");
@@ -1559,6 +1746,278 @@ mod tests {
         assert!(!is_hurwitz(&m(1, 1, &[0.0])));
         assert!(!is_hurwitz(&m(1, 2, &[-1.0, -1.0])));
         assert!(eigenvalues(&m(1, 2, &[-1.0, -1.0])).is_empty());
+    }
+
+    #[test]
+    fn eigenvalues_of_companion_matrix() {
+        // Roots -1, -2, -3, -0.5 ± 2j.
+        let roots = [
+            Complex::new(-1.0, 0.0),
+            Complex::new(-2.0, 0.0),
+            Complex::new(-3.0, 0.0),
+            Complex::new(-0.5, 2.0),
+            Complex::new(-0.5, -2.0),
+        ];
+        // Monic polynomial coefficients, highest power first.
+        let mut coeffs = vec![Complex::new(1.0, 0.0)];
+        for r in &roots {
+            let mut next = coeffs.clone();
+            next.push(Complex::new(0.0, 0.0));
+            for (i, c) in coeffs.iter().enumerate() {
+                next[i + 1] -= c * r;
+            }
+            coeffs = next;
+        }
+        let n = roots.len();
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        for j in 0..n {
+            a[(0, j)] = -coeffs[j + 1].re;
+        }
+        for i in 1..n {
+            a[(i, i - 1)] = 1.0;
+        }
+        assert_eigs(
+            &eigenvalues(&a),
+            &[
+                (-0.5, 2.0),
+                (-0.5, -2.0),
+                (-1.0, 0.0),
+                (-2.0, 0.0),
+                (-3.0, 0.0),
+            ],
+            1e-10,
+        );
+    }
+
+    #[test]
+    fn eigenvalues_of_hamiltonian_where_plain_francis_qr_stalls() {
+        // A 4x4 Hamiltonian from a random CARE on which nalgebra's Schur
+        // decomposition (no exceptional shifts) does not converge.
+        let h = m(
+            4,
+            4,
+            &[
+                1.8703473756714093,
+                1.7933671087683294,
+                -3.0412058941783298,
+                -1.1246549862767228,
+                -0.629858972601991,
+                1.5280769614125052,
+                -1.1246549862767228,
+                -3.8828675963540484,
+                -4.188955937615963,
+                0.5945096976001281,
+                -1.8703473756714093,
+                0.629858972601991,
+                0.5945096976001281,
+                -4.652368350545915,
+                -1.7933671087683294,
+                -1.5280769614125052,
+            ],
+        );
+        let e = eigenvalues(&h);
+        assert_eq!(e.len(), 4);
+        // Hamiltonian spectrum: symmetric about the imaginary axis.
+        for l in &e {
+            assert!(l.re.abs() > 0.1, "{l}");
+            let mirror = e
+                .iter()
+                .map(|x| (x + l).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(mirror < 1e-10, "no partner for {l}");
+            // Each eigenvalue makes H - lambda I singular.
+            let shifted = h.map(|x| Complex::new(x, 0.0)) - DMatrix::identity(4, 4) * *l;
+            let smin = shifted.singular_values().min();
+            assert!(smin < 1e-12 * h.norm(), "sigma_min {smin} for {l}");
+        }
+        let det: Complex<f64> = e.iter().product();
+        assert_close(
+            det.re,
+            h.determinant(),
+            1e-10 * h.determinant().abs(),
+            "det",
+        );
+        // And the corresponding design succeeds.
+        let a = h.view((0, 0), (2, 2)).into_owned();
+        let g = -h.view((0, 2), (2, 2)).into_owned();
+        let q = -h.view((2, 0), (2, 2)).into_owned();
+        let chol = Cholesky::new(g.clone());
+        assert!(chol.is_some());
+        let b = chol.unwrap().l(); // G = L L', so B = L with R = I
+        let sol = lqr(&a, &b, &q, &DMatrix::identity(2, 2)).unwrap();
+        assert!(sol.residual < 1e-12, "residual {}", sol.residual);
+        let stable: Vec<Complex<f64>> = e.iter().copied().filter(|l| l.re < 0.0).collect();
+        assert_eigs(
+            &sol.closed_loop_eigenvalues,
+            &stable.iter().map(|l| (l.re, l.im)).collect::<Vec<_>>(),
+            1e-9,
+        );
+    }
+
+    /// Barely controllable random systems (found by the property tests):
+    /// the designs must still succeed and stabilise, with a residual at the
+    /// floating-point level of the Riccati terms.
+    #[test]
+    fn barely_controllable_designs_still_stabilise() {
+        // CARE, ||S|| ~ 1.4e5.
+        let a = m(
+            3,
+            3,
+            &[
+                -0.5887426104635363,
+                0.0,
+                -0.6184721945552231, //
+                0.36712565519065926,
+                1.625183328250222,
+                -0.2826905382200051, //
+                -1.3563498302191372,
+                -1.726776006737174,
+                1.7794512449051558,
+            ],
+        );
+        let b = m(
+            3,
+            1,
+            &[
+                1.8220045183534437,
+                0.17425976749752844,
+                -0.28387714965336175,
+            ],
+        );
+        let c = m(
+            3,
+            3,
+            &[
+                -0.5470132057772434,
+                0.0,
+                1.4746591029129528, //
+                -1.8636202863372402,
+                0.0,
+                0.0, //
+                -0.5664587319900763,
+                0.3469693421352856,
+                -0.7350704397184238,
+            ],
+        );
+        let q = c.transpose() * &c + DMatrix::identity(3, 3) * 1e-3;
+        let r = DMatrix::identity(1, 1);
+        let sol = lqr(&a, &b, &q, &r).unwrap();
+        assert!(sol.residual < 1e-8, "residual {}", sol.residual);
+        let scaled = sol.residual * q.norm().max(1.0) / care_scale(&a, &q, &r, &sol);
+        assert!(scaled < 1e-14, "scaled residual {scaled}");
+        assert!(sol.s.norm() > 1e5);
+        assert_close(sol.k[(0, 1)], 547.852023864, 1e-6, "K2");
+        assert!(is_hurwitz(&(&a - &b * &sol.k)));
+
+        // CARE, ||S|| ~ 8e10 (smallest normalised controllability singular value 2e-6).
+        let a = m(
+            4,
+            4,
+            &[
+                0.35937069607570926,
+                1.3778441868794773,
+                0.37214326046624135,
+                -1.1222447313845563,
+                1.7620346020741207,
+                1.5132974986984893,
+                0.46609884078463004,
+                -0.8482798555041553,
+                1.2017697972163388,
+                -1.1264278342569694,
+                -1.9897520601589407,
+                -0.37874138495039933,
+                0.007214451995328108,
+                -0.06078800623920211,
+                -1.4865464385213363,
+                -1.9291321460697564,
+            ],
+        );
+        let b = m(
+            4,
+            1,
+            &[
+                0.7501092525277722,
+                0.2922186644770277,
+                -0.9860018657795453,
+                1.5017389940538863,
+            ],
+        );
+        let q = m(
+            4,
+            4,
+            &[
+                4.202170927954267,
+                0.19045045131796456,
+                -3.626785812078076,
+                -2.4480135008615553,
+                0.19045045131796456,
+                3.220409699053451,
+                -0.1608222375014532,
+                -0.39059712907388533,
+                -3.626785812078076,
+                -0.1608222375014532,
+                3.785012821561892,
+                2.140971284125546,
+                -2.4480135008615553,
+                -0.39059712907388533,
+                2.140971284125546,
+                3.205686695755215,
+            ],
+        );
+        let sol = lqr(&a, &b, &q, &r).unwrap();
+        assert!(sol.s.norm() > 1e10);
+        let scaled = sol.residual * q.norm().max(1.0) / care_scale(&a, &q, &r, &sol);
+        assert!(scaled < 1e-10, "scaled residual {scaled}");
+        // The barely controllable unstable mode (+2.53) is mirrored to -2.53.
+        assert!(sol
+            .closed_loop_eigenvalues
+            .iter()
+            .any(|l| (l.re + 2.5329165015119655).abs() < 1e-4 && l.im == 0.0));
+        assert!(is_hurwitz(&(&a - &b * &sol.k)));
+
+        // DARE, ||S|| ~ 1.7e7.
+        let a = m(
+            4,
+            4,
+            &[
+                -1.3963347502889054,
+                -0.88648772777058,
+                0.223658586402362,
+                -0.18970456444796496,
+                -1.9610900934429034,
+                1.8340944937990191,
+                -0.4955453438295145,
+                0.19104703878625162,
+                1.2022957006429362,
+                0.0,
+                -0.43841451438461837,
+                1.4823374855909166,
+                1.728992983296117,
+                0.0,
+                1.338272185944185,
+                0.7416964095210378,
+            ],
+        ) * 0.5;
+        let b = m(
+            4,
+            1,
+            &[
+                0.6355736912530463,
+                0.28840440246210536,
+                -0.255496429789473,
+                -1.3388537325269625,
+            ],
+        );
+        let q = DMatrix::identity(4, 4) * 1e-3;
+        let sol = dlqr(&a, &b, &q, &r).unwrap();
+        assert!(sol.s.norm() > 1e7);
+        let scale = q.norm() + (1.0 + a.norm().powi(2)) * sol.s.norm();
+        assert!(
+            sol.residual * q.norm().max(1.0) / scale < 1e-10,
+            "residual {}",
+            sol.residual
+        );
+        assert!(is_schur_stable(&(&a - &b * &sol.k)));
     }
 
     // 7. Lyapunov.
@@ -1675,7 +2134,22 @@ mod tests {
         })
     }
 
+    /// Frobenius norm of the CARE terms, the natural scale of the residual
+    /// in floating point: `||Q|| + 2 ||A|| ||S|| + ||K' R K||`.
+    fn care_scale(a: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, sol: &LqrSolution) -> f64 {
+        q.norm() + 2.0 * a.norm() * sol.s.norm() + (sol.k.transpose() * r * &sol.k).norm()
+    }
+
+    /// `||S||_F` above which a random design counts as numerically
+    /// ill-conditioned (a barely controllable unstable mode). There the
+    /// rounding error of the residual itself (~ eps ||S|| ||B|| ||K||) can
+    /// exceed 1e-8, so only the scale-aware bound is asserted. About 3 % of
+    /// the controllable random CARE cases (1 % DARE) are above it.
+    const WELL_CONDITIONED_S: f64 = 1e4;
+
     proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
         // 5. Random controllable systems.
         #[test]
         fn random_controllable_systems((n, mm, av, bv, cv) in system_strategy()) {
@@ -1686,12 +2160,24 @@ mod tests {
             let r = DMatrix::identity(mm, mm);
             let result = lqr(&a, &b, &q, &r);
             prop_assume!(!matches!(result, Err(DesignError::Uncontrollable { .. })));
+            // Controllable and Q > 0: a stabilising solution must be found.
             let sol = result.unwrap();
-            prop_assert!(sol.residual < 1e-8, "residual {}", sol.residual);
-            prop_assert!(care_residual(&a, &b, &q, &r, &sol.s) < 1e-8);
             prop_assert!(is_hurwitz(&(&a - &b * &sol.k)));
             prop_assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.re < 0.0));
-            prop_assert!(Cholesky::new(sol.s.clone()).is_some(), "S not positive definite");
+            prop_assert_eq!(sol.closed_loop_eigenvalues.len(), n);
+            prop_assert!(max_abs(&(&sol.s - sol.s.transpose())) == 0.0);
+            let k_check = &b.transpose() * &sol.s; // R = I
+            prop_assert!(max_abs(&(&k_check - &sol.k)) <= 1e-12 * max_abs(&k_check).max(1.0));
+            // Scale-aware (backward-error style) residual, for every case.
+            let scaled = sol.residual * q.norm().max(1.0) / care_scale(&a, &q, &r, &sol);
+            prop_assert!(scaled < 1e-8, "scaled residual {}", scaled);
+            let cres = care_residual(&a, &b, &q, &r, &sol.s);
+            prop_assert!((cres - sol.residual).abs() <= 1e-3 * sol.residual.max(1e-16) + 1e-15);
+            if sol.s.norm() <= WELL_CONDITIONED_S {
+                prop_assert!(sol.residual < 1e-8, "residual {}", sol.residual);
+                // Q > 0  =>  S > 0.
+                prop_assert!(Cholesky::new(sol.s.clone()).is_some(), "S not positive definite");
+            }
         }
 
         #[test]
@@ -1704,8 +2190,47 @@ mod tests {
             let result = dlqr(&a, &b, &q, &r);
             prop_assume!(!matches!(result, Err(DesignError::Uncontrollable { .. })));
             let sol = result.unwrap();
-            prop_assert!(sol.residual < 1e-8, "residual {}", sol.residual);
             prop_assert!(is_schur_stable(&(&a - &b * &sol.k)));
+            prop_assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.norm() < 1.0));
+            if sol.s.norm() <= WELL_CONDITIONED_S {
+                prop_assert!(sol.residual < 1e-8, "residual {}", sol.residual);
+                prop_assert!(Cholesky::new(sol.s.clone()).is_some(), "S not positive definite");
+            }
+            let scale = q.norm() + (1.0 + a.norm().powi(2)) * sol.s.norm();
+            prop_assert!(sol.residual * q.norm().max(1.0) / scale < 1e-8);
+        }
+
+        // Eigenvalues agree with nalgebra's Schur decomposition whenever
+        // the latter converges.
+        #[test]
+        fn eigenvalues_match_nalgebra_schur(
+            (n, mv) in (1usize..=8).prop_flat_map(|n| (
+                Just(n),
+                proptest::collection::vec(-2.0f64..2.0, n * n),
+            ))
+        ) {
+            let a = DMatrix::from_row_slice(n, n, &mv);
+            let ours = eigenvalues(&a);
+            prop_assert_eq!(ours.len(), n);
+            for w in ours.windows(2) {
+                prop_assert!(w[0].re > w[1].re || (w[0].re == w[1].re && w[0].im >= w[1].im));
+            }
+            let trace: f64 = ours.iter().map(|l| l.re).sum();
+            prop_assert!((trace - a.trace()).abs() <= 1e-10 * a.norm().max(1.0));
+            if let Some(schur) = Schur::try_new(a.clone(), f64::EPSILON, 10_000) {
+                let mut theirs: Vec<Complex<f64>> =
+                    schur.complex_eigenvalues().iter().copied().collect();
+                for l in &ours {
+                    let (idx, dist) = theirs
+                        .iter()
+                        .enumerate()
+                        .map(|(i, t)| (i, (t - l).norm()))
+                        .min_by(|x, y| x.1.total_cmp(&y.1))
+                        .unwrap();
+                    prop_assert!(dist <= 1e-7 * a.norm().max(1.0), "{l} vs {}", theirs[idx]);
+                    theirs.swap_remove(idx);
+                }
+            }
         }
 
         // 7. Lyapunov residual on random Hurwitz matrices.
@@ -1733,169 +2258,5 @@ mod tests {
             let min_eig = x.clone().symmetric_eigenvalues().min();
             prop_assert!(min_eig >= -1e-10 * x.norm().max(1.0));
         }
-    }
-}
-#[cfg(test)]
-mod scratch {
-    use super::*;
-    pub struct Lcg(pub u64);
-    impl Lcg {
-        pub fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
-        }
-    }
-    #[test]
-    fn dbg_stats() {
-        let disc = std::env::var("DISC").is_ok();
-        let mut rng = Lcg(12345);
-        let mut worst_ratio = 0.0f64;
-        let mut fails = 0;
-        let mut big = 0;
-        let mut unc = 0;
-        let mut errs = std::collections::BTreeMap::new();
-        let mut worst_small = 0.0f64;
-        let total = 20000;
-        for it in 0..total {
-            let n = 1 + (it % 5);
-            let mm = 1 + (it / 5) % 2;
-            let mut a = DMatrix::from_fn(n, n, |_, _| rng.next());
-            if disc {
-                a *= 0.5;
-            }
-            let b = DMatrix::from_fn(n, mm, |_, _| rng.next());
-            let c = DMatrix::from_fn(n, n, |_, _| rng.next());
-            let q = c.transpose() * &c + DMatrix::identity(n, n) * 1e-3;
-            let r = DMatrix::identity(mm, mm);
-            let res = if disc {
-                dlqr(&a, &b, &q, &r)
-            } else {
-                lqr(&a, &b, &q, &r)
-            };
-            match res {
-                Ok(sol) => {
-                    let sn = sol.s.norm();
-                    let terms = if disc {
-                        a.norm().powi(2) * sn
-                            + sn
-                            + (sol.k.transpose() * (&r + b.transpose() * &sol.s * &b) * &sol.k)
-                                .norm()
-                            + q.norm()
-                    } else {
-                        2.0 * a.norm() * sn + (sol.k.transpose() * &sol.k).norm() + q.norm()
-                    };
-                    let ratio = sol.residual * q.norm().max(1.0) / (f64::EPSILON * terms);
-                    if ratio > 1e6 {
-                        println!(
-                            "OUTLIER a={:?} b={:?} q={:?}",
-                            a.transpose().as_slice(),
-                            b.transpose().as_slice(),
-                            q.transpose().as_slice()
-                        );
-                    }
-                    if ratio > 1e2 {
-                        println!(
-                            "BAD ratio {ratio:e} S {sn:e} res {:e} n {n} m {mm}",
-                            sol.residual
-                        );
-                    }
-                    worst_ratio = worst_ratio.max(ratio);
-                    println!("ROW {sn:e} {:e} {ratio:e}", sol.residual);
-                    if sn <= 1e3 {
-                        worst_small = worst_small.max(sol.residual);
-                    }
-                    if sol.residual >= 1e-8 {
-                        fails += 1;
-                    }
-                    if sn > 1e3 {
-                        big += 1;
-                    }
-                }
-                Err(DesignError::Uncontrollable { .. }) => unc += 1,
-                Err(e) => {
-                    *errs.entry(format!("{e:?}")).or_insert(0) += 1;
-                }
-            }
-        }
-        println!("worst ratio {worst_ratio:e} fails(res>=1e-8) {fails} bigS {big} unc {unc} worst_small {worst_small:e} errs {errs:?}");
-    }
-}
-#[cfg(test)]
-mod scratch2 {
-    use super::*;
-    #[test]
-    fn dbg_outlier() {
-        let a = DMatrix::from_row_slice(
-            4,
-            4,
-            &[
-                0.35937069607570926,
-                1.3778441868794773,
-                0.37214326046624135,
-                -1.1222447313845563,
-                1.7620346020741207,
-                1.5132974986984893,
-                0.46609884078463004,
-                -0.8482798555041553,
-                1.2017697972163388,
-                -1.1264278342569694,
-                -1.9897520601589407,
-                -0.37874138495039933,
-                0.007214451995328108,
-                -0.06078800623920211,
-                -1.4865464385213363,
-                -1.9291321460697564,
-            ],
-        );
-        let b = DMatrix::from_row_slice(
-            4,
-            1,
-            &[
-                0.7501092525277722,
-                0.2922186644770277,
-                -0.9860018657795453,
-                1.5017389940538863,
-            ],
-        );
-        let q = DMatrix::from_row_slice(
-            4,
-            4,
-            &[
-                4.202170927954267,
-                0.19045045131796456,
-                -3.626785812078076,
-                -2.4480135008615553,
-                0.19045045131796456,
-                3.220409699053451,
-                -0.1608222375014532,
-                -0.39059712907388533,
-                -3.626785812078076,
-                -0.1608222375014532,
-                3.785012821561892,
-                2.140971284125546,
-                -2.4480135008615553,
-                -0.39059712907388533,
-                2.140971284125546,
-                3.205686695755215,
-            ],
-        );
-        let r = DMatrix::identity(1, 1);
-        println!("eigA {:?}", eigenvalues(&a));
-        let sol = lqr(&a, &b, &q, &r).unwrap();
-        println!(
-            "K {} eig {:?} res {:e}",
-            sol.k, sol.closed_loop_eigenvalues, sol.residual
-        );
-        let a_n = a.norm();
-        let mut ctrb = DMatrix::<f64>::zeros(4, 4);
-        let mut blk = b.clone() / b.norm();
-        for k in 0..4 {
-            ctrb.set_column(k, &blk.column(0));
-            blk = (&a / a_n) * blk;
-        }
-        println!("ctrb sv {}", ctrb.singular_values());
     }
 }

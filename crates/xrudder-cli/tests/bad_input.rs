@@ -1,0 +1,748 @@
+//! Integration tests of the `xrudder` CLI on bad input files.
+//!
+//! Contract: a bad vehicle or scenario file (missing key, wrong type, out-of-range value,
+//! unknown preset, non-invertible mass matrix, ...) gives an error on stderr that names the
+//! file, the key and the reason, the process exits with code 2, and it does not panic (101).
+//! A failed `simulate` must not delete or truncate a CSV already in the output directory.
+//!
+//! Each test copies the shipped `vehicles/` and `scenarios/` into its own temporary
+//! directory (same layout, so the scenarios' relative vehicle paths still resolve), changes
+//! one thing by string replacement on the TOML text, and runs the binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const BIN: &str = env!("CARGO_BIN_EXE_xrudder");
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .expect("workspace root")
+}
+
+/// A temporary copy of `vehicles/` and `scenarios/`, removed on drop.
+struct Sandbox {
+    root: PathBuf,
+}
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+impl Sandbox {
+    fn new(tag: &str) -> Sandbox {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        let n = COUNTER.fetch_add(1, Ordering::SeqCst);
+        let root = std::env::temp_dir().join(format!(
+            "xrudder-bad-input-{}-{}-{}-{}",
+            std::process::id(),
+            n,
+            nanos,
+            tag
+        ));
+        let ws = workspace_root();
+        for sub in ["vehicles", "scenarios"] {
+            let dst = root.join(sub);
+            std::fs::create_dir_all(&dst).expect("create sandbox dir");
+            for entry in std::fs::read_dir(ws.join(sub)).expect("read shipped dir") {
+                let p = entry.expect("dir entry").path();
+                if p.extension().is_some_and(|e| e == "toml") {
+                    std::fs::copy(&p, dst.join(p.file_name().unwrap())).expect("copy shipped file");
+                }
+            }
+        }
+        Sandbox { root }
+    }
+
+    fn vehicle(&self, name: &str) -> PathBuf {
+        self.root.join("vehicles").join(name)
+    }
+
+    fn scenario(&self, name: &str) -> PathBuf {
+        self.root.join("scenarios").join(name)
+    }
+
+    fn out_dir(&self) -> PathBuf {
+        self.root.join("out")
+    }
+}
+
+impl Drop for Sandbox {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.root);
+    }
+}
+
+/// Replace exactly one occurrence of `from` by `to` in the file (fails if `from` is not there
+/// exactly once, so that a change of the shipped files does not silently void a test).
+fn replace_once(path: &Path, from: &str, to: &str) {
+    let text = std::fs::read_to_string(path).expect("read toml");
+    let n = text.matches(from).count();
+    assert_eq!(
+        n,
+        1,
+        "expected `{from}` exactly once in {}, found {n}",
+        path.display()
+    );
+    std::fs::write(path, text.replacen(from, to, 1)).expect("write toml");
+}
+
+/// Delete the (single) line whose trimmed text starts with `prefix`.
+fn delete_line(path: &Path, prefix: &str) {
+    let text = std::fs::read_to_string(path).expect("read toml");
+    let n = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with(prefix))
+        .count();
+    assert_eq!(
+        n,
+        1,
+        "expected one line starting with `{prefix}` in {}, found {n}",
+        path.display()
+    );
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with(prefix))
+        .collect();
+    std::fs::write(path, kept.join("\n") + "\n").expect("write toml");
+}
+
+fn run<I, S>(args: I) -> Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    Command::new(BIN)
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run xrudder")
+}
+
+fn design(vehicle: &Path, extra: &[&str]) -> Output {
+    let mut args: Vec<std::ffi::OsString> = vec!["design".into(), vehicle.into()];
+    args.extend(extra.iter().map(Into::into));
+    run(args)
+}
+
+fn simulate(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args: Vec<std::ffi::OsString> = vec![
+        "simulate".into(),
+        scenario.into(),
+        "--out".into(),
+        out.into(),
+    ];
+    args.extend(extra.iter().map(Into::into));
+    run(args)
+}
+
+fn describe(out: &Output) -> String {
+    format!(
+        "status: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// The input-error contract: exit code 2, no panic, stderr names the file, and contains every
+/// one of `needles` (the key and the reason).
+fn assert_input_error(out: &Output, file: &Path, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked"),
+        "the CLI panicked:\n{}",
+        describe(out)
+    );
+    assert_ne!(
+        out.status.code(),
+        Some(101),
+        "the CLI panicked:\n{}",
+        describe(out)
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "expected exit code 2 for bad input:\n{}",
+        describe(out)
+    );
+    let name = file.file_name().unwrap().to_string_lossy();
+    assert!(
+        stderr.contains(&*name),
+        "stderr does not name the file `{name}`:\n{}",
+        describe(out)
+    );
+    for n in needles {
+        assert!(
+            stderr.contains(n),
+            "stderr does not contain `{n}`:\n{}",
+            describe(out)
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Vehicle file: parse errors (missing key, wrong type, unknown key)
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn missing_mass_kg_is_named() {
+    let sb = Sandbox::new("missing-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    delete_line(&v, "mass_kg =");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["mass_kg", "missing"]);
+}
+
+#[test]
+fn wrong_type_mass_kg_is_named() {
+    let sb = Sandbox::new("wrong-type-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "mass_kg = 68.0", "mass_kg = \"heavy\"");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["mass_kg", "invalid type"]);
+}
+
+#[test]
+fn unknown_key_in_physical_is_named() {
+    let sb = Sandbox::new("unknown-key");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "[physical]\n", "[physical]\nmasss_kg = 1.0\n");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["masss_kg", "unknown field"]);
+}
+
+// ---------------------------------------------------------------------------------------
+// Vehicle file: range and consistency checks
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn negative_mass_is_rejected() {
+    let sb = Sandbox::new("negative-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "mass_kg = 68.0", "mass_kg = -68.0");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["physical.mass_kg", "positive"]);
+}
+
+#[test]
+fn negative_mass_is_rejected_remus() {
+    let sb = Sandbox::new("negative-mass-remus");
+    let v = sb.vehicle("remus100.toml");
+    replace_once(&v, "mass_kg = 30.48", "mass_kg = -30.48");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["physical.mass_kg", "positive"]);
+}
+
+#[test]
+fn unknown_preset_on_command_line() {
+    let sb = Sandbox::new("preset-flag");
+    let v = sb.vehicle("paper-xrudder.toml");
+    let out = design(&v, &["--preset", "nonsense"]);
+    assert_input_error(
+        &out,
+        &v,
+        &[
+            "linear_model.preset",
+            "unknown preset",
+            "nonsense",
+            "paper-corrected",
+            "paper-literal",
+        ],
+    );
+}
+
+#[test]
+fn unknown_preset_in_file() {
+    let sb = Sandbox::new("preset-file");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "preset = \"paper-corrected\"", "preset = \"nonsense\"");
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &[
+            "linear_model.preset",
+            "unknown preset",
+            "nonsense",
+            "paper-corrected",
+            "paper-literal",
+        ],
+    );
+}
+
+#[test]
+fn unknown_preset_on_simulate_command_line() {
+    let sb = Sandbox::new("preset-simulate");
+    let s = sb.scenario("paper-depth.toml");
+    let out = simulate(&s, &sb.out_dir(), &["--preset", "nonsense"]);
+    assert_input_error(
+        &out,
+        Path::new("paper-xrudder.toml"),
+        &[
+            "linear_model.preset",
+            "nonsense",
+            "paper-corrected",
+            "paper-literal",
+        ],
+    );
+}
+
+#[test]
+fn preset_for_vehicle_without_presets() {
+    let sb = Sandbox::new("preset-remus");
+    let v = sb.vehicle("remus100.toml");
+    let out = design(&v, &["--preset", "paper-literal"]);
+    assert_input_error(
+        &out,
+        &v,
+        &["linear_model.preset", "no linear-model presets"],
+    );
+}
+
+#[test]
+fn indefinite_mass_matrix_is_rejected() {
+    let sb = Sandbox::new("indefinite-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "z_qdot_kgm = -6.4", "z_qdot_kgm = -500.0");
+    replace_once(&v, "m_wdot_kgm = -6.4", "m_wdot_kgm = -500.0");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["added_mass", "positive definite"]);
+}
+
+#[test]
+fn asymmetric_added_mass_cross_terms_are_rejected() {
+    let sb = Sandbox::new("asymmetric-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "y_rdot_kgm = 6.4", "y_rdot_kgm = 7.0");
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &["added_mass", "symmetric", "y_rdot_kgm", "n_vdot_kgm"],
+    );
+}
+
+#[test]
+fn positive_added_mass_diagonal_is_rejected() {
+    let sb = Sandbox::new("positive-added-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "z_wdot_kg = -71.0", "z_wdot_kg = 71.0");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["added_mass.z_wdot_kg", "negative"]);
+}
+
+#[test]
+fn unknown_fin_model_is_rejected() {
+    let sb = Sandbox::new("fin-model");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "model = \"virtual\"", "model = \"flapping\"");
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &["fins.model", "unknown value", "flapping", "virtual", "lift"],
+    );
+}
+
+#[test]
+fn lift_fins_with_linear_model_are_rejected() {
+    let sb = Sandbox::new("fin-model-lift");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "model = \"virtual\"", "model = \"lift\"");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["fins.model", "linear-model"]);
+}
+
+#[test]
+fn fractional_deflection_sign_is_rejected() {
+    let sb = Sandbox::new("deflection-sign");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(
+        &v,
+        "deflection_sign = [-1.0, -1.0, 1.0, 1.0]",
+        "deflection_sign = [0.5, -1.0, 1.0, 1.0]",
+    );
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &["fins.deflection_sign[0]", "must be 1 or -1", "0.5"],
+    );
+}
+
+#[test]
+fn effectiveness_above_one_is_rejected() {
+    let sb = Sandbox::new("effectiveness");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(
+        &v,
+        "effectiveness = [1.0, 1.0, 1.0, 1.0]",
+        "effectiveness = [1.0, 1.0, 1.5, 1.0]",
+    );
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["fins.effectiveness[2]", "within", "1.5"]);
+}
+
+#[test]
+fn wrong_number_of_fins_is_rejected() {
+    let sb = Sandbox::new("fin-count");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(
+        &v,
+        "effectiveness = [1.0, 1.0, 1.0, 1.0]",
+        "effectiveness = [1.0, 1.0, 1.0]",
+    );
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["effectiveness"]);
+}
+
+#[test]
+fn linear_coefficient_forbidden_with_linear_model() {
+    let sb = Sandbox::new("z-uw");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(
+        &v,
+        "linear_from = \"linear-model\"\n",
+        "linear_from = \"linear-model\"\nz_uw = 1.0\n",
+    );
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &["hydrodynamics.z_uw", "must not be given", "linear_from"],
+    );
+}
+
+#[test]
+fn unknown_linear_from_is_rejected() {
+    let sb = Sandbox::new("linear-from");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(
+        &v,
+        "linear_from = \"linear-model\"",
+        "linear_from = \"guess\"",
+    );
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &[
+            "hydrodynamics.linear_from",
+            "unknown value",
+            "guess",
+            "coefficients",
+            "linear-model",
+        ],
+    );
+}
+
+#[test]
+fn missing_linear_coefficient_with_coefficients() {
+    let sb = Sandbox::new("missing-z-uw");
+    let v = sb.vehicle("remus100.toml");
+    delete_line(&v, "z_uw =");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["hydrodynamics.z_uw", "missing"]);
+}
+
+#[test]
+fn nonexistent_vehicle_file() {
+    let sb = Sandbox::new("no-vehicle");
+    let v = sb.vehicle("does-not-exist.toml");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &[&*v.to_string_lossy(), "cannot read"]);
+}
+
+#[test]
+fn vehicle_file_that_is_not_toml() {
+    let sb = Sandbox::new("not-toml");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "[physical]\n", "[physical\n");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["physical"]);
+}
+
+// ---------------------------------------------------------------------------------------
+// Scenario file
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn scenario_missing_vehicle_file() {
+    let sb = Sandbox::new("scn-vehicle");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(
+        &s,
+        "vehicle = \"../vehicles/paper-xrudder.toml\"",
+        "vehicle = \"../vehicles/nope.toml\"",
+    );
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `vehicle`", "nope.toml", "does not exist"]);
+}
+
+#[test]
+fn scenario_control_dt_not_a_multiple_of_plant_dt() {
+    let sb = Sandbox::new("scn-control-dt");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(&s, "control_dt_s = 0.1", "control_dt_s = 0.015");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["control_dt_s", "multiple", "plant_dt_s"]);
+}
+
+#[test]
+fn scenario_commands_out_of_time_order() {
+    let sb = Sandbox::new("scn-order");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(&s, "time_s = 0.0", "time_s = 10.0");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["commands[1].time_s", "time order"]);
+}
+
+#[test]
+fn scenario_negative_duration() {
+    let sb = Sandbox::new("scn-duration");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(&s, "duration_s = 60.0", "duration_s = -60.0");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["duration_s", "within", "-60"]);
+}
+
+#[test]
+fn scenario_command_with_neither_depth_nor_heading() {
+    let sb = Sandbox::new("scn-empty-command");
+    let s = sb.scenario("paper-depth.toml");
+    delete_line(&s, "depth_m = 6.0");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(
+        &out,
+        &s,
+        &["commands[1]", "neither", "depth_m", "heading_deg"],
+    );
+}
+
+#[test]
+fn scenario_wrong_type_duration() {
+    let sb = Sandbox::new("scn-wrong-type");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(&s, "duration_s = 60.0", "duration_s = \"long\"");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["duration_s", "invalid type"]);
+}
+
+#[test]
+fn scenario_missing_duration() {
+    let sb = Sandbox::new("scn-missing-duration");
+    let s = sb.scenario("paper-depth.toml");
+    delete_line(&s, "duration_s =");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["duration_s", "missing"]);
+}
+
+#[test]
+fn scenario_unknown_key() {
+    let sb = Sandbox::new("scn-unknown-key");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(
+        &s,
+        "duration_s = 60.0",
+        "duration_s = 60.0\nduraton_s = 60.0",
+    );
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["duraton_s", "unknown field"]);
+}
+
+#[test]
+fn scenario_with_bad_vehicle_names_the_vehicle_file() {
+    let sb = Sandbox::new("scn-bad-vehicle");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "mass_kg = 68.0", "mass_kg = -68.0");
+    let s = sb.scenario("paper-depth.toml");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &v, &["physical.mass_kg", "positive"]);
+}
+
+#[test]
+fn nonexistent_scenario_file() {
+    let sb = Sandbox::new("no-scenario");
+    let s = sb.scenario("does-not-exist.toml");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &[&*s.to_string_lossy(), "cannot read"]);
+}
+
+// ---------------------------------------------------------------------------------------
+// Nothing already written is lost
+// ---------------------------------------------------------------------------------------
+
+const SENTINEL: &str = "sentinel,do,not,touch\n1,2,3,4\n";
+
+fn assert_sentinel_kept(csv: &Path, out: &Output) {
+    let after = std::fs::read_to_string(csv).unwrap_or_else(|e| {
+        panic!(
+            "{} was removed by a failed run ({e}):\n{}",
+            csv.display(),
+            describe(out)
+        )
+    });
+    assert_eq!(
+        after,
+        SENTINEL,
+        "{} was changed by a failed run:\n{}",
+        csv.display(),
+        describe(out)
+    );
+}
+
+#[test]
+fn failed_simulate_bad_vehicle_keeps_existing_csv() {
+    let sb = Sandbox::new("keep-csv-vehicle");
+    let dir = sb.out_dir();
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("lqr.csv");
+    std::fs::write(&csv, SENTINEL).unwrap();
+
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "mass_kg = 68.0", "mass_kg = -68.0");
+    let s = sb.scenario("paper-depth.toml");
+    let out = simulate(&s, &dir, &[]);
+    assert_sentinel_kept(&csv, &out);
+    assert_input_error(&out, &v, &["physical.mass_kg", "positive"]);
+}
+
+#[test]
+fn failed_simulate_bad_scenario_keeps_existing_csv() {
+    let sb = Sandbox::new("keep-csv-scenario");
+    let dir = sb.out_dir();
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("lqr.csv");
+    std::fs::write(&csv, SENTINEL).unwrap();
+
+    let s = sb.scenario("paper-heading.toml");
+    replace_once(&s, "control_dt_s = 0.1", "control_dt_s = 0.015");
+    let out = simulate(&s, &dir, &["--controller", "lqr"]);
+    assert_sentinel_kept(&csv, &out);
+    assert_input_error(&out, &s, &["control_dt_s", "multiple"]);
+}
+
+#[test]
+fn failed_simulate_unknown_preset_keeps_existing_csv() {
+    let sb = Sandbox::new("keep-csv-preset");
+    let dir = sb.out_dir();
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("lqr.csv");
+    std::fs::write(&csv, SENTINEL).unwrap();
+
+    let s = sb.scenario("paper-depth.toml");
+    let out = simulate(&s, &dir, &["--preset", "nonsense"]);
+    assert_sentinel_kept(&csv, &out);
+    assert_input_error(
+        &out,
+        Path::new("paper-xrudder.toml"),
+        &["linear_model.preset", "nonsense"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Good runs
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn good_simulate_writes_csv() {
+    let sb = Sandbox::new("good-simulate");
+    let dir = sb.out_dir();
+    let s = workspace_root().join("scenarios/paper-depth.toml");
+    let out = simulate(&s, &dir, &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "simulate failed:\n{}",
+        describe(&out)
+    );
+    let csv = std::fs::read_to_string(dir.join("lqr.csv")).expect("lqr.csv written");
+    let header = csv.lines().next().expect("csv has a header");
+    assert!(
+        header.starts_with("time_s,x_m,y_m,depth_m"),
+        "unexpected header: {header}"
+    );
+    assert!(
+        header.split(',').any(|c| c == "fin4_deg"),
+        "header lacks fin4_deg: {header}"
+    );
+    assert!(csv.lines().count() > 2, "csv has no data rows");
+    let ncols = header.split(',').count();
+    let row = csv.lines().nth(1).unwrap();
+    assert_eq!(
+        row.split(',').count(),
+        ncols,
+        "first data row has a different column count"
+    );
+    assert!(
+        !dir.join("lqr.csv.tmp").exists(),
+        "a temporary file was left behind in the output directory"
+    );
+}
+
+#[test]
+fn good_simulate_overwrites_existing_csv() {
+    let sb = Sandbox::new("good-simulate-overwrite");
+    let dir = sb.out_dir();
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("lqr.csv"), SENTINEL).unwrap();
+    let s = sb.scenario("paper-depth.toml");
+    let out = simulate(&s, &dir, &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "simulate failed:\n{}",
+        describe(&out)
+    );
+    let csv = std::fs::read_to_string(dir.join("lqr.csv")).unwrap();
+    assert!(
+        csv.starts_with("time_s,x_m,y_m,depth_m"),
+        "lqr.csv not replaced by the new run"
+    );
+}
+
+#[test]
+fn good_design_json_parses() {
+    let v = workspace_root().join("vehicles/paper-xrudder.toml");
+    let out = design(&v, &["--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "design failed:\n{}",
+        describe(&out)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}):\n{}", describe(&out)));
+    let k = json
+        .pointer("/lqr/vertical/K")
+        .and_then(|k| k.as_array())
+        .unwrap_or_else(|| panic!("no lqr.vertical.K array in:\n{json:#}"));
+    assert_eq!(k.len(), 1, "lqr.vertical.K should have 1 row: {k:?}");
+    let row = k[0].as_array().expect("K row is an array");
+    assert_eq!(
+        row.len(),
+        4,
+        "lqr.vertical.K should have 4 columns: {row:?}"
+    );
+    assert!(
+        row.iter().all(|x| x.as_f64().is_some_and(f64::is_finite)),
+        "K entries not finite: {row:?}"
+    );
+}
+
+#[test]
+fn good_design_text_remus() {
+    let v = workspace_root().join("vehicles/remus100.toml");
+    let out = design(&v, &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "design failed:\n{}",
+        describe(&out)
+    );
+    assert!(!out.stdout.is_empty());
+}

@@ -1,0 +1,204 @@
+//! The three controllers the paper compares, designed from one vehicle and run on one
+//! scenario: LQR, L1AC (L1 on top of the LQR) and MRAC (the LQR closed loop as reference
+//! model). Roll is an LQR regulator in all three.
+
+use xrudder_core::autopilot::Autopilot;
+use xrudder_core::l1::L1Plane;
+use xrudder_core::mrac::MracPlane;
+use xrudder_core::plane::LqrPlane;
+
+use crate::design::autopilot::{design_lqr, LqrDesign};
+use crate::design::l1::{design_l1_plane, L1Config, L1PlaneDesign};
+use crate::design::mrac::{design_mrac_plane, MracConfig, MracPlaneDesign};
+use crate::error::{Error, Result};
+use crate::params::{ControllerWeights, Vehicle};
+use crate::scenario::Scenario;
+use crate::sim::{run, Run};
+
+/// Which controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// LQR state feedback (paper eqs. 11, 13).
+    Lqr,
+    /// L1 adaptive augmentation of the LQR (paper eqs. 14–21).
+    L1ac,
+    /// Model-reference adaptive control (math.md 5).
+    Mrac,
+}
+
+impl ControllerKind {
+    /// Name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Lqr => "lqr",
+            ControllerKind::L1ac => "l1ac",
+            ControllerKind::Mrac => "mrac",
+        }
+    }
+
+    /// Parse `lqr`, `l1ac` (or `l1`), `mrac`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "lqr" => Some(ControllerKind::Lqr),
+            "l1ac" | "l1" => Some(ControllerKind::L1ac),
+            "mrac" => Some(ControllerKind::Mrac),
+            _ => None,
+        }
+    }
+}
+
+/// All designs of a vehicle.
+#[derive(Debug, Clone)]
+pub struct Designs {
+    /// The LQR (the baseline of the other two).
+    pub lqr: LqrDesign,
+    /// L1 vertical (output ζ) and horizontal (output ψ).
+    pub l1: (L1PlaneDesign, L1PlaneDesign),
+    /// MRAC vertical and horizontal.
+    pub mrac: (MracPlaneDesign, MracPlaneDesign),
+}
+
+/// Design LQR, L1 and MRAC for `veh` with controller period `control_dt_s`.
+pub fn design_all(
+    veh: &Vehicle,
+    weights: &ControllerWeights,
+    l1: &L1Config,
+    mrac: &MracConfig,
+    control_dt_s: f64,
+) -> Result<Designs> {
+    let lqr = design_lqr(veh, weights)?;
+    let l1e = |e: crate::design::l1::L1DesignError| Error::Numerical(e.to_string());
+    let l1v = design_l1_plane(&lqr.vertical, 3, l1, control_dt_s).map_err(l1e)?;
+    let l1h = design_l1_plane(&lqr.horizontal, 2, l1, control_dt_s).map_err(l1e)?;
+    let me = |ctx: &str| {
+        let ctx = ctx.to_string();
+        move |error| Error::Design {
+            context: ctx.clone(),
+            error,
+        }
+    };
+    // Probe steps: twice the Bryson maximum of the output (1 m, 60° with the paper's weights).
+    let mv = design_mrac_plane::<4>(
+        &lqr.vertical,
+        3,
+        mrac,
+        control_dt_s,
+        2.0 * weights.vertical.state_max[3],
+    )
+    .map_err(me("vertical-plane MRAC"))?;
+    let mh = design_mrac_plane::<3>(
+        &lqr.horizontal,
+        2,
+        mrac,
+        control_dt_s,
+        2.0 * weights.horizontal.state_max[2],
+    )
+    .map_err(me("horizontal-plane MRAC"))?;
+    Ok(Designs {
+        lqr,
+        l1: (l1v, l1h),
+        mrac: (mv, mh),
+    })
+}
+
+/// Names of the extra CSV columns of a controller.
+pub fn extra_columns(kind: ControllerKind) -> Vec<String> {
+    let v: &[&str] = match kind {
+        ControllerKind::Lqr => &[],
+        ControllerKind::L1ac => &[
+            "sigma_v1", "sigma_v2", "sigma_v3", "sigma_v4", "sigma_h1", "sigma_h2", "sigma_h3",
+            "u1_s_deg", "u2_s_deg", "u1_r_deg", "u2_r_deg",
+        ],
+        ControllerKind::Mrac => &[
+            "theta_norm_v",
+            "theta_norm_h",
+            "mrac_error_v",
+            "mrac_error_h",
+        ],
+    };
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+type Lqr3 = Autopilot<LqrPlane<4>, LqrPlane<3>, LqrPlane<2>>;
+type L1Ap = Autopilot<L1Plane<4>, L1Plane<3>, LqrPlane<2>>;
+type MracAp = Autopilot<MracPlane<4>, MracPlane<3>, LqrPlane<2>>;
+
+/// The LQR autopilot.
+pub fn lqr_autopilot(d: &Designs, veh: &Vehicle) -> Lqr3 {
+    crate::design::autopilot::lqr_autopilot(&d.lqr, veh)
+}
+
+/// The L1AC autopilot.
+pub fn l1_autopilot(d: &Designs, veh: &Vehicle) -> L1Ap {
+    Autopilot::new(
+        L1Plane::new(d.l1.0.gains::<4>(&d.lqr.vertical)),
+        L1Plane::new(d.l1.1.gains::<3>(&d.lqr.horizontal)),
+        LqrPlane::new(d.lqr.roll_gains()),
+        veh.allocator(),
+    )
+}
+
+/// The MRAC autopilot.
+pub fn mrac_autopilot(d: &Designs, veh: &Vehicle) -> MracAp {
+    Autopilot::new(
+        MracPlane::new(d.mrac.0.gains::<4>(&d.lqr.vertical)),
+        MracPlane::new(d.mrac.1.gains::<3>(&d.lqr.horizontal)),
+        LqrPlane::new(d.lqr.roll_gains()),
+        veh.allocator(),
+    )
+}
+
+fn l1_values(ap: &L1Ap, out: &mut Vec<f64>) {
+    let v = ap.vertical.l1_status();
+    let h = ap.horizontal.l1_status();
+    out.extend_from_slice(&v.sigma);
+    out.extend_from_slice(&h.sigma[..3]);
+    out.extend_from_slice(&[
+        v.u1.to_degrees(),
+        v.u2.to_degrees(),
+        h.u1.to_degrees(),
+        h.u2.to_degrees(),
+    ]);
+}
+
+fn mrac_values(ap: &MracAp, out: &mut Vec<f64>) {
+    let v = ap.vertical.mrac_status();
+    let h = ap.horizontal.mrac_status();
+    out.extend_from_slice(&[
+        v.theta_norm,
+        h.theta_norm,
+        v.tracking_error,
+        h.tracking_error,
+    ]);
+}
+
+/// Run one controller on a scenario with its designs.
+pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Result<Run> {
+    let names = extra_columns(kind);
+    match kind {
+        ControllerKind::Lqr => run(scn, &mut lqr_autopilot(d, &scn.vehicle), 1, None),
+        ControllerKind::L1ac => {
+            let mut ap = l1_autopilot(d, &scn.vehicle);
+            let calls = ap.vertical.gains().hold.max(1) as usize;
+            run(scn, &mut ap, calls, Some((&names, &l1_values)))
+        }
+        ControllerKind::Mrac => run(
+            scn,
+            &mut mrac_autopilot(d, &scn.vehicle),
+            1,
+            Some((&names, &mrac_values)),
+        ),
+    }
+}
+
+/// Design everything for a scenario and run one controller.
+pub fn simulate(scn: &Scenario, kind: ControllerKind) -> Result<Run> {
+    let d = design_all(
+        &scn.vehicle,
+        &scn.weights,
+        &scn.l1,
+        &scn.mrac,
+        scn.control_dt_s,
+    )?;
+    simulate_with(scn, &d, kind)
+}
