@@ -40,7 +40,7 @@ pub struct DiscreteFilter {
     /// Feed-through row.
     pub d: SMatrix<f64, 1, FILTER_MAX_INPUTS>,
     /// Filter state in steady state for a unit reference and σ̂ = 0 (used to start the
-    /// filter without a transient at the initial command).
+    /// filter in equilibrium at the initial output).
     pub state_per_unit_reference: SVector<f64, FILTER_MAX_STATES>,
 }
 
@@ -163,8 +163,10 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         let x = x_meas - g.x_trim;
         let r = reference - g.x_trim[g.output];
         if !self.started {
+            // Start the filter in steady state for the output the vehicle has now, so a
+            // command that differs from it is low-passed like any later step.
             self.x_hat = x;
-            self.x_f = g.filter.state_per_unit_reference * r;
+            self.x_f = g.filter.state_per_unit_reference * x[g.output];
             self.started = true;
         } else {
             // Propagate the predictor and the filter over the last Ts with what was applied.

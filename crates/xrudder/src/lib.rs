@@ -9,13 +9,16 @@
 pub mod calibrate;
 pub mod controllers;
 pub mod design;
+pub mod environment;
 pub mod error;
+pub mod estimation;
 pub mod integrate;
 pub mod linearise;
 pub mod log;
 pub mod model;
 pub mod params;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub mod trim;
 

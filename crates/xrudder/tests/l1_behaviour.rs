@@ -1,0 +1,237 @@
+//! L1AC and MRAC behaviour on the linear plane models (math.md 3.5) and on the nonlinear
+//! vehicle: disturbance rejection, nominal closeness to LQR, the one-step property of the
+//! adaptive law, saturation and non-finite inputs.
+
+use std::path::PathBuf;
+
+use nalgebra::{DMatrix, SMatrix, SVector};
+use xrudder::controllers::{design_all, Designs};
+use xrudder::design::l1::L1Config;
+use xrudder::design::mrac::MracConfig;
+use xrudder::params::Vehicle;
+use xrudder_core::l1::L1Plane;
+use xrudder_core::mrac::MracPlane;
+use xrudder_core::plane::{LqrPlane, PlaneController};
+
+fn designs(preset: &str, l1: L1Config) -> Designs {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
+    let v = Vehicle::from_file(&p, Some(preset)).unwrap();
+    design_all(&v, &v.controller, &l1, &MracConfig::default(), 0.1).unwrap()
+}
+
+/// Simulate `ẋ = A x + B u + d` by RK4 at 5 ms with the law called every `ts` (ZOH), for
+/// `t_end` seconds, reference `r`. Returns (time, output, command) traces.
+fn linear_run<const N: usize>(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    d: &SVector<f64, N>,
+    law: &mut dyn PlaneController<N>,
+    output: usize,
+    r: f64,
+    t_end: f64,
+    ts: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let a = SMatrix::<f64, N, N>::from_fn(|i, j| a[(i, j)]);
+    let b = SVector::<f64, N>::from_fn(|i, _| b[(i, 0)]);
+    let mut x = SVector::<f64, N>::zeros();
+    let (mut t, mut y, mut us) = (vec![], vec![], vec![]);
+    let h = 0.005;
+    let sub = (ts / h).round() as usize;
+    let steps = (t_end / ts).round() as usize;
+    for k in 0..steps {
+        let u = law.update(&x, r);
+        t.push(k as f64 * ts);
+        y.push(x[output]);
+        us.push(u);
+        let f = |x: &SVector<f64, N>| a * x + b * u + d;
+        for _ in 0..sub {
+            x = xrudder::integrate::rk4_step(f, &x, h);
+        }
+    }
+    (t, y, us)
+}
+
+fn mean_tail(v: &[f64]) -> f64 {
+    let n = v.len() / 10;
+    v[v.len() - n..].iter().sum::<f64>() / n as f64
+}
+
+#[test]
+fn l1_removes_constant_yaw_disturbance() {
+    // math.md 3.5: ṙ disturbance 0.05 rad/s²: steady heading error 0.0099 rad (LQR) vs 1.8e−4 (L1).
+    let d = designs("paper-literal", L1Config::default());
+    let p = &d.lqr.horizontal;
+    let dist = SVector::<f64, 3>::new(0.0, 0.05, 0.0);
+    let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
+    let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
+    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 80.0, 0.1);
+    let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 2, 0.0, 80.0, 0.1);
+    let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
+    // Independent check of the LQR figure: x_ss = −(A − B K)⁻¹ d.
+    let am = &p.model.a - &p.model.b * &p.lqr.k;
+    let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(3, 1, dist.as_slice());
+    assert!((e_lqr - xss[(2, 0)].abs()).abs() < 0.02 * e_lqr, "LQR {e_lqr} vs analytic {}", xss[(2, 0)]);
+    assert!((e_lqr - 0.0099).abs() < 0.0005, "LQR steady error {e_lqr}");
+    assert!(e_l1 < e_lqr / 20.0, "L1 {e_l1} vs LQR {e_lqr}");
+    assert!(e_l1 < 5e-4, "L1 steady error {e_l1}");
+}
+
+#[test]
+fn l1_removes_constant_pitch_moment_and_heave_force() {
+    // math.md 3.5: vertical, constant pitch-moment disturbance: 0.108 m (LQR) vs 3e−5 m (L1).
+    let d = designs("paper-literal", L1Config::default());
+    let p = &d.lqr.vertical;
+    for dist in [SVector::<f64, 4>::new(0.0, 0.05, 0.0, 0.0), SVector::<f64, 4>::new(0.03, 0.0, 0.0, 0.0)] {
+        let mut lqr = LqrPlane::new(d.lqr.vertical_gains());
+        let mut l1 = L1Plane::new(d.l1.0.gains::<4>(p));
+        let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 3, 0.0, 150.0, 0.1);
+        let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 3, 0.0, 150.0, 0.1);
+        let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
+        let am = &p.model.a - &p.model.b * &p.lqr.k;
+        let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(4, 1, dist.as_slice());
+        assert!((e_lqr - xss[(3, 0)].abs()).abs() < 0.02 * e_lqr, "{dist:?}: LQR {e_lqr} vs analytic {}", xss[(3, 0)]);
+        assert!(e_l1 < e_lqr / 20.0, "{dist:?}: L1 {e_l1} vs LQR {e_lqr}");
+    }
+}
+
+#[test]
+fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
+    // math.md 3.5: horizontal 60° step, L1 lags LQR by ≈ 0.6 s (t90 8.61 vs 8.00 s); L1's peak
+    // rudder ≈ 9° against LQR's saturated 25°.
+    let d = designs("paper-literal", L1Config::default());
+    let p = &d.lqr.horizontal;
+    let zero = SVector::<f64, 3>::zeros();
+    let r = 60f64.to_radians();
+    let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
+    let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
+    let (t, y_lqr, u_lqr) = linear_run(&p.model.a, &p.model.b, &zero, &mut lqr, 2, r, 40.0, 0.1);
+    let (_, y_l1, u_l1) = linear_run(&p.model.a, &p.model.b, &zero, &mut l1, 2, r, 40.0, 0.1);
+    let t90 = |y: &[f64]| t[y.iter().position(|v| *v >= 0.9 * r).unwrap()];
+    let (a, b) = (t90(&y_lqr), t90(&y_l1));
+    assert!(a > 6.5 && a < 8.5, "LQR t90 {a}");
+    let lag = b - a;
+    assert!(lag > 0.3 && lag < 1.0, "L1 lag {lag} s (t90 {b} vs {a})");
+    let peak = |u: &[f64]| u.iter().fold(0.0f64, |m, v| m.max(v.abs())).to_degrees();
+    assert!((peak(&u_lqr) - 25.0).abs() < 1e-9, "LQR peak {}", peak(&u_lqr));
+    assert!(peak(&u_l1) < 12.0 && peak(&u_l1) > 6.0, "L1 peak {}", peak(&u_l1));
+    // σ̂ stays near zero on the nominal plant (no disturbance, no model error).
+    let s = l1.l1_status().sigma;
+    assert!(s.iter().all(|v| v.abs() < 1e-6), "σ̂ {s:?}");
+    // Both reach the command.
+    assert!((y_l1.last().unwrap() - r).abs() < 1e-3 && (y_lqr.last().unwrap() - r).abs() < 1e-3);
+}
+
+/// The plant the predictor assumes: the continuous closed loop ẋ = A_m x + B_m u2 with
+/// u2 = u − u_trim + K x held over Ts, stepped exactly.
+fn am_plant<const N: usize>(g: &xrudder_core::l1::L1Gains<N>, x: &SVector<f64, N>, u: f64) -> SVector<f64, N> {
+    let u2 = u - g.u_trim + g.k.dot(x);
+    g.exp_am * x + g.phi * (g.b_m * u2)
+}
+
+#[test]
+fn adaptive_law_zeroes_the_prediction_error_in_one_step() {
+    // Disturbance-free plant that obeys the predictor's model: after a measurement that
+    // disagrees with the predictor, the σ̂ of that step makes the next prediction exact
+    // (math.md 3.3: the law's defining property).
+    let d = designs("paper-corrected", L1Config::default());
+    let g = d.l1.1.gains::<3>(&d.lqr.horizontal);
+    let mut l1 = L1Plane::new(g);
+    let mut x = SVector::<f64, 3>::new(0.01, -0.02, 0.1);
+    let u0 = l1.update(&x, 0.3);
+    x = am_plant(&g, &x, u0);
+    // A kick the predictor does not know about.
+    x += SVector::<f64, 3>::new(0.05, 0.02, -0.01);
+    let u1 = l1.update(&x, 0.3);
+    let kicked = l1.l1_status().prediction_error;
+    assert!(kicked > 1e-2, "{kicked}");
+    assert!(l1.l1_status().sigma.iter().any(|s| s.abs() > 1e-2));
+    x = am_plant(&g, &x, u1);
+    l1.update(&x, 0.3);
+    let e = l1.l1_status().prediction_error;
+    assert!(e < 1e-12 * kicked.max(1.0) * 1e3, "prediction error after one step: {e} (kick {kicked})");
+}
+
+#[test]
+fn saturation_is_not_learned_as_a_disturbance() {
+    // A large heading step saturates the rudder. The predictor is fed the applied command, so
+    // on a plant that obeys the predictor's model the prediction error stays at rounding level
+    // although the command sits on its limit (fed the unsaturated u2 it would grow).
+    let d = designs("paper-literal", L1Config::default());
+    let mut g = d.l1.1.gains::<3>(&d.lqr.horizontal);
+    g.u_max = 3f64.to_radians();
+    let mut l1 = L1Plane::new(g);
+    let mut x = SVector::<f64, 3>::zeros();
+    let mut worst = 0.0f64;
+    let mut saturated = 0;
+    for _ in 0..300 {
+        let u = l1.update(&x, 1.5);
+        saturated += usize::from(l1.status().saturated);
+        worst = worst.max(l1.l1_status().prediction_error);
+        x = am_plant(&g, &x, u);
+    }
+    assert!(saturated > 20, "saturated steps {saturated}");
+    assert!(worst < 1e-9, "prediction error under saturation {worst}");
+    assert!((x[2] - 1.5).abs() < 0.05, "still reaches the command: {}", x[2]);
+}
+
+#[test]
+fn non_finite_measurements_hold_a_bounded_command_and_flag_it() {
+    let d = designs("paper-corrected", L1Config::default());
+    let mut l1 = L1Plane::new(d.l1.1.gains::<3>(&d.lqr.horizontal));
+    let mut mrac = MracPlane::new(d.mrac.1.gains::<3>(&d.lqr.horizontal));
+    let good = SVector::<f64, 3>::new(0.0, 0.01, 0.2);
+    let bad = [
+        SVector::<f64, 3>::new(f64::NAN, 0.0, 0.0),
+        SVector::<f64, 3>::new(0.0, f64::INFINITY, 0.0),
+        SVector::<f64, 3>::new(0.0, 0.0, f64::NEG_INFINITY),
+    ];
+    let u_l1 = l1.update(&good, 0.5);
+    let u_m = mrac.update(&good, 0.5);
+    for b in bad {
+        let a = l1.update(&b, 0.5);
+        assert_eq!(a, u_l1);
+        assert!(a.is_finite() && a.abs() <= 25f64.to_radians());
+        assert!(l1.status().input_rejected);
+        let m = mrac.update(&b, 0.5);
+        assert_eq!(m, u_m);
+        assert!(mrac.status().input_rejected);
+    }
+    assert!(l1.update(&good, f64::NAN).is_finite() && l1.status().input_rejected);
+    // Recovers on good data; internal states stayed finite.
+    let u = l1.update(&good, 0.5);
+    assert!(u.is_finite() && !l1.status().input_rejected);
+    assert!(l1.predictor().iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn mrac_compensates_matched_disturbance_within_its_bound() {
+    let d = designs("paper-literal", L1Config::default());
+    let p = &d.lqr.horizontal;
+    // Matched: d = B σ with σ = 2°.
+    let sigma = 2f64.to_radians();
+    let dist = SVector::<f64, 3>::from_fn(|i, _| p.model.b[(i, 0)] * sigma);
+    let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
+    let mut mrac = MracPlane::new(d.mrac.1.gains::<3>(p));
+    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 200.0, 0.1);
+    let theta_max = d.mrac.1.config.theta_max;
+    let (_, y_m, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut mrac, 2, 0.0, 200.0, 0.1);
+    let (e_lqr, e_m) = (mean_tail(&y_lqr).abs(), mean_tail(&y_m).abs());
+    assert!(e_m < e_lqr / 10.0, "MRAC {e_m} vs LQR {e_lqr}");
+    assert!(mrac.mrac_status().theta_norm <= theta_max + 1e-12);
+    // A tiny θmax caps the estimate: the bound holds even when it cannot compensate.
+    let mut g = d.mrac.1.gains::<3>(p);
+    g.theta_max = 0.01;
+    g.gamma = 50.0;
+    let mut capped = MracPlane::new(g);
+    let a = SMatrix::<f64, 3, 3>::from_fn(|i, j| p.model.a[(i, j)]);
+    let b = SVector::<f64, 3>::from_fn(|i, _| p.model.b[(i, 0)]);
+    let mut x = SVector::<f64, 3>::zeros();
+    for _ in 0..2000 {
+        let u = capped.update(&x, 0.0);
+        assert!(capped.mrac_status().theta_norm <= 0.01 + 1e-12);
+        for _ in 0..20 {
+            x = xrudder::integrate::rk4_step(|x| a * x + b * u + dist, &x, 0.005);
+        }
+    }
+}
+
