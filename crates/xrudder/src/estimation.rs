@@ -1,0 +1,1 @@
+//! State estimation: Kalman filters producing the plane states from the sensors.

@@ -1,0 +1,1 @@
+//! Sensor models: depth, AHRS, gyro and DVL with noise, bias and bias drift.

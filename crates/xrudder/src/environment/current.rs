@@ -1,0 +1,1 @@
+//! Ocean current: constant plus first-order Gauss–Markov speed and direction.

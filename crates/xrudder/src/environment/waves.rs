@@ -1,0 +1,1 @@
+//! Long-crested irregular waves from a standard spectrum.
