@@ -70,7 +70,11 @@ fn l1_removes_constant_yaw_disturbance() {
     // Independent check of the LQR figure: x_ss = −(A − B K)⁻¹ d.
     let am = &p.model.a - &p.model.b * &p.lqr.k;
     let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(3, 1, dist.as_slice());
-    assert!((e_lqr - xss[(2, 0)].abs()).abs() < 0.02 * e_lqr, "LQR {e_lqr} vs analytic {}", xss[(2, 0)]);
+    assert!(
+        (e_lqr - xss[(2, 0)].abs()).abs() < 0.02 * e_lqr,
+        "LQR {e_lqr} vs analytic {}",
+        xss[(2, 0)]
+    );
     assert!((e_lqr - 0.0099).abs() < 0.0005, "LQR steady error {e_lqr}");
     assert!(e_l1 < e_lqr / 20.0, "L1 {e_l1} vs LQR {e_lqr}");
     assert!(e_l1 < 5e-4, "L1 steady error {e_l1}");
@@ -81,7 +85,10 @@ fn l1_removes_constant_pitch_moment_and_heave_force() {
     // math.md 3.5: vertical, constant pitch-moment disturbance: 0.108 m (LQR) vs 3e−5 m (L1).
     let d = designs("paper-literal", L1Config::default());
     let p = &d.lqr.vertical;
-    for dist in [SVector::<f64, 4>::new(0.0, 0.05, 0.0, 0.0), SVector::<f64, 4>::new(0.03, 0.0, 0.0, 0.0)] {
+    for dist in [
+        SVector::<f64, 4>::new(0.0, 0.05, 0.0, 0.0),
+        SVector::<f64, 4>::new(0.03, 0.0, 0.0, 0.0),
+    ] {
         let mut lqr = LqrPlane::new(d.lqr.vertical_gains());
         let mut l1 = L1Plane::new(d.l1.0.gains::<4>(p));
         let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 3, 0.0, 150.0, 0.1);
@@ -89,7 +96,11 @@ fn l1_removes_constant_pitch_moment_and_heave_force() {
         let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
         let am = &p.model.a - &p.model.b * &p.lqr.k;
         let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(4, 1, dist.as_slice());
-        assert!((e_lqr - xss[(3, 0)].abs()).abs() < 0.02 * e_lqr, "{dist:?}: LQR {e_lqr} vs analytic {}", xss[(3, 0)]);
+        assert!(
+            (e_lqr - xss[(3, 0)].abs()).abs() < 0.02 * e_lqr,
+            "{dist:?}: LQR {e_lqr} vs analytic {}",
+            xss[(3, 0)]
+        );
         assert!(e_l1 < e_lqr / 20.0, "{dist:?}: L1 {e_l1} vs LQR {e_lqr}");
     }
 }
@@ -112,8 +123,16 @@ fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
     let lag = b - a;
     assert!(lag > 0.3 && lag < 1.0, "L1 lag {lag} s (t90 {b} vs {a})");
     let peak = |u: &[f64]| u.iter().fold(0.0f64, |m, v| m.max(v.abs())).to_degrees();
-    assert!((peak(&u_lqr) - 25.0).abs() < 1e-9, "LQR peak {}", peak(&u_lqr));
-    assert!(peak(&u_l1) < 12.0 && peak(&u_l1) > 6.0, "L1 peak {}", peak(&u_l1));
+    assert!(
+        (peak(&u_lqr) - 25.0).abs() < 1e-9,
+        "LQR peak {}",
+        peak(&u_lqr)
+    );
+    assert!(
+        peak(&u_l1) < 12.0 && peak(&u_l1) > 6.0,
+        "L1 peak {}",
+        peak(&u_l1)
+    );
     // σ̂ stays near zero on the nominal plant (no disturbance, no model error).
     let s = l1.l1_status().sigma;
     assert!(s.iter().all(|v| v.abs() < 1e-6), "σ̂ {s:?}");
@@ -123,7 +142,11 @@ fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
 
 /// The plant the predictor assumes: the continuous closed loop ẋ = A_m x + B_m u2 with
 /// u2 = u − u_trim + K x held over Ts, stepped exactly.
-fn am_plant<const N: usize>(g: &xrudder_core::l1::L1Gains<N>, x: &SVector<f64, N>, u: f64) -> SVector<f64, N> {
+fn am_plant<const N: usize>(
+    g: &xrudder_core::l1::L1Gains<N>,
+    x: &SVector<f64, N>,
+    u: f64,
+) -> SVector<f64, N> {
     let u2 = u - g.u_trim + g.k.dot(x);
     g.exp_am * x + g.phi * (g.b_m * u2)
 }
@@ -148,7 +171,10 @@ fn adaptive_law_zeroes_the_prediction_error_in_one_step() {
     x = am_plant(&g, &x, u1);
     l1.update(&x, 0.3);
     let e = l1.l1_status().prediction_error;
-    assert!(e < 1e-12 * kicked.max(1.0) * 1e3, "prediction error after one step: {e} (kick {kicked})");
+    assert!(
+        e < 1e-12 * kicked.max(1.0) * 1e3,
+        "prediction error after one step: {e} (kick {kicked})"
+    );
 }
 
 #[test]
@@ -171,7 +197,11 @@ fn saturation_is_not_learned_as_a_disturbance() {
     }
     assert!(saturated > 20, "saturated steps {saturated}");
     assert!(worst < 1e-9, "prediction error under saturation {worst}");
-    assert!((x[2] - 1.5).abs() < 0.05, "still reaches the command: {}", x[2]);
+    assert!(
+        (x[2] - 1.5).abs() < 0.05,
+        "still reaches the command: {}",
+        x[2]
+    );
 }
 
 #[test]
@@ -234,4 +264,3 @@ fn mrac_compensates_matched_disturbance_within_its_bound() {
         }
     }
 }
-
