@@ -94,9 +94,9 @@ pub fn design_text(veh: &Vehicle, all: &Designs) -> String {
         );
         let _ = write!(s, "  A =\n{}", fmt_matrix(&p.model.a));
         let _ = write!(s, "  B =\n{}", fmt_matrix(&p.model.b.transpose()));
-        let _ = write!(
+        let _ = writeln!(
             s,
-            "  Q = diag({}), R = {:.6}\n",
+            "  Q = diag({}), R = {:.6}",
             p.q.diagonal()
                 .iter()
                 .map(|v| format!("{v:.6}"))

@@ -183,7 +183,7 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         let u2 = (g.filter.c * self.x_f + g.filter.d * v)[0];
         self.kx = g.k.dot(&x);
         let mut saturated = self.status.plane.saturated;
-        if self.counter % g.hold.max(1) == 0 {
+        if self.counter.is_multiple_of(g.hold.max(1)) {
             self.u1 = -self.kx;
             let raw = g.u_trim + self.u1 + u2;
             self.held = clamp_finite(raw, g.u_max);

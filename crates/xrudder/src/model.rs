@@ -95,9 +95,9 @@ pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> V
             let scale = nu_r[0] * nu_r[0].abs() / (u0 * u0);
             let mut eff = [0.0; N_FINS];
             let mut sq = 0.0;
-            for i in 0..N_FINS {
-                eff[i] = f.effectiveness[i] * fins[i];
-                sq += f.effectiveness[i] * fins[i] * fins[i];
+            for ((e, eta), d) in eff.iter_mut().zip(f.effectiveness.iter()).zip(fins.iter()) {
+                *e = eta * d;
+                sq += eta * d * d;
             }
             let t = &veh.effectiveness_matrix;
             let mut d = [0.0; 3];
@@ -126,7 +126,7 @@ pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> V
             let v = Vector3::new(nu_r[0], nu_r[1], nu_r[2]);
             let w = Vector3::new(nu_r[3], nu_r[4], nu_r[5]);
             let mut tau = Vector6::zeros();
-            for i in 0..N_FINS {
+            for (i, delta) in fins.iter().enumerate() {
                 let (sg, cg) = f.roll_angle_rad[i].sin_cos();
                 let r = Vector3::new(x, radius * cg, radius * sg);
                 let n = Vector3::new(0.0, -sg, cg);
@@ -137,7 +137,7 @@ pub fn fin_forces(veh: &Vehicle, nu_r: &Vector6<f64>, fins: &[f64; N_FINS]) -> V
                 } else {
                     0.0
                 };
-                let alpha = f.sign[i] * fins[i] - alpha_in;
+                let alpha = f.sign[i] * delta - alpha_in;
                 let qs = 0.5 * veh.rho_kgm3 * area * uf * uf;
                 let lift = qs * cl_alpha * alpha * f.effectiveness[i];
                 let drag = qs * (cd0 + cd2 * alpha * alpha);

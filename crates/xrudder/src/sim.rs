@@ -139,7 +139,7 @@ where
     let dt = scn.plant_dt_s;
     let n_sub = (scn.control_dt_s / dt).round() as usize;
     let calls = calls.max(1);
-    if n_sub % calls != 0 {
+    if !n_sub.is_multiple_of(calls) {
         return Err(Error::Numerical(format!(
             "{}: the controller is called {calls} times per control period, which must divide the {n_sub} plant steps of a period (plant_dt_s)",
             scn.source.display()

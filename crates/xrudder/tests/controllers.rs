@@ -140,5 +140,5 @@ fn l1_depth_command_is_a_low_passed_lqr_command() {
         t[d.iter().position(|v| *v >= 5.1).unwrap()]
     };
     let lag = t10(&l1) - t10(&lqr);
-    assert!(lag >= 0.05 && lag < 1.0, "lag at 10 %: {lag} s");
+    assert!((0.05..1.0).contains(&lag), "lag at 10 %: {lag} s");
 }

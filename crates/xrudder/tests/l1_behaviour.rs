@@ -19,7 +19,10 @@ fn designs(preset: &str, l1: L1Config) -> Designs {
     design_all(&v, &v.controller, &l1, &MracConfig::default(), 0.1).unwrap()
 }
 
-/// Simulate `ẋ = A x + B u + d` by RK4 at 5 ms with the law called every `ts` (ZOH), for
+/// Controller period of the linear runs, s.
+const TS: f64 = 0.1;
+
+/// Simulate `ẋ = A x + B u + d` by RK4 at 5 ms with the law called every `TS` (ZOH), for
 /// `t_end` seconds, reference `r`. Returns (time, output, command) traces.
 fn linear_run<const N: usize>(
     a: &DMatrix<f64>,
@@ -29,8 +32,8 @@ fn linear_run<const N: usize>(
     output: usize,
     r: f64,
     t_end: f64,
-    ts: f64,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let ts = TS;
     let a = SMatrix::<f64, N, N>::from_fn(|i, j| a[(i, j)]);
     let b = SVector::<f64, N>::from_fn(|i, _| b[(i, 0)]);
     let mut x = SVector::<f64, N>::zeros();
@@ -64,8 +67,8 @@ fn l1_removes_constant_yaw_disturbance() {
     let dist = SVector::<f64, 3>::new(0.0, 0.05, 0.0);
     let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
     let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
-    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 80.0, 0.1);
-    let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 2, 0.0, 80.0, 0.1);
+    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 80.0);
+    let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 2, 0.0, 80.0);
     let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
     // Independent check of the LQR figure: x_ss = −(A − B K)⁻¹ d.
     let am = &p.model.a - &p.model.b * &p.lqr.k;
@@ -91,8 +94,8 @@ fn l1_removes_constant_pitch_moment_and_heave_force() {
     ] {
         let mut lqr = LqrPlane::new(d.lqr.vertical_gains());
         let mut l1 = L1Plane::new(d.l1.0.gains::<4>(p));
-        let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 3, 0.0, 150.0, 0.1);
-        let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 3, 0.0, 150.0, 0.1);
+        let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 3, 0.0, 150.0);
+        let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 3, 0.0, 150.0);
         let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
         let am = &p.model.a - &p.model.b * &p.lqr.k;
         let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(4, 1, dist.as_slice());
@@ -115,8 +118,8 @@ fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
     let r = 60f64.to_radians();
     let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
     let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
-    let (t, y_lqr, u_lqr) = linear_run(&p.model.a, &p.model.b, &zero, &mut lqr, 2, r, 40.0, 0.1);
-    let (_, y_l1, u_l1) = linear_run(&p.model.a, &p.model.b, &zero, &mut l1, 2, r, 40.0, 0.1);
+    let (t, y_lqr, u_lqr) = linear_run(&p.model.a, &p.model.b, &zero, &mut lqr, 2, r, 40.0);
+    let (_, y_l1, u_l1) = linear_run(&p.model.a, &p.model.b, &zero, &mut l1, 2, r, 40.0);
     let t90 = |y: &[f64]| t[y.iter().position(|v| *v >= 0.9 * r).unwrap()];
     let (a, b) = (t90(&y_lqr), t90(&y_l1));
     assert!(a > 6.5 && a < 8.5, "LQR t90 {a}");
@@ -242,9 +245,9 @@ fn mrac_compensates_matched_disturbance_within_its_bound() {
     let dist = SVector::<f64, 3>::from_fn(|i, _| p.model.b[(i, 0)] * sigma);
     let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
     let mut mrac = MracPlane::new(d.mrac.1.gains::<3>(p));
-    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 200.0, 0.1);
+    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 200.0);
     let theta_max = d.mrac.1.config.theta_max;
-    let (_, y_m, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut mrac, 2, 0.0, 200.0, 0.1);
+    let (_, y_m, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut mrac, 2, 0.0, 200.0);
     let (e_lqr, e_m) = (mean_tail(&y_lqr).abs(), mean_tail(&y_m).abs());
     assert!(e_m < e_lqr / 10.0, "MRAC {e_m} vs LQR {e_lqr}");
     assert!(mrac.mrac_status().theta_norm <= theta_max + 1e-12);

@@ -117,14 +117,9 @@ fn horizontal_design_vectors_paper_bum() {
         [-9.74006, 0.8456, -0.01179],
         [-0.01297, -0.4111, -9.96781],
     ];
-    for i in 0..3 {
-        for j in 0..3 {
-            close(
-                l1.adapt[(i, j)],
-                want[i][j],
-                1e-4,
-                "horizontal adaptation gain",
-            );
+    for (i, row) in want.iter().enumerate() {
+        for (j, w) in row.iter().enumerate() {
+            close(l1.adapt[(i, j)], *w, 1e-4, "horizontal adaptation gain");
         }
     }
     assert!(l1.minimum_phase);

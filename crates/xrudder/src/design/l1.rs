@@ -77,7 +77,7 @@ impl Default for L1Config {
             ts_s: 0.1,
             bandwidth_radps: 2.0,
             filter_order: 1,
-            filter_damping: 0.7071,
+            filter_damping: std::f64::consts::FRAC_1_SQRT_2,
             bum: BumChoice::Orthogonal,
             nmp: NmpPolicy::Static,
             sigma_max: 100.0,
@@ -328,7 +328,7 @@ pub fn design_l1_plane(
         (vec![w * w], vec![w * w, 2.0 * cfg.filter_damping * w, 1.0])
     };
     let n_in = n + 1;
-    let (ac, bc1, cc, _dc) = poly::observable_realisation(&[c_num.clone()], &c_den)
+    let (ac, bc1, cc, _dc) = poly::observable_realisation(std::slice::from_ref(&c_num), &c_den)
         .ok_or_else(|| L1DesignError::Filter("C(s) is improper".into()))?;
     // Weights of the C-block's scalar input: σ̂1 + F0·σ̂2 (static only) − K_g r.
     let mut wv = DMatrix::zeros(1, n_in);

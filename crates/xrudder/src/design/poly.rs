@@ -105,15 +105,15 @@ pub fn tf_numerator(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Vec
     trim(d, 1e-10)
 }
 
+/// A state-space realisation (A, B, C, D).
+pub type StateSpace = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// A single-output transfer-function row with a common denominator, realised in observable
 /// canonical form: `y = Σ_j num_j(s)/den(s) · v_j`.
 ///
 /// Returns `(A, B, C, D)` with A m×m (m = deg den), B m×k, C 1×m, D 1×k, or `None` when a
 /// numerator has a higher degree than the denominator (improper).
-pub fn observable_realisation(
-    nums: &[Vec<f64>],
-    den: &[f64],
-) -> Option<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+pub fn observable_realisation(nums: &[Vec<f64>], den: &[f64]) -> Option<StateSpace> {
     let m = degree(den);
     let lead = den[m];
     let a_coef: Vec<f64> = den.iter().map(|v| v / lead).collect();
@@ -250,6 +250,9 @@ mod tests {
             0.1,
         );
         assert!((ad[(0, 0)] - 1.0).abs() < 1e-15 && (bd[(0, 0)] - 0.2).abs() < 1e-15);
-        assert!((eval(&p, 0.0) - 15.0).abs() < 1e-12);
+        assert!(
+            (eval(&p, 0.0) + 15.0).abs() < 1e-12,
+            "(s − 3)(s² + 2s + 5) at 0"
+        );
     }
 }
