@@ -1,7 +1,9 @@
 //! The nonlinear 6-DOF vehicle model, `ẋ = f(t, x, u, params)` (paper eqs. 1–3, math.md 7).
 //!
-//! Equations of motion about the centre of buoyancy (Fossen 2011, eq. 7.190, with an
-//! irrotational current):
+//! Equations of motion about the centre of buoyancy (after Fossen 2011, ch. 7 and 10, with
+//! an irrotational water velocity whose own acceleration is neglected, so ν̇_r ≈ ν̇ in the
+//! added-mass term; the difference, M_A times the water acceleration seen in the body, is
+//! small for slowly varying currents but not for waves near the surface):
 //! ```text
 //! (M_RB + M_A) ν̇ + C_RB(ν) ν + C_A(ν_r) ν_r = τ_hydro(ν_r, η) + g(η) + τ_prop + τ_fins(ν_r, δ)
 //! η̇ = J(η) ν,          ν_r = ν − [R(Θ)ᵀ v_water; 0]

@@ -656,19 +656,20 @@ impl Vehicle {
         })?;
 
         let h = &f.hydrodynamics;
-        let calibrated =
-            match h.linear_from.as_str() {
-                "coefficients" => false,
-                "linear-model" => true,
-                other => return Err(InputError::invalid(
+        let calibrated = match h.linear_from.as_str() {
+            "coefficients" => false,
+            "linear-model" => true,
+            other => {
+                return Err(InputError::invalid(
                     path,
                     "hydrodynamics.linear_from",
                     format!(
                         "unknown value \"{other}\": expected \"coefficients\" or \"linear-model\""
                     ),
                 )
-                .into()),
-            };
+                .into())
+            }
+        };
         let lin = |k: &str, v: Option<f64>| -> Result<f64> {
             let key = format!("hydrodynamics.{k}");
             if calibrated {
@@ -860,6 +861,29 @@ impl Vehicle {
         }
         let model = match f.model.as_str() {
             "virtual" => {
+                let why = "for fins.model = \"virtual\" (it is a key of the \"lift\" model)";
+                for (k, v) in [
+                    ("fins.x_m", f.x_m),
+                    ("fins.radius_m", f.radius_m),
+                    ("fins.area_m2", f.area_m2),
+                    ("fins.lift_slope_per_rad", f.lift_slope_per_rad),
+                    ("fins.drag_coefficient_0", f.drag_coefficient_0),
+                    (
+                        "fins.drag_coefficient_per_rad2",
+                        f.drag_coefficient_per_rad2,
+                    ),
+                    ("fins.inflow", f.inflow.map(f64::from)),
+                ] {
+                    c.absent(k, v, why)?;
+                }
+                if calibrated && eff.iter().any(|e| *e != 1.0) {
+                    return Err(InputError::invalid(
+                        c.file,
+                        "fins.effectiveness",
+                        "must be 1 for every fin when hydrodynamics.linear_from = \"linear-model\" (the linear model describes the healthy vehicle; inject fin faults from a scenario)",
+                    )
+                    .into());
+                }
                 let deriv = |k: &str, v: Option<f64>| -> Result<f64> {
                     let key = format!("fins.{k}");
                     if calibrated {
@@ -886,6 +910,17 @@ impl Vehicle {
                         "\"lift\" cannot be combined with hydrodynamics.linear_from = \"linear-model\" (use \"virtual\")",
                     )
                     .into());
+                }
+                let why = "for fins.model = \"lift\" (it is a key of the \"virtual\" model)";
+                for (k, v) in [
+                    ("fins.z_ds_n", f.z_ds_n),
+                    ("fins.m_ds_nm", f.m_ds_nm),
+                    ("fins.y_dr_n", f.y_dr_n),
+                    ("fins.n_dr_nm", f.n_dr_nm),
+                    ("fins.k_dp_nm", f.k_dp_nm),
+                    ("fins.x_dd_n", f.x_dd_n),
+                ] {
+                    c.absent(k, v, why)?;
                 }
                 let need = |k: &str, v: Option<f64>| {
                     c.required(&format!("fins.{k}"), v, "for fins.model = \"lift\"")

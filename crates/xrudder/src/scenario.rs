@@ -125,8 +125,8 @@ pub struct Initial {
     pub depth_m: f64,
     /// Heading, rad.
     pub heading_rad: f64,
-    /// Surge speed, m/s.
-    pub speed_mps: f64,
+    /// Surge speed, m/s (`None`: the trim speed).
+    pub speed_mps: Option<f64>,
     /// North position, m.
     pub north_m: f64,
     /// East position, m.
@@ -232,8 +232,8 @@ impl Scenario {
             depth_m: c.range("initial.depth_m", i.depth_m, -10.0, 11000.0)?,
             heading_rad: c.finite("initial.heading_deg", i.heading_deg)?.to_radians(),
             speed_mps: match i.speed_mps {
-                Some(s) => c.range("initial.speed_mps", s, 0.0, 20.0)?,
-                None => vehicle.design_speed_mps,
+                Some(s) => Some(c.range("initial.speed_mps", s, 0.0, 20.0)?),
+                None => None,
             },
             north_m: c.finite("initial.north_m", i.north_m)?,
             east_m: c.finite("initial.east_m", i.east_m)?,

@@ -109,7 +109,7 @@ pub fn initial_state(scn: &Scenario) -> Result<State> {
     x[IPHI] = t.eta[3];
     x[ITHETA] = t.eta[4];
     x[IPSI] = scn.initial.heading_rad;
-    x[IU] = scn.initial.speed_mps;
+    x[IU] = scn.initial.speed_mps.unwrap_or(t.nu[0]);
     x[IW] = t.nu[2];
     for i in 0..N_FINS {
         x[IFIN + i] = t.fins[i];
