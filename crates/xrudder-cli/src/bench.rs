@@ -9,9 +9,12 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use nalgebra::{Vector2, Vector3, Vector4};
-use xrudder::design::autopilot::{design_lqr, lqr_autopilot};
+use xrudder::controllers::{
+    design_all, l1_autopilot, lqr_autopilot, mrac_autopilot, simulate_with, ControllerKind,
+};
 use xrudder::scenario::Scenario;
-use xrudder_core::autopilot::{Measurement, Reference};
+use xrudder_core::autopilot::{Autopilot, Measurement, Reference};
+use xrudder_core::plane::PlaneController;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -43,7 +46,13 @@ pub fn run(quick: bool, scenario: &Path) -> Result<()> {
     let scn = Scenario::from_file(scenario, None).with_context(|| {
         "bench needs a scenario (run from the repository root or pass --scenario)"
     })?;
-    let d = design_lqr(&scn.vehicle, &scn.weights)?;
+    let d = design_all(
+        &scn.vehicle,
+        &scn.weights,
+        &scn.l1,
+        &scn.mrac,
+        scn.control_dt_s,
+    )?;
     let reps = if quick { 5 } else { 41 };
     println!("machine: {}", machine());
     println!(
@@ -51,33 +60,55 @@ pub fn run(quick: bool, scenario: &Path) -> Result<()> {
         scn.name, scn.duration_s, scn.plant_dt_s, scn.control_dt_s
     );
 
-    // 1. Whole run with in-memory logging (one row per control step).
-    let mut rtf = Vec::with_capacity(reps);
-    let mut rtf_csv = Vec::with_capacity(reps);
-    for _ in 0..reps {
-        let mut ap = lqr_autopilot(&d, &scn.vehicle);
-        let t0 = Instant::now();
-        let run = xrudder::sim::run(&scn, &mut ap, 1, None)?;
-        let t_run = t0.elapsed().as_secs_f64();
-        let csv = run.log.to_csv();
-        let t_all = t0.elapsed().as_secs_f64();
-        black_box(csv);
-        rtf.push(run.summary.simulated_s / t_run);
-        rtf_csv.push(run.summary.simulated_s / t_all);
+    // 1. Whole runs with in-memory logging (one row per control step).
+    for kind in [
+        ControllerKind::Lqr,
+        ControllerKind::L1ac,
+        ControllerKind::Mrac,
+    ] {
+        let mut rtf = Vec::with_capacity(reps);
+        let mut rtf_csv = Vec::with_capacity(reps);
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            let run = simulate_with(&scn, &d, kind)?;
+            let t_run = t0.elapsed().as_secs_f64();
+            let csv = run.log.to_csv();
+            let t_all = t0.elapsed().as_secs_f64();
+            black_box(csv);
+            rtf.push(run.summary.simulated_s / t_run);
+            rtf_csv.push(run.summary.simulated_s / t_all);
+        }
+        println!(
+            "simulate {:<5} median {:>6.0}x real time with logging to memory, {:>6.0}x with CSV text, {reps} runs (target >= 10000x)",
+            kind.name(),
+            median(rtf),
+            median(rtf_csv)
+        );
     }
-    println!(
-        "simulate (lqr, logging to memory): median {:.0}x real time over {reps} runs (target >= 10000x)",
-        median(rtf)
-    );
-    println!(
-        "simulate (lqr, logging + CSV text): median {:.0}x real time",
-        median(rtf_csv)
-    );
 
-    // 2. Controller step + allocation.
-    let mut ap = lqr_autopilot(&d, &scn.vehicle);
+    // 2. Controller step (three planes) + allocation.
     let batches = if quick { 5 } else { 31 };
-    let per_batch = 100_000usize;
+    println!(
+        "lqr  step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
+        step_ns(&mut lqr_autopilot(&d, &scn.vehicle), batches)
+    );
+    println!(
+        "l1ac step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
+        step_ns(&mut l1_autopilot(&d, &scn.vehicle), batches)
+    );
+    println!(
+        "mrac step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
+        step_ns(&mut mrac_autopilot(&d, &scn.vehicle), batches)
+    );
+    Ok(())
+}
+
+const PER_BATCH: usize = 100_000;
+
+fn step_ns<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>>(
+    ap: &mut Autopilot<V, H, R>,
+    batches: usize,
+) -> f64 {
     let mut ns = Vec::with_capacity(batches);
     let r = Reference {
         depth_m: 6.0,
@@ -85,7 +116,7 @@ pub fn run(quick: bool, scenario: &Path) -> Result<()> {
     };
     for b in 0..batches {
         let t0 = Instant::now();
-        for i in 0..per_batch {
+        for i in 0..PER_BATCH {
             let s = (i as f64) * 1e-6 + b as f64 * 1e-3;
             let m = Measurement {
                 vertical: Vector4::new(0.01 * s, -0.02, 0.03 + s, 5.0 + s),
@@ -94,11 +125,7 @@ pub fn run(quick: bool, scenario: &Path) -> Result<()> {
             };
             black_box(ap.update(black_box(&m), black_box(&r)));
         }
-        ns.push(t0.elapsed().as_secs_f64() * 1e9 / per_batch as f64);
+        ns.push(t0.elapsed().as_secs_f64() * 1e9 / PER_BATCH as f64);
     }
-    println!(
-        "lqr controller step (3 planes) + allocation: median {:.1} ns per step over {batches} batches of {per_batch} (target <= 1000 ns)",
-        median(ns)
-    );
-    Ok(())
+    median(ns)
 }
