@@ -975,7 +975,7 @@ impl Vehicle {
 /// d_y (sideways force at the tail: N < 0), its stern-plane effect −d_z (upward force at the
 /// tail: nose down), its roll effect −(cos γᵢ d_z − sin γᵢ d_y) (negative roll moment K). Each
 /// row is normalised so that its absolute entries sum to one, which gives the paper's
-/// T = ¼[[1,1,1,1],[1,−1,1,−1],[1,1,−1,−1]] for the X-tail.
+/// `T = ¼[[1,1,1,1],[1,−1,1,−1],[1,1,−1,−1]]` for the X-tail.
 pub fn effectiveness_matrix(fins: &Fins) -> SMatrix<f64, 3, N_FINS> {
     let mut t = SMatrix::<f64, 3, N_FINS>::zeros();
     for i in 0..N_FINS {
