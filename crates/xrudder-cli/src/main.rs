@@ -45,6 +45,10 @@ struct Tuning {
     /// MRAC parameter bound θmax.
     #[arg(long)]
     mrac_theta_max: Option<f64>,
+    /// Allocation method: pseudo-inverse, weighted, redistributed or failure-aware
+    /// (overrides the scenario's [allocation] method).
+    #[arg(long)]
+    allocation: Option<String>,
 }
 
 impl Tuning {
@@ -225,6 +229,10 @@ fn simulate(
 ) -> Result<()> {
     let mut scn = xrudder::scenario::Scenario::from_file(path, preset)?;
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
+    if let Some(m) = &tuning.allocation {
+        scn.allocation.method = xrudder::scenario::parse_method(m)
+            .ok_or_else(|| anyhow::anyhow!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware"))?;
+    }
     let kind = controller.kind();
     let d = design_all(
         &scn.vehicle,

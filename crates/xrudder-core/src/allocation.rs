@@ -191,11 +191,42 @@ pub struct Allocation {
     pub input_rejected: bool,
 }
 
-/// Pseudo-inverse allocator with saturation handling.
+/// Health of one fin, as the allocator knows it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum FinHealth {
+    /// Works as designed.
+    #[default]
+    Healthy,
+    /// Stuck at this angle (rad): it still makes lift there, but cannot be moved.
+    Stuck(f64),
+    /// Floating (disconnected): no lift, cannot be used.
+    Floating,
+    /// Partial loss of effectiveness: lift times this factor (0–1).
+    Degraded(f64),
+}
+
+/// How the demand is distributed over the fins (`docs/allocation.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// The paper's eq. 23, `δ = T⁺ d`, blind to fin failures; saturation by [`SaturationMode`].
+    #[default]
+    PseudoInverse,
+    /// Weighted pseudo-inverse `δ = W⁻¹Tᵀ(TW⁻¹Tᵀ)⁻¹ d` (weights from [`Allocator::with_weights`]).
+    Weighted,
+    /// Redistributed pseudo-inverse: fins that would pass their limit are clamped there and
+    /// the rest of the demand re-solved with the other fins, then [`SaturationMode`].
+    Redistributed,
+    /// [`Method::Redistributed`] that also uses the known fin health: a stuck fin's force is
+    /// subtracted and the rest re-solved with the healthy fins, a floating fin is removed,
+    /// effectiveness factors weight the columns.
+    FailureAware,
+}
+
+/// Pseudo-inverse allocator with saturation handling and, optionally, fin-failure handling.
 ///
 /// Holds the effectiveness matrix `T` (3x4), its minimum-norm right inverse
-/// `T⁺ = Tᵀ(TTᵀ)⁻¹` (4x3), the fin limit `δ_max`, the [`SaturationMode`] and
-/// the priority order used by [`SaturationMode::Priority`].
+/// `T⁺ = Tᵀ(TTᵀ)⁻¹` (4x3), the fin limit `δ_max`, the [`SaturationMode`], the priority
+/// order used by [`SaturationMode::Priority`], the [`Method`] and the known fin health.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Allocator {
     t: SMatrix<f64, 3, 4>,
@@ -203,6 +234,50 @@ pub struct Allocator {
     fin_max: f64,
     mode: SaturationMode,
     priority: [Axis; 3],
+    method: Method,
+    weights: [f64; N_FINS],
+    health: [FinHealth; N_FINS],
+    /// The effectiveness the allocator works with: `T diag(η)`.
+    t_eff: SMatrix<f64, 3, 4>,
+    /// Working inverse over the free fins (zero rows for fixed fins).
+    p: SMatrix<f64, 4, 3>,
+    /// Fins whose angle is fixed (stuck, floating at 0).
+    fixed: [Option<f64>; N_FINS],
+}
+
+/// `W⁻¹ T_Fᵀ (T_F W⁻¹ T_Fᵀ)⁻¹` over the free fins F (columns of the others zeroed). When the
+/// free fins do not span the three axes (two or more failed), a damped least-squares inverse
+/// `W⁻¹T_Fᵀ(T_F W⁻¹ T_Fᵀ + λI)⁻¹` gives the best effort instead.
+fn restricted_pinv(
+    t: &SMatrix<f64, 3, 4>,
+    free: &[bool; N_FINS],
+    w: &[f64; N_FINS],
+) -> SMatrix<f64, 4, 3> {
+    let mut tf = *t;
+    let mut winv = SMatrix::<f64, 4, 4>::zeros();
+    for j in 0..N_FINS {
+        if free[j] && w[j] > 0.0 && w[j].is_finite() {
+            winv[(j, j)] = 1.0 / w[j];
+        } else {
+            for i in 0..3 {
+                tf[(i, j)] = 0.0;
+            }
+        }
+    }
+    let a = winv * tf.transpose();
+    let g = tf * a;
+    let diag = g[(0, 0)] * g[(1, 1)] * g[(2, 2)];
+    let det = g.determinant();
+    if diag > 0.0 && det.is_finite() && det / diag >= 1e-9 {
+        if let Some(gi) = g.try_inverse() {
+            return a * gi;
+        }
+    }
+    let lambda = 1e-6 * (g[(0, 0)] + g[(1, 1)] + g[(2, 2)]).max(1e-12);
+    match (g + SMatrix::<f64, 3, 3>::identity() * lambda).try_inverse() {
+        Some(gi) => a * gi,
+        None => SMatrix::zeros(),
+    }
 }
 
 impl Allocator {
@@ -273,7 +348,107 @@ impl Allocator {
             fin_max: fin_max_rad,
             mode: SaturationMode::default(),
             priority: DEFAULT_PRIORITY,
+            method: Method::PseudoInverse,
+            weights: [1.0; N_FINS],
+            health: [FinHealth::Healthy; N_FINS],
+            t_eff: t,
+            p: t_pinv,
+            fixed: [None; N_FINS],
         })
+    }
+
+    /// Returns the allocator with distribution method `method` (recomputes the working
+    /// inverse for the current weights and fin health).
+    pub fn with_method(mut self, method: Method) -> Self {
+        self.method = method;
+        self.reconfigure();
+        self
+    }
+
+    /// Returns the allocator with fin weights `w` (positive; larger = used less) for
+    /// [`Method::Weighted`] and the redistributing methods. Invalid weights are ignored.
+    pub fn with_weights(mut self, w: [f64; N_FINS]) -> Self {
+        if w.iter().all(|x| x.is_finite() && *x > 0.0) {
+            self.weights = w;
+            self.reconfigure();
+        }
+        self
+    }
+
+    /// The distribution method.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The fin health the allocator was told.
+    pub fn health(&self) -> [FinHealth; N_FINS] {
+        self.health
+    }
+
+    /// Tell the allocator the fins' health. Only [`Method::FailureAware`] acts on it; the
+    /// others keep allocating as if every fin were healthy (the paper's baseline).
+    /// Stuck angles are clamped to the fin limit and effectiveness factors to [0, 1].
+    pub fn set_health(&mut self, health: [FinHealth; N_FINS]) {
+        let m = self.fin_max;
+        let mut h = health;
+        for x in h.iter_mut() {
+            *x = match *x {
+                FinHealth::Stuck(a) if a.is_finite() => FinHealth::Stuck(clamp_sym(a, m)),
+                FinHealth::Stuck(_) => FinHealth::Floating,
+                FinHealth::Degraded(e) if e.is_finite() => FinHealth::Degraded(e.clamp(0.0, 1.0)),
+                FinHealth::Degraded(_) => FinHealth::Floating,
+                other => other,
+            };
+        }
+        self.health = h;
+        self.reconfigure();
+    }
+
+    fn reconfigure(&mut self) {
+        let mut t_eff = self.t;
+        let mut fixed = [None; N_FINS];
+        let mut free = [true; N_FINS];
+        if self.method == Method::FailureAware {
+            for j in 0..N_FINS {
+                match self.health[j] {
+                    FinHealth::Healthy => {}
+                    FinHealth::Stuck(a) => {
+                        fixed[j] = Some(a);
+                        free[j] = false;
+                    }
+                    FinHealth::Floating => {
+                        fixed[j] = Some(0.0);
+                        free[j] = false;
+                        for i in 0..3 {
+                            t_eff[(i, j)] = 0.0;
+                        }
+                    }
+                    FinHealth::Degraded(e) => {
+                        for i in 0..3 {
+                            t_eff[(i, j)] *= e;
+                        }
+                        if e <= 1e-6 {
+                            fixed[j] = Some(0.0);
+                            free[j] = false;
+                        }
+                    }
+                }
+            }
+        }
+        self.t_eff = t_eff;
+        self.fixed = fixed;
+        let weighted = self.method != Method::PseudoInverse || self.weights != [1.0; N_FINS];
+        let healthy = fixed.iter().all(Option::is_none) && t_eff == self.t;
+        self.p = if healthy && !weighted {
+            self.t_pinv
+        } else {
+            restricted_pinv(&t_eff, &free, &self.weights)
+        };
+    }
+
+    /// The effectiveness matrix the allocator works with, `T diag(η)` for its known health.
+    pub fn working_effectiveness(&self) -> &SMatrix<f64, 3, 4> {
+        &self.t_eff
     }
 
     /// Allocator for the paper's X-rudder,
@@ -368,36 +543,137 @@ impl Allocator {
     /// Fins are finally clamped to `±δ_max` (a floating-point guard; a no-op
     /// up to rounding). Never panics; the fins are always finite.
     pub fn allocate(&self, demand: Virtual) -> Allocation {
+        self.allocate_within(demand, None)
+    }
+
+    /// [`Allocator::allocate`] with a rate window: each fin may move at most `max_step`
+    /// (rad) from `previous` in this step, on top of the ±δ_max limit. A fixed (stuck or
+    /// floating) fin is commanded to its known angle.
+    pub fn allocate_within(
+        &self,
+        demand: Virtual,
+        window: Option<(&[f64; N_FINS], f64)>,
+    ) -> Allocation {
         let (d, input_rejected) = demand.sanitized();
         let dv = d.to_vector();
         let m = self.fin_max;
-
-        let raw = self.t_pinv * dv;
-        if let Some(raw_max) = max_abs_finite(&raw) {
-            if raw_max <= m {
-                let mut fins = [0.0; N_FINS];
-                for (f, r) in fins.iter_mut().zip(raw.iter()) {
-                    *f = clamp_sym(*r, m);
+        let mut lo = [-m; N_FINS];
+        let mut hi = [m; N_FINS];
+        if let Some((prev, step)) = window {
+            if step.is_finite() && step >= 0.0 {
+                for i in 0..N_FINS {
+                    let p = if prev[i].is_finite() {
+                        clamp_sym(prev[i], m)
+                    } else {
+                        0.0
+                    };
+                    lo[i] = lo[i].max(p - step);
+                    hi[i] = hi[i].min(p + step);
                 }
-                return Allocation {
-                    fins,
-                    delivered: d,
-                    undelivered: Virtual::default(),
-                    saturated: false,
-                    input_rejected,
-                };
             }
         }
-
-        let fins_v = match self.mode {
-            SaturationMode::Scale => self.scale(&dv),
-            SaturationMode::Priority => self.prioritize(&dv),
+        let mut fixed = self.fixed;
+        let mut p = self.p;
+        // Unconstrained solution over the free fins, around the fixed ones.
+        let solve = |fixed: &[Option<f64>; N_FINS], p: &SMatrix<f64, 4, 3>| {
+            let mut base = SVector::<f64, N_FINS>::zeros();
+            for i in 0..N_FINS {
+                if let Some(a) = fixed[i] {
+                    base[i] = a;
+                }
+            }
+            let residual = dv - self.t_eff * base;
+            (base, residual, base + p * residual)
+        };
+        let within = |x: &SVector<f64, N_FINS>, fixed: &[Option<f64>; N_FINS]| {
+            (0..N_FINS).all(|i| {
+                fixed[i].is_some()
+                    || (x[i].is_finite() && x[i] >= lo[i] - 1e-12 && x[i] <= hi[i] + 1e-12)
+            })
+        };
+        let (mut base, mut residual, raw) = solve(&fixed, &p);
+        let nominal = fixed.iter().all(Option::is_none) && self.t_eff == self.t;
+        if within(&raw, &fixed) {
+            let mut fins = [0.0; N_FINS];
+            for (i, f) in fins.iter_mut().enumerate() {
+                *f = raw[i].clamp(lo[i], hi[i]);
+            }
+            let delivered = if nominal {
+                d
+            } else {
+                Virtual::from_vector(&(self.t_eff * SVector::from(fins)))
+            };
+            return Allocation {
+                fins,
+                delivered,
+                undelivered: Virtual::from_vector(&(dv - delivered.to_vector())),
+                saturated: false,
+                input_rejected,
+            };
+        }
+        let mut fins_v = None;
+        if matches!(self.method, Method::Redistributed | Method::FailureAware) {
+            let mut x = raw;
+            for _ in 0..N_FINS {
+                let mut changed = false;
+                for i in 0..N_FINS {
+                    if fixed[i].is_none() && x[i].is_finite() && (x[i] < lo[i] || x[i] > hi[i]) {
+                        fixed[i] = Some(x[i].clamp(lo[i], hi[i]));
+                        changed = true;
+                    }
+                }
+                if !changed {
+                    break;
+                }
+                let free = [
+                    fixed[0].is_none(),
+                    fixed[1].is_none(),
+                    fixed[2].is_none(),
+                    fixed[3].is_none(),
+                ];
+                p = restricted_pinv(&self.t_eff, &free, &self.weights);
+                let r = solve(&fixed, &p);
+                base = r.0;
+                residual = r.1;
+                x = r.2;
+                // Exact only if the free fins still span the residual.
+                if within(&x, &fixed)
+                    && (self.t_eff * x - dv)
+                        .iter()
+                        .all(|e| fabs(*e) <= 1e-9 * (1.0 + dv.amax()))
+                {
+                    fins_v = Some(x);
+                    break;
+                }
+            }
+        }
+        if fins_v.is_none() {
+            // Not attainable exactly: fall back to the saturation rule on the allocator's own
+            // configuration (not on the fins the redistribution clamped).
+            let r = solve(&self.fixed, &self.p);
+            base = r.0;
+            residual = r.1;
+            p = self.p;
+        }
+        let fins_v = match fins_v {
+            Some(x) => x,
+            None => match self.mode {
+                SaturationMode::Scale => self.scale(&residual, &base, &p, &lo, &hi),
+                SaturationMode::Priority => self.prioritize(&residual, &base, &p, &lo, &hi),
+            },
         };
         let mut fins = [0.0; N_FINS];
-        for (f, r) in fins.iter_mut().zip(fins_v.iter()) {
-            *f = clamp_sym(*r, m);
+        for (i, f) in fins.iter_mut().enumerate() {
+            *f = if fins_v[i].is_finite() {
+                fins_v[i].clamp(lo[i], hi[i])
+            } else {
+                0.0
+            };
+            if let Some(a) = self.fixed[i] {
+                *f = clamp_sym(a, m);
+            }
         }
-        let delivered = self.virtual_of(&fins);
+        let delivered = Virtual::from_vector(&(self.t_eff * SVector::from(fins)));
         let undelivered = Virtual::from_vector(&(dv - delivered.to_vector()));
         Allocation {
             fins,
@@ -408,44 +684,72 @@ impl Allocator {
         }
     }
 
-    /// Direction-preserving scaling `δ = T⁺ d̂ · δ_max / max_i |(T⁺ d̂)_i|` with
-    /// `d̂ = d / max_k |d_k|` (same as scaling `T⁺ d`, but overflow-free).
-    fn scale(&self, dv: &SVector<f64, 3>) -> SVector<f64, N_FINS> {
-        let zero = SVector::<f64, N_FINS>::zeros();
-        let d_max = match max_abs_finite(dv) {
+    /// Direction-preserving scaling of the free fins' share: `δ = base + s P r`, with the
+    /// largest `s ≤ 1` that keeps every fin within its bounds (computed on `r / max|r|` so
+    /// huge finite demands cannot overflow).
+    fn scale(
+        &self,
+        r: &SVector<f64, 3>,
+        base: &SVector<f64, N_FINS>,
+        p: &SMatrix<f64, 4, 3>,
+        lo: &[f64; N_FINS],
+        hi: &[f64; N_FINS],
+    ) -> SVector<f64, N_FINS> {
+        let r_max = match max_abs_finite(r) {
             Some(x) if x > 0.0 => x,
-            _ => return zero,
+            _ => return *base,
         };
-        let u = self.t_pinv * (dv / d_max);
-        match max_abs_finite(&u) {
-            Some(u_max) if u_max > 0.0 => u * (self.fin_max / u_max),
-            _ => zero,
+        let u = p * (r / r_max);
+        let mut s = r_max;
+        for i in 0..N_FINS {
+            let (ui, bi) = (u[i], base[i]);
+            let bound = if ui > 0.0 {
+                (hi[i] - bi) / ui
+            } else if ui < 0.0 {
+                (lo[i] - bi) / ui
+            } else {
+                continue;
+            };
+            if bound < s {
+                s = bound;
+            }
         }
+        if s.is_nan() || s <= 0.0 {
+            return *base;
+        }
+        base + u * s
     }
 
-    /// Axis-by-axis priority allocation (see [`SaturationMode::Priority`]).
+    /// Axis-by-axis priority allocation (see [`SaturationMode::Priority`]) of the residual
+    /// demand `r` over the free fins, starting from `base` (the fixed fins).
     ///
-    /// Works with the amount `β = α_k |d_k| ∈ [0, |d_k|]` along the unit-demand
-    /// column `w = sign(d_k) T⁺ e_k`, so that no product `T⁺ e_k d_k` can overflow.
-    fn prioritize(&self, dv: &SVector<f64, 3>) -> SVector<f64, N_FINS> {
-        let m = self.fin_max;
-        let mut fins = SVector::<f64, N_FINS>::zeros();
+    /// Works with the amount `β = α_k |r_k| ∈ [0, |r_k|]` along the unit-demand column
+    /// `w = sign(r_k) P e_k`, so that no product `P e_k r_k` can overflow.
+    fn prioritize(
+        &self,
+        r: &SVector<f64, 3>,
+        base: &SVector<f64, N_FINS>,
+        p: &SMatrix<f64, 4, 3>,
+        lo: &[f64; N_FINS],
+        hi: &[f64; N_FINS],
+    ) -> SVector<f64, N_FINS> {
+        let mut fins = *base;
         for axis in self.priority {
             let k = axis.index();
-            let dk = dv[k];
+            let dk = r[k];
             if dk == 0.0 || !dk.is_finite() {
                 continue;
             }
             let sign = if dk > 0.0 { 1.0 } else { -1.0 };
-            let w = self.t_pinv.column(k) * sign;
+            let w = p.column(k) * sign;
             let mut beta = fabs(dk);
             for i in 0..N_FINS {
                 let wi = w[i];
                 let fi = fins[i];
                 let bound = if wi > 0.0 {
-                    (m - fi) / wi
+                    (hi[i] - fi) / wi
                 } else if wi < 0.0 {
-                    (m + fi) / (-wi)
+                    (lo[i] - fi) / wi
                 } else {
                     continue;
                 };
@@ -457,11 +761,85 @@ impl Allocator {
                 continue;
             }
             fins += w * beta;
-            for f in fins.iter_mut() {
-                *f = clamp_sym(*f, m);
+            for i in 0..N_FINS {
+                fins[i] = fins[i].clamp(lo[i], hi[i]);
             }
         }
         fins
+    }
+}
+
+/// Fin-failure detector: compares the commanded with the measured fin angles (fin position
+/// is a sensor). A fin whose measured angle stays more than `threshold` away from its command
+/// while it does not move (less than `still` per step) for `persistence` consecutive steps is
+/// declared stuck at the measured angle. A floating fin, which weathervanes to about zero
+/// angle, is declared stuck near zero, which for allocation is the same as no lift. A
+/// declaration is final until [`FaultDetector::reset`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultDetector {
+    threshold: f64,
+    still: f64,
+    persistence: u32,
+    count: [u32; N_FINS],
+    last: [f64; N_FINS],
+    declared: [FinHealth; N_FINS],
+    started: bool,
+}
+
+impl FaultDetector {
+    /// A detector with mismatch `threshold_rad`, stillness `still_rad` per step and
+    /// `persistence_steps` steps.
+    pub fn new(threshold_rad: f64, still_rad: f64, persistence_steps: u32) -> Self {
+        FaultDetector {
+            threshold: fabs(threshold_rad),
+            still: fabs(still_rad),
+            persistence: persistence_steps.max(1),
+            count: [0; N_FINS],
+            last: [0.0; N_FINS],
+            declared: [FinHealth::Healthy; N_FINS],
+            started: false,
+        }
+    }
+
+    /// One step with last step's `commanded` angles and the `measured` ones now. Returns the
+    /// health declared so far. Non-finite measurements are ignored for that fin.
+    pub fn update(
+        &mut self,
+        commanded: &[f64; N_FINS],
+        measured: &[f64; N_FINS],
+    ) -> [FinHealth; N_FINS] {
+        for i in 0..N_FINS {
+            if !measured[i].is_finite()
+                || !commanded[i].is_finite()
+                || self.declared[i] != FinHealth::Healthy
+            {
+                continue;
+            }
+            let moving = self.started && fabs(measured[i] - self.last[i]) > self.still;
+            if fabs(commanded[i] - measured[i]) > self.threshold && !moving {
+                self.count[i] += 1;
+                if self.count[i] >= self.persistence {
+                    self.declared[i] = FinHealth::Stuck(measured[i]);
+                }
+            } else {
+                self.count[i] = 0;
+            }
+            self.last[i] = measured[i];
+        }
+        self.started = true;
+        self.declared
+    }
+
+    /// What has been declared.
+    pub fn declared(&self) -> [FinHealth; N_FINS] {
+        self.declared
+    }
+
+    /// Forget every declaration.
+    pub fn reset(&mut self) {
+        self.count = [0; N_FINS];
+        self.declared = [FinHealth::Healthy; N_FINS];
+        self.started = false;
     }
 }
 

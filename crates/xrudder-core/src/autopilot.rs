@@ -3,7 +3,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3, Vector4};
 
-use crate::allocation::{Allocation, Allocator, Virtual};
+use crate::allocation::{Allocation, Allocator, FaultDetector, FinHealth, Virtual, N_FINS};
 use crate::plane::{PlaneController, PlaneStatus};
 
 /// Wrap an angle to (−π, π].
@@ -74,6 +74,11 @@ pub struct Autopilot<V, H, R> {
     pub allocator: Allocator,
     status: AutopilotStatus,
     heading_unwrapped: Option<f64>,
+    detector: Option<FaultDetector>,
+    known_health: [FinHealth; N_FINS],
+    last_fins: [f64; N_FINS],
+    rate_step: Option<f64>,
+    fins_started: bool,
 }
 
 impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopilot<V, H, R> {
@@ -86,7 +91,64 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             allocator,
             status: AutopilotStatus::default(),
             heading_unwrapped: None,
+            detector: None,
+            known_health: [FinHealth::Healthy; N_FINS],
+            last_fins: [0.0; N_FINS],
+            rate_step: None,
+            fins_started: false,
         }
+    }
+
+    /// Use a fin-failure detector on the measured fin angles ([`Autopilot::observe_fins`]).
+    pub fn with_detector(mut self, detector: FaultDetector) -> Self {
+        self.detector = Some(detector);
+        self
+    }
+
+    /// Limit each fin's commanded change per step to `max_step` rad (the servo's rate limit
+    /// times the step), so no allocator commands faster than the fins can move.
+    pub fn with_rate_limit(mut self, max_step: f64) -> Self {
+        if max_step.is_finite() && max_step > 0.0 {
+            self.rate_step = Some(max_step);
+        }
+        self
+    }
+
+    /// Declare fin health known (e.g. from the vehicle's own diagnostics). Merged with what
+    /// the detector declares; a failure-aware allocator re-solves with the healthy fins.
+    pub fn set_fin_health(&mut self, health: [FinHealth; N_FINS]) {
+        self.known_health = health;
+        self.apply_health();
+    }
+
+    fn apply_health(&mut self) {
+        let mut h = self.known_health;
+        if let Some(d) = &self.detector {
+            for (hi, di) in h.iter_mut().zip(d.declared().iter()) {
+                if *hi == FinHealth::Healthy {
+                    *hi = *di;
+                }
+            }
+        }
+        if h != self.allocator.health() {
+            self.allocator.set_health(h);
+        }
+    }
+
+    /// Feed the measured fin angles to the detector (if any) before [`Autopilot::update`].
+    pub fn observe_fins(&mut self, measured: &[f64; N_FINS]) {
+        if let Some(d) = &mut self.detector {
+            let before = d.declared();
+            let after = d.update(&self.last_fins, measured);
+            if after != before {
+                self.apply_health();
+            }
+        }
+    }
+
+    /// The fin commands of the last step.
+    pub fn last_fins(&self) -> [f64; N_FINS] {
+        self.last_fins
     }
 
     /// One control step. The measured heading is unwrapped against the previous step (so it
@@ -108,7 +170,14 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         let dr = self.horizontal.update(&xh, heading_ref);
         let dp = self.roll.update(&m.roll, 0.0);
         let demand = Virtual::new(dr, ds, dp);
-        let allocation = self.allocator.allocate(demand);
+        let allocation = match self.rate_step {
+            Some(step) if self.fins_started => self
+                .allocator
+                .allocate_within(demand, Some((&self.last_fins, step))),
+            _ => self.allocator.allocate(demand),
+        };
+        self.last_fins = allocation.fins;
+        self.fins_started = true;
         self.vertical.applied(allocation.delivered.stern);
         self.horizontal.applied(allocation.delivered.rudder);
         self.roll.applied(allocation.delivered.roll);
@@ -121,13 +190,15 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         Command { demand, allocation }
     }
 
-    /// Reset every law.
+    /// Reset every law (the declared fin health is kept; call the detector's reset through
+    /// a new autopilot to forget it).
     pub fn reset(&mut self) {
         self.vertical.reset();
         self.horizontal.reset();
         self.roll.reset();
         self.status = AutopilotStatus::default();
         self.heading_unwrapped = None;
+        self.fins_started = false;
     }
 
     /// Status of the last step.

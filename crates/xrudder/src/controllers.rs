@@ -2,6 +2,7 @@
 //! scenario: LQR, L1AC (L1 on top of the LQR) and MRAC (the LQR closed loop as reference
 //! model). Roll is an LQR regulator in all three.
 
+use xrudder_core::allocation::{Allocator, FaultDetector};
 use xrudder_core::autopilot::Autopilot;
 use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
@@ -123,6 +124,36 @@ type Lqr3 = Autopilot<LqrPlane<4>, LqrPlane<3>, LqrPlane<2>>;
 type L1Ap = Autopilot<L1Plane<4>, L1Plane<3>, LqrPlane<2>>;
 type MracAp = Autopilot<MracPlane<4>, MracPlane<3>, LqrPlane<2>>;
 
+/// The scenario's allocator: the vehicle's effectiveness matrix with the scenario's method,
+/// saturation mode, priority and weights.
+pub fn allocator(scn: &Scenario) -> Allocator {
+    let a = &scn.allocation;
+    scn.vehicle
+        .allocator()
+        .with_mode(a.saturation)
+        .with_priority(a.priority)
+        .with_weights(a.weights)
+        .with_method(a.method)
+}
+
+/// Apply the scenario's allocation, rate-limit and fault-detection settings to an autopilot.
+pub fn configure<V, H, R>(mut ap: Autopilot<V, H, R>, scn: &Scenario) -> Autopilot<V, H, R>
+where
+    V: xrudder_core::plane::PlaneController<4>,
+    H: xrudder_core::plane::PlaneController<3>,
+    R: xrudder_core::plane::PlaneController<2>,
+{
+    ap.allocator = allocator(scn);
+    if scn.allocation.rate_limited {
+        ap = ap.with_rate_limit(scn.vehicle.fins.rate_max_radps * scn.control_dt_s);
+    }
+    if let Some(d) = &scn.detection {
+        let steps = (d.persistence_s / scn.control_dt_s).round().max(1.0) as u32;
+        ap = ap.with_detector(FaultDetector::new(d.threshold_rad, d.still_rad, steps));
+    }
+    ap
+}
+
 /// The LQR autopilot.
 pub fn lqr_autopilot(d: &Designs, veh: &Vehicle) -> Lqr3 {
     crate::design::autopilot::lqr_autopilot(&d.lqr, veh)
@@ -176,15 +207,20 @@ fn mrac_values(ap: &MracAp, out: &mut Vec<f64>) {
 pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Result<Run> {
     let names = extra_columns(kind);
     match kind {
-        ControllerKind::Lqr => run(scn, &mut lqr_autopilot(d, &scn.vehicle), 1, None),
+        ControllerKind::Lqr => run(
+            scn,
+            &mut configure(lqr_autopilot(d, &scn.vehicle), scn),
+            1,
+            None,
+        ),
         ControllerKind::L1ac => {
-            let mut ap = l1_autopilot(d, &scn.vehicle);
+            let mut ap = configure(l1_autopilot(d, &scn.vehicle), scn);
             let calls = ap.vertical.gains().hold.max(1) as usize;
             run(scn, &mut ap, calls, Some((&names, &l1_values)))
         }
         ControllerKind::Mrac => run(
             scn,
-            &mut mrac_autopilot(d, &scn.vehicle),
+            &mut configure(mrac_autopilot(d, &scn.vehicle), scn),
             1,
             Some((&names, &mrac_values)),
         ),

@@ -262,13 +262,25 @@ pub fn derivative(
     dx.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
     dx.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
     let f = &veh.fins;
+    let faults = &f.faults;
     for i in 0..N_FINS {
-        let c = fin_cmd[i].clamp(-f.max_rad, f.max_rad);
-        let rate = (c - fins[i]) / f.time_constant_s;
-        dx[IFIN + i] = rate.clamp(-f.rate_max_radps, f.rate_max_radps);
+        dx[IFIN + i] = if faults.stuck[i] {
+            0.0
+        } else if faults.floating[i] {
+            // Disconnected: the fin weathervanes towards zero angle.
+            -fins[i] / FLOATING_TIME_CONSTANT_S
+        } else {
+            let c = fin_cmd[i].clamp(-f.max_rad, f.max_rad);
+            let rate = (c - fins[i]) / (f.time_constant_s * faults.lag_factor[i]);
+            let rmax = f.rate_max_radps * faults.rate_factor[i];
+            rate.clamp(-rmax, rmax)
+        };
     }
     dx
 }
+
+/// Time constant with which a floating (disconnected) fin aligns with the flow, s.
+pub const FLOATING_TIME_CONSTANT_S: f64 = 0.2;
 
 /// The fin angles held in a state.
 pub fn fin_angles(x: &State) -> [f64; N_FINS] {

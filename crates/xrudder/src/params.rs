@@ -340,6 +340,32 @@ pub struct Fins {
     pub sign: [f64; N_FINS],
     /// Effectiveness factor of each fin (1 = healthy), used by the plant.
     pub effectiveness: [f64; N_FINS],
+    /// Plant faults injected by a scenario (never read from a vehicle file).
+    pub faults: PlantFinFaults,
+}
+
+/// Fin faults of the true plant, injected from a scenario's timeline (`docs/allocation.md`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PlantFinFaults {
+    /// The fin does not move (its angle is held).
+    pub stuck: [bool; N_FINS],
+    /// The fin is disconnected: it weathervanes to zero angle and makes no lift.
+    pub floating: [bool; N_FINS],
+    /// Multiplier of the rate limit (1 = healthy, < 1 slow).
+    pub rate_factor: [f64; N_FINS],
+    /// Multiplier of the servo time constant (1 = healthy, > 1 slow).
+    pub lag_factor: [f64; N_FINS],
+}
+
+impl Default for PlantFinFaults {
+    fn default() -> Self {
+        PlantFinFaults {
+            stuck: [false; N_FINS],
+            floating: [false; N_FINS],
+            rate_factor: [1.0; N_FINS],
+            lag_factor: [1.0; N_FINS],
+        }
+    }
 }
 
 /// LQR weights by Bryson's rule, SI (maxima).
@@ -955,6 +981,7 @@ impl Vehicle {
             roll_angle_rad,
             sign,
             effectiveness: eff,
+            faults: PlantFinFaults::default(),
         })
     }
 

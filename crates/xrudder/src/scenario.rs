@@ -18,6 +18,18 @@ pub fn parse_bum(s: &str) -> Option<BumChoice> {
     }
 }
 
+/// `"pseudo-inverse"`, `"weighted"`, `"redistributed"` or `"failure-aware"`.
+pub fn parse_method(s: &str) -> Option<xrudder_core::allocation::Method> {
+    use xrudder_core::allocation::Method;
+    match s {
+        "pseudo-inverse" => Some(Method::PseudoInverse),
+        "weighted" => Some(Method::Weighted),
+        "redistributed" => Some(Method::Redistributed),
+        "failure-aware" => Some(Method::FailureAware),
+        _ => None,
+    }
+}
+
 /// `"static"` or `"mirror"`.
 pub fn parse_nmp(s: &str) -> Option<NmpPolicy> {
     match s {
@@ -52,6 +64,112 @@ struct ScenarioFile {
     controller: ControllerOverrideFile,
     l1: Option<L1File>,
     mrac: Option<MracFile>,
+    #[serde(default)]
+    faults: Vec<FaultFile>,
+    allocation: Option<AllocationFile>,
+    fault_detection: Option<DetectionFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultFile {
+    time_s: f64,
+    fin: usize,
+    mode: String,
+    angle_deg: Option<f64>,
+    factor: Option<f64>,
+    rate_factor: Option<f64>,
+    lag_factor: Option<f64>,
+    known_at_s: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AllocationFile {
+    method: Option<String>,
+    saturation: Option<String>,
+    priority: Option<Vec<String>>,
+    weights: Option<[f64; 4]>,
+    rate_limited: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DetectionFile {
+    enabled: bool,
+    threshold_deg: Option<f64>,
+    still_deg: Option<f64>,
+    persistence_s: Option<f64>,
+}
+
+/// What happens to a fin at a fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultMode {
+    /// Stuck at this angle, rad.
+    Stuck(f64),
+    /// Disconnected: weathervanes, no lift.
+    Floating,
+    /// Lift times this factor (0–1).
+    Effectiveness(f64),
+    /// Slow servo: rate limit times `rate_factor`, time constant times `lag_factor`.
+    Slow {
+        /// Multiplier of the rate limit (0–1].
+        rate_factor: f64,
+        /// Multiplier of the time constant (≥ 1).
+        lag_factor: f64,
+    },
+}
+
+/// A fin fault on the scenario's timeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultEvent {
+    /// When it happens in the plant, s.
+    pub time_s: f64,
+    /// Which fin, 0-based (the file counts from 1).
+    pub fin: usize,
+    /// What happens.
+    pub mode: FaultMode,
+    /// When the controller is told of it, s (`None`: never; only a detector can find it).
+    pub known_at_s: Option<f64>,
+}
+
+/// Allocation settings of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AllocationConfig {
+    /// Distribution method.
+    pub method: xrudder_core::allocation::Method,
+    /// Saturation handling.
+    pub saturation: xrudder_core::allocation::SaturationMode,
+    /// Priority order under saturation.
+    pub priority: [xrudder_core::allocation::Axis; 3],
+    /// Fin weights.
+    pub weights: [f64; 4],
+    /// Whether commands are limited to what the fins can move in one control period.
+    pub rate_limited: bool,
+}
+
+impl Default for AllocationConfig {
+    fn default() -> Self {
+        use xrudder_core::allocation::{Axis, Method, SaturationMode};
+        AllocationConfig {
+            method: Method::PseudoInverse,
+            saturation: SaturationMode::Priority,
+            priority: [Axis::Stern, Axis::Roll, Axis::Rudder],
+            weights: [1.0; 4],
+            rate_limited: false,
+        }
+    }
+}
+
+/// Fin-failure detection settings (`docs/allocation.md`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionConfig {
+    /// Mismatch between command and measured fin angle, rad.
+    pub threshold_rad: f64,
+    /// The fin counts as not moving below this change per control step, rad.
+    pub still_rad: f64,
+    /// How long the mismatch must last, s.
+    pub persistence_s: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -180,6 +298,12 @@ pub struct Scenario {
     pub l1: L1Config,
     /// MRAC parameters.
     pub mrac: MracConfig,
+    /// Fin faults, in time order.
+    pub faults: Vec<FaultEvent>,
+    /// Allocation settings.
+    pub allocation: AllocationConfig,
+    /// Fin-failure detection, if enabled.
+    pub detection: Option<DetectionConfig>,
 }
 
 impl Scenario {
@@ -353,7 +477,160 @@ impl Scenario {
                 mrac.epsilon = c.range("mrac.epsilon", v, 1e-6, 10.0)?;
             }
         }
+        let mut faults = Vec::with_capacity(f.faults.len());
+        for (k, fl) in f.faults.iter().enumerate() {
+            let key = |n: &str| format!("faults[{k}].{n}");
+            let time_s = c.range(&key("time_s"), fl.time_s, 0.0, 1e6)?;
+            if !(1..=4).contains(&fl.fin) {
+                return Err(InputError::invalid(
+                    path,
+                    key("fin"),
+                    format!("must be 1, 2, 3 or 4, got {}", fl.fin),
+                )
+                .into());
+            }
+            let need = |n: &str, v: Option<f64>| -> Result<f64> {
+                v.ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        key(n),
+                        format!("missing: required for mode = \"{}\"", fl.mode),
+                    )
+                    .into()
+                })
+            };
+            let mode = match fl.mode.as_str() {
+                "stuck" => {
+                    let a = need("angle_deg", fl.angle_deg)?;
+                    FaultMode::Stuck(c.range(&key("angle_deg"), a, -vehicle.fins.max_rad.to_degrees(), vehicle.fins.max_rad.to_degrees())?.to_radians())
+                }
+                "floating" => FaultMode::Floating,
+                "effectiveness" => FaultMode::Effectiveness(c.range(&key("factor"), need("factor", fl.factor)?, 0.0, 1.0)?),
+                "slow" => FaultMode::Slow {
+                    rate_factor: c.range(&key("rate_factor"), fl.rate_factor.unwrap_or(1.0), 1e-3, 1.0)?,
+                    lag_factor: c.range(&key("lag_factor"), fl.lag_factor.unwrap_or(1.0), 1.0, 1e3)?,
+                },
+                other => {
+                    return Err(InputError::invalid(
+                        path,
+                        key("mode"),
+                        format!("unknown value \"{other}\": expected \"stuck\", \"floating\", \"effectiveness\" or \"slow\""),
+                    )
+                    .into())
+                }
+            };
+            let known_at_s = match fl.known_at_s {
+                Some(t) => Some(c.range(&key("known_at_s"), t, time_s, 1e6)?),
+                None => None,
+            };
+            faults.push(FaultEvent {
+                time_s,
+                fin: fl.fin - 1,
+                mode,
+                known_at_s,
+            });
+        }
+        faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+        let mut allocation = AllocationConfig::default();
+        if let Some(a) = &f.allocation {
+            use xrudder_core::allocation::{Axis, SaturationMode};
+            if let Some(m) = &a.method {
+                allocation.method = parse_method(m).ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        "allocation.method",
+                        format!("unknown value \"{m}\": expected \"pseudo-inverse\", \"weighted\", \"redistributed\" or \"failure-aware\""),
+                    )
+                })?;
+            }
+            if let Some(m) = &a.saturation {
+                allocation.saturation = match m.as_str() {
+                    "priority" => SaturationMode::Priority,
+                    "scale" => SaturationMode::Scale,
+                    other => {
+                        return Err(InputError::invalid(
+                            path,
+                            "allocation.saturation",
+                            format!(
+                                "unknown value \"{other}\": expected \"priority\" or \"scale\""
+                            ),
+                        )
+                        .into())
+                    }
+                };
+            }
+            if let Some(p) = &a.priority {
+                let mut order = Vec::new();
+                for (k, name) in p.iter().enumerate() {
+                    order.push(match name.as_str() {
+                        "stern" | "depth" => Axis::Stern,
+                        "rudder" | "heading" => Axis::Rudder,
+                        "roll" => Axis::Roll,
+                        other => {
+                            return Err(InputError::invalid(
+                                path,
+                                format!("allocation.priority[{k}]"),
+                                format!("unknown axis \"{other}\": expected \"stern\" (depth), \"rudder\" (heading) or \"roll\""),
+                            )
+                            .into())
+                        }
+                    });
+                }
+                let ok = order.len() == 3
+                    && [Axis::Stern, Axis::Rudder, Axis::Roll]
+                        .iter()
+                        .all(|a| order.contains(a));
+                if !ok {
+                    return Err(InputError::invalid(
+                        path,
+                        "allocation.priority",
+                        "must name each of \"stern\", \"rudder\" and \"roll\" once",
+                    )
+                    .into());
+                }
+                allocation.priority = [order[0], order[1], order[2]];
+            }
+            if let Some(w) = a.weights {
+                for (k, v) in w.iter().enumerate() {
+                    c.positive(&format!("allocation.weights[{k}]"), *v)?;
+                }
+                allocation.weights = w;
+            }
+            if let Some(r) = a.rate_limited {
+                allocation.rate_limited = r;
+            }
+        }
+        let detection = match &f.fault_detection {
+            Some(d) if d.enabled => Some(DetectionConfig {
+                threshold_rad: c
+                    .range(
+                        "fault_detection.threshold_deg",
+                        d.threshold_deg.unwrap_or(3.0),
+                        0.01,
+                        45.0,
+                    )?
+                    .to_radians(),
+                still_rad: c
+                    .range(
+                        "fault_detection.still_deg",
+                        d.still_deg.unwrap_or(0.2),
+                        0.0,
+                        10.0,
+                    )?
+                    .to_radians(),
+                persistence_s: c.range(
+                    "fault_detection.persistence_s",
+                    d.persistence_s.unwrap_or(1.0),
+                    control_dt,
+                    100.0,
+                )?,
+            }),
+            _ => None,
+        };
         Ok(Scenario {
+            faults,
+            allocation,
+            detection,
             l1,
             mrac,
             name: f.name,

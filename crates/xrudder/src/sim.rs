@@ -13,8 +13,9 @@ use crate::integrate::rk4_step;
 use crate::log::Log;
 use crate::model::{self, State, IFIN, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ};
 use crate::params::N_FINS;
-use crate::scenario::Scenario;
+use crate::scenario::{FaultEvent, FaultMode, Scenario};
 use crate::trim::trim;
+use xrudder_core::allocation::FinHealth;
 
 /// The base columns of every run's log, with units in the names.
 pub const BASE_COLUMNS: &[&str] = &[
@@ -49,6 +50,7 @@ pub const BASE_COLUMNS: &[&str] = &[
     "fin4_actual_deg",
     "saturated",
     "input_rejected",
+    "fins_failed_known",
 ];
 
 /// Extra log columns a controller contributes (σ̂, u1, u2, θ̂, …).
@@ -99,6 +101,40 @@ pub fn measure(x: &State) -> Measurement {
     }
 }
 
+/// Put a fault into the plant (and, for a stuck fin, the fin at its stuck angle).
+fn apply_fault(plant: &mut crate::params::Vehicle, x: &mut State, f: &FaultEvent) {
+    let i = f.fin;
+    let faults = &mut plant.fins.faults;
+    match f.mode {
+        FaultMode::Stuck(a) => {
+            faults.stuck[i] = true;
+            x[IFIN + i] = a;
+        }
+        FaultMode::Floating => {
+            faults.floating[i] = true;
+            plant.fins.effectiveness[i] = 0.0;
+        }
+        FaultMode::Effectiveness(e) => plant.fins.effectiveness[i] = e,
+        FaultMode::Slow {
+            rate_factor,
+            lag_factor,
+        } => {
+            faults.rate_factor[i] = rate_factor;
+            faults.lag_factor[i] = lag_factor;
+        }
+    }
+}
+
+/// What the controller is told when a fault is declared known.
+pub fn known_health(mode: &FaultMode) -> FinHealth {
+    match *mode {
+        FaultMode::Stuck(a) => FinHealth::Stuck(a),
+        FaultMode::Floating => FinHealth::Floating,
+        FaultMode::Effectiveness(e) => FinHealth::Degraded(e),
+        FaultMode::Slow { .. } => FinHealth::Healthy,
+    }
+}
+
 /// The initial state of a scenario: trim, at the initial depth, heading and speed.
 pub fn initial_state(scn: &Scenario) -> Result<State> {
     let t = trim(&scn.vehicle)?;
@@ -133,8 +169,12 @@ where
     H: PlaneController<3>,
     R: PlaneController<2>,
 {
-    let veh = &scn.vehicle;
+    // The plant's own copy of the vehicle: fin faults change it, not the controller's model.
+    let mut plant = scn.vehicle.clone();
     let mut x = initial_state(scn)?;
+    let mut next_fault = 0usize;
+    let mut known = [FinHealth::Healthy; N_FINS];
+    let mut told = vec![false; scn.faults.len()];
     let water = Vector3::from(scn.environment.current_ned);
     let dt = scn.plant_dt_s;
     let n_sub = (scn.control_dt_s / dt).round() as usize;
@@ -164,6 +204,24 @@ where
             depth_m: depth_c,
             heading_rad: heading_c,
         };
+        // Fin faults: the plant obeys them from their time on (at control-step resolution).
+        while next_fault < scn.faults.len() && scn.faults[next_fault].time_s <= t + 1e-9 {
+            apply_fault(&mut plant, &mut x, &scn.faults[next_fault]);
+            next_fault += 1;
+        }
+        // Faults declared known to the controller.
+        let mut changed = false;
+        for (i, f) in scn.faults.iter().enumerate() {
+            if !told[i] && f.known_at_s.is_some_and(|tk| tk <= t + 1e-9) {
+                told[i] = true;
+                known[f.fin] = known_health(&f.mode);
+                changed = true;
+            }
+        }
+        if changed {
+            ap.set_fin_health(known);
+        }
+        ap.observe_fins(&model::fin_angles(&x));
         let cmd = ap.update(&measure(&x), &reference);
         let mut fins = cmd.allocation.fins;
         let st = ap.status();
@@ -211,6 +269,11 @@ where
                     || st.roll.input_rejected
                     || cmd.allocation.input_rejected,
             )),
+            ap.allocator
+                .health()
+                .iter()
+                .filter(|h| **h != FinHealth::Healthy)
+                .count() as f64,
         ]);
         if let Some((_, f)) = extra {
             f(ap, &mut row);
@@ -226,11 +289,12 @@ where
             if call > 0 {
                 // Intermediate controller calls (adaptation at Ts); the command they return is
                 // the held one except for the L1 law's own refresh logic.
+                ap.observe_fins(&model::fin_angles(&x));
                 let c = ap.update(&measure(&x), &reference);
                 fins = c.allocation.fins;
             }
             for _ in 0..n_inner {
-                x = rk4_step(|s| model::derivative(veh, s, &fins, &water), &x, dt);
+                x = rk4_step(|s| model::derivative(&plant, s, &fins, &water), &x, dt);
             }
         }
         if !x.iter().all(|v| v.is_finite()) {

@@ -1,0 +1,116 @@
+//! `scenarios/fin-failure.toml` on the nonlinear vehicle: fin 1 sticks at +10° during a
+//! turn; the paper's pseudo-inverse against the failure-aware allocator, LQR and L1AC.
+
+use std::path::PathBuf;
+
+use xrudder::controllers::{simulate, ControllerKind};
+use xrudder::scenario::{FaultMode, Scenario};
+use xrudder::sim::Run;
+use xrudder_core::allocation::Method;
+
+fn scenario() -> Scenario {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fin-failure.toml");
+    Scenario::from_file(&p, None).unwrap()
+}
+
+fn col(r: &Run, name: &str) -> Vec<f64> {
+    r.log.column(name).unwrap()
+}
+
+/// (max |depth − 5 m| after the failure, max |heading − 60°| after 30 s).
+fn errors(r: &Run) -> (f64, f64) {
+    let t = col(r, "time_s");
+    let d = col(r, "depth_m");
+    let h = col(r, "heading_deg");
+    let dd = t
+        .iter()
+        .zip(&d)
+        .filter(|(t, _)| **t >= 8.0)
+        .map(|(_, d)| (d - 5.0).abs())
+        .fold(0.0, f64::max);
+    let hd = t
+        .iter()
+        .zip(&h)
+        .filter(|(t, _)| **t >= 30.0)
+        .map(|(_, h)| (h - 60.0).abs())
+        .fold(0.0, f64::max);
+    (dd, hd)
+}
+
+fn run(kind: ControllerKind, method: Method, known: bool) -> Run {
+    let mut s = scenario();
+    s.allocation.method = method;
+    if !known {
+        for f in &mut s.faults {
+            f.known_at_s = None;
+        }
+    }
+    simulate(&s, kind).unwrap()
+}
+
+#[test]
+fn failure_aware_allocation_keeps_depth_and_heading_with_a_stuck_fin() {
+    // Measured: LQR baseline 0.101 m / 6.1°, failure-aware 0.016 m / 0.24°;
+    // L1AC baseline 0.019 m / 0.12°, failure-aware 0.004 m / 0.03°.
+    for kind in [ControllerKind::Lqr, ControllerKind::L1ac] {
+        let (bd, bh) = errors(&run(kind, Method::PseudoInverse, true));
+        let (fd, fh) = errors(&run(kind, Method::FailureAware, true));
+        assert!(
+            fd < 0.35 * bd,
+            "{}: depth {fd} vs baseline {bd}",
+            kind.name()
+        );
+        assert!(
+            fh < 0.35 * bh,
+            "{}: heading {fh} vs baseline {bh}",
+            kind.name()
+        );
+        if kind == ControllerKind::Lqr {
+            assert!(
+                bd > 0.05 && bh > 3.0,
+                "the baseline is visibly hurt: {bd} m, {bh}°"
+            );
+            assert!(fd < 0.03 && fh < 0.5, "failure-aware: {fd} m, {fh}°");
+        }
+    }
+}
+
+#[test]
+fn the_detector_finds_the_stuck_fin_without_being_told() {
+    let r = run(ControllerKind::Lqr, Method::FailureAware, false);
+    let t = col(&r, "time_s");
+    let k = col(&r, "fins_failed_known");
+    let found = t
+        .iter()
+        .zip(&k)
+        .find(|(_, k)| **k > 0.5)
+        .map(|(t, _)| *t)
+        .expect("never detected");
+    assert!((8.0..=9.6).contains(&found), "detected at {found} s");
+    let (fd, fh) = errors(&r);
+    let (bd, bh) = errors(&run(ControllerKind::Lqr, Method::PseudoInverse, false));
+    assert!(
+        fd < 0.5 * bd && fh < 0.35 * bh,
+        "detected: {fd} m {fh}° vs baseline {bd} m {bh}°"
+    );
+}
+
+#[test]
+fn floating_and_slow_fins_do_not_break_the_loop() {
+    for mode in [
+        FaultMode::Floating,
+        FaultMode::Effectiveness(0.3),
+        FaultMode::Slow {
+            rate_factor: 0.2,
+            lag_factor: 5.0,
+        },
+    ] {
+        let mut s = scenario();
+        s.faults[0].mode = mode;
+        let r = simulate(&s, ControllerKind::Lqr).unwrap();
+        let (dd, hd) = errors(&r);
+        assert!(dd < 0.3 && hd < 2.0, "{mode:?}: {dd} m, {hd}°");
+        // The stuck/floating fin is not commanded past its limit either.
+        assert!(col(&r, "fin1_deg").iter().all(|f| f.abs() <= 25.0 + 1e-9));
+    }
+}
