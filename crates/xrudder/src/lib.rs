@@ -17,6 +17,7 @@ pub mod linearise;
 pub mod log;
 pub mod model;
 pub mod params;
+pub mod report;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;

@@ -1,0 +1,4 @@
+//! Results for people: metrics, figures, frequency analysis, reports.
+
+pub mod analysis;
+pub mod plot;

@@ -1,0 +1,1 @@
+//! Figures: line plots as PNG and SVG with an embedded font (no system fonts needed).
