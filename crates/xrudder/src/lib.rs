@@ -15,6 +15,7 @@ pub mod estimation;
 pub mod integrate;
 pub mod linearise;
 pub mod log;
+pub mod metrics;
 pub mod model;
 pub mod params;
 pub mod report;

@@ -7,6 +7,8 @@ use serde::Deserialize;
 
 use crate::design::l1::{BumChoice, L1Config, NmpPolicy};
 use crate::design::mrac::MracConfig;
+use crate::environment::current::{Current, CurrentConfig, GaussMarkov};
+use crate::environment::waves::{SeaState, Spectrum, WaveField};
 use crate::error::{InputError, Result};
 
 /// `"orthogonal"` or `"paper"`.
@@ -58,6 +60,7 @@ struct ScenarioFile {
     control_dt_s: f64,
     initial: InitialFile,
     commands: Vec<CommandFile>,
+    seed: Option<u64>,
     #[serde(default)]
     environment: EnvironmentFile,
     #[serde(default)]
@@ -226,6 +229,32 @@ struct EnvironmentFile {
     current_speed_mps: f64,
     #[serde(default)]
     current_direction_deg: f64,
+    current_variation: Option<CurrentVariationFile>,
+    waves: Option<WavesFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CurrentVariationFile {
+    speed_sigma_mps: Option<f64>,
+    speed_tau_s: Option<f64>,
+    direction_sigma_deg: Option<f64>,
+    direction_tau_s: Option<f64>,
+    speed_min_mps: Option<f64>,
+    speed_max_mps: Option<f64>,
+    shear_per_m: Option<f64>,
+    reference_depth_m: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WavesFile {
+    hs_m: f64,
+    tp_s: f64,
+    spectrum: String,
+    gamma: Option<f64>,
+    direction_deg: f64,
+    components: Option<usize>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -262,11 +291,14 @@ pub struct CommandPoint {
     pub heading_rad: Option<f64>,
 }
 
-/// Environment of the run (this issue: a constant current; waves and sensors come later).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// Environment of the run: current and waves (`docs/scenarios.md`).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Environment {
-    /// Current velocity, NED, m/s (the direction is where it flows to).
-    pub current_ned: [f64; 3],
+    /// The current: constant speed and direction (where it flows to), optional Gauss–Markov
+    /// variation and depth profile.
+    pub current: CurrentConfig,
+    /// Waves, if any.
+    pub waves: Option<SeaState>,
 }
 
 /// A checked scenario with its vehicle loaded.
@@ -292,6 +324,8 @@ pub struct Scenario {
     pub commands: Vec<CommandPoint>,
     /// Environment.
     pub environment: Environment,
+    /// Seed of everything random in the run (waves, current variation, sensor noise).
+    pub seed: u64,
     /// Controller weights (vehicle file, with the scenario's overrides).
     pub weights: ControllerWeights,
     /// L1 parameters (defaults of `L1Config` with the scenario's `[l1]` keys).
@@ -408,9 +442,106 @@ impl Scenario {
         let dir_rad = c
             .finite("environment.current_direction_deg", e.current_direction_deg)?
             .to_radians();
-        let environment = Environment {
-            current_ned: [speed * dir_rad.cos(), speed * dir_rad.sin(), 0.0],
+        let seed = match f.seed {
+            Some(s) => s,
+            None => 1,
         };
+        let mut current = CurrentConfig::steady(speed, dir_rad);
+        if let Some(v) = &e.current_variation {
+            let k = |n: &str| format!("environment.current_variation.{n}");
+            if let Some(sig) = v.speed_sigma_mps {
+                let tau = v.speed_tau_s.ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        k("speed_tau_s"),
+                        "missing: required with speed_sigma_mps",
+                    )
+                })?;
+                current.speed_variation = Some(GaussMarkov {
+                    sigma: c.range(&k("speed_sigma_mps"), sig, 0.0, 5.0)?,
+                    tau_s: c.positive(&k("speed_tau_s"), tau)?,
+                });
+            }
+            if let Some(sig) = v.direction_sigma_deg {
+                let tau = v.direction_tau_s.ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        k("direction_tau_s"),
+                        "missing: required with direction_sigma_deg",
+                    )
+                })?;
+                current.direction_variation = Some(GaussMarkov {
+                    sigma: c
+                        .range(&k("direction_sigma_deg"), sig, 0.0, 180.0)?
+                        .to_radians(),
+                    tau_s: c.positive(&k("direction_tau_s"), tau)?,
+                });
+            }
+            let lo = c.range(
+                &k("speed_min_mps"),
+                v.speed_min_mps.unwrap_or(0.0),
+                0.0,
+                5.0,
+            )?;
+            let hi = match v.speed_max_mps {
+                Some(h) => c.range(&k("speed_max_mps"), h, lo, 10.0)?,
+                None => f64::INFINITY,
+            };
+            current.speed_bounds_mps = (lo, hi);
+            current.shear_per_m =
+                c.range(&k("shear_per_m"), v.shear_per_m.unwrap_or(0.0), -10.0, 10.0)?;
+            current.reference_depth_m = c.range(
+                &k("reference_depth_m"),
+                v.reference_depth_m.unwrap_or(0.0),
+                -10.0,
+                11000.0,
+            )?;
+        }
+        // Check it now, so a bad combination is an input error naming the file.
+        if let Err(err) = Current::new(&current, seed) {
+            return Err(InputError::invalid(
+                path,
+                "environment.current_variation",
+                err.to_string(),
+            )
+            .into());
+        }
+        let waves = match &e.waves {
+            None => None,
+            Some(w) => {
+                let spectrum = match w.spectrum.as_str() {
+                    "pierson-moskowitz" | "pm" => Spectrum::PiersonMoskowitz,
+                    "jonswap" => Spectrum::Jonswap { gamma: w.gamma.unwrap_or(3.3) },
+                    other => {
+                        return Err(InputError::invalid(
+                            path,
+                            "environment.waves.spectrum",
+                            format!("unknown spectrum \"{other}\": expected \"pierson-moskowitz\" or \"jonswap\""),
+                        )
+                        .into())
+                    }
+                };
+                let sea = SeaState {
+                    hs_m: w.hs_m,
+                    tp_s: w.tp_s,
+                    spectrum,
+                    direction_rad: c
+                        .finite("environment.waves.direction_deg", w.direction_deg)?
+                        .to_radians(),
+                    components: w
+                        .components
+                        .unwrap_or(crate::environment::waves::DEFAULT_COMPONENTS),
+                    seed,
+                };
+                if let Err(err) = WaveField::new(&sea, vehicle.g_mps2) {
+                    return Err(
+                        InputError::invalid(path, "environment.waves", err.to_string()).into(),
+                    );
+                }
+                Some(sea)
+            }
+        };
+        let environment = Environment { current, waves };
         let mut weights = vehicle.controller;
         if let Some(w) = &f.controller.vertical {
             weights.vertical = vertical_weights(&c, "controller.vertical", w)?;
@@ -643,6 +774,7 @@ impl Scenario {
             initial,
             commands,
             environment,
+            seed,
             weights,
         })
     }

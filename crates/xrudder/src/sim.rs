@@ -8,6 +8,8 @@ use nalgebra::{Vector2, Vector3, Vector4};
 use xrudder_core::autopilot::{wrap_pi, Autopilot, Measurement, Reference};
 use xrudder_core::plane::PlaneController;
 
+use crate::environment::current::Current;
+use crate::environment::waves::WaveField;
 use crate::error::{Error, Result};
 use crate::integrate::rk4_step;
 use crate::log::Log;
@@ -51,6 +53,12 @@ pub const BASE_COLUMNS: &[&str] = &[
     "saturated",
     "input_rejected",
     "fins_failed_known",
+    "current_n_mps",
+    "current_e_mps",
+    "wave_n_mps",
+    "wave_e_mps",
+    "wave_d_mps",
+    "wave_elevation_m",
 ];
 
 /// Extra log columns a controller contributes (σ̂, u1, u2, θ̂, …).
@@ -125,6 +133,13 @@ fn apply_fault(plant: &mut crate::params::Vehicle, x: &mut State, f: &FaultEvent
     }
 }
 
+/// Water velocity at the vehicle, NED: current at its depth plus the wave orbital velocity.
+fn water_at(current: &Current, waves: &WaveField, x: &State, t: f64) -> Vector3<f64> {
+    let c = current.velocity_ned(x[IZ]);
+    let w = waves.orbital_velocity_ned(x[IX], x[IY], x[IZ], t);
+    Vector3::new(c[0] + w[0], c[1] + w[1], c[2] + w[2])
+}
+
 /// What the controller is told when a fault is declared known.
 pub fn known_health(mode: &FaultMode) -> FinHealth {
     match *mode {
@@ -175,7 +190,14 @@ where
     let mut next_fault = 0usize;
     let mut known = [FinHealth::Healthy; N_FINS];
     let mut told = vec![false; scn.faults.len()];
-    let water = Vector3::from(scn.environment.current_ned);
+    let mut current = Current::new(&scn.environment.current, scn.seed)
+        .map_err(|e| Error::Numerical(e.to_string()))?;
+    let waves = match &scn.environment.waves {
+        Some(sea) => {
+            WaveField::new(sea, scn.vehicle.g_mps2).map_err(|e| Error::Numerical(e.to_string()))?
+        }
+        None => WaveField::calm(),
+    };
     let dt = scn.plant_dt_s;
     let n_sub = (scn.control_dt_s / dt).round() as usize;
     let calls = calls.max(1);
@@ -226,6 +248,8 @@ where
         let mut fins = cmd.allocation.fins;
         let st = ap.status();
         row.clear();
+        let cur = current.velocity_ned(x[IZ]);
+        let wav = waves.orbital_velocity_ned(x[IX], x[IY], x[IZ], t);
         let speed = (x[IU] * x[IU] + x[IV] * x[IV] + x[IW] * x[IW]).sqrt();
         row.extend_from_slice(&[
             t,
@@ -274,6 +298,12 @@ where
                 .iter()
                 .filter(|h| **h != FinHealth::Healthy)
                 .count() as f64,
+            cur[0],
+            cur[1],
+            wav[0],
+            wav[1],
+            wav[2],
+            waves.elevation(x[IX], x[IY], t),
         ]);
         if let Some((_, f)) = extra {
             f(ap, &mut row);
@@ -293,10 +323,13 @@ where
                 let c = ap.update(&measure(&x), &reference);
                 fins = c.allocation.fins;
             }
-            for _ in 0..n_inner {
+            for j in 0..n_inner {
+                let tp = t + (call * n_inner + j) as f64 * dt;
+                let water = water_at(&current, &waves, &x, tp);
                 x = rk4_step(|s| model::derivative(&plant, s, &fins, &water), &x, dt);
             }
         }
+        current.step(scn.control_dt_s);
         if !x.iter().all(|v| v.is_finite()) {
             return Err(Error::Numerical(format!(
                 "{}: the simulation diverged (non-finite state) at t = {:.2} s",
