@@ -125,6 +125,29 @@ enum Command {
         #[command(flatten)]
         tuning: Tuning,
     },
+    /// Run several controllers on one scenario and seed; write each run's CSV, metrics.json,
+    /// metrics.csv and the figures (PNG and SVG), and print the metric table.
+    Compare {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Controllers, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac")]
+        controllers: Vec<String>,
+        /// Allocation methods to compare, comma-separated (default: the scenario's).
+        #[arg(long, value_delimiter = ',')]
+        allocations: Vec<String>,
+        /// Linear-model preset, overriding the scenario's.
+        #[arg(long)]
+        preset: Option<String>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Also write a self-contained report.html.
+        #[arg(long)]
+        report: bool,
+        #[command(flatten)]
+        tuning: Tuning,
+    },
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
@@ -190,6 +213,23 @@ fn run(cli: Cli) -> Result<()> {
             out,
             tuning,
         } => simulate(&scenario, controller, preset.as_deref(), &out, &tuning),
+        Command::Compare {
+            scenario,
+            controllers,
+            allocations,
+            preset,
+            out,
+            report,
+            tuning,
+        } => compare(
+            &scenario,
+            &controllers,
+            &allocations,
+            preset.as_deref(),
+            &out,
+            report,
+            &tuning,
+        ),
         Command::Bench { quick, scenario } => bench::run(quick, &scenario),
     }
 }
@@ -227,12 +267,7 @@ fn simulate(
     out: &Path,
     tuning: &Tuning,
 ) -> Result<()> {
-    let mut scn = xrudder::scenario::Scenario::from_file(path, preset)?;
-    tuning.apply(&mut scn.l1, &mut scn.mrac)?;
-    if let Some(m) = &tuning.allocation {
-        scn.allocation.method = xrudder::scenario::parse_method(m)
-            .ok_or_else(|| anyhow::anyhow!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware"))?;
-    }
+    let scn = load_scenario(path, preset, tuning)?;
     let kind = controller.kind();
     let d = design_all(
         &scn.vehicle,
@@ -257,5 +292,68 @@ fn simulate(
         "{}",
         report::summary_text(&scn, kind.name(), &run.summary, &csv)
     );
+    Ok(())
+}
+
+fn load_scenario(
+    path: &Path,
+    preset: Option<&str>,
+    tuning: &Tuning,
+) -> Result<xrudder::scenario::Scenario> {
+    let mut scn = xrudder::scenario::Scenario::from_file(path, preset)?;
+    tuning.apply(&mut scn.l1, &mut scn.mrac)?;
+    if let Some(m) = &tuning.allocation {
+        scn.allocation.method = xrudder::scenario::parse_method(m)
+            .ok_or_else(|| anyhow::anyhow!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware"))?;
+    }
+    Ok(scn)
+}
+
+fn compare(
+    path: &Path,
+    controllers: &[String],
+    allocations: &[String],
+    preset: Option<&str>,
+    out: &Path,
+    report: bool,
+    tuning: &Tuning,
+) -> Result<()> {
+    let scn = load_scenario(path, preset, tuning)?;
+    let mut kinds = Vec::new();
+    for c in controllers {
+        kinds.push(ControllerKind::parse(c.trim()).ok_or_else(|| {
+            anyhow::anyhow!("--controllers: unknown controller \"{c}\": expected lqr, l1ac or mrac")
+        })?);
+    }
+    anyhow::ensure!(
+        !kinds.is_empty(),
+        "--controllers: name at least one controller"
+    );
+    let mut methods = Vec::new();
+    for a in allocations {
+        methods.push(
+            xrudder::scenario::parse_method(a.trim())
+                .ok_or_else(|| anyhow::anyhow!("--allocations: unknown value \"{a}\": expected pseudo-inverse, weighted, redistributed or failure-aware"))?,
+        );
+    }
+    let specs = xrudder::compare::specs(&kinds, &methods);
+    let t0 = std::time::Instant::now();
+    let cmp = xrudder::compare::compare(&scn, &specs)?;
+    let files = cmp.write(&scn, out, report)?;
+    println!(
+        "scenario: {} ({}), vehicle {}{}, {} runs in {:.2} s",
+        scn.name,
+        scn.source.display(),
+        scn.vehicle.name,
+        scn.vehicle
+            .preset
+            .as_ref()
+            .map(|p| format!(", preset {p}"))
+            .unwrap_or_default(),
+        specs.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    print!("{}", cmp.table());
+    println!("wrote {} files to {}", files.len(), out.display());
     Ok(())
 }

@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod calibrate;
+pub mod compare;
 pub mod controllers;
 pub mod design;
 pub mod environment;

@@ -442,10 +442,7 @@ impl Scenario {
         let dir_rad = c
             .finite("environment.current_direction_deg", e.current_direction_deg)?
             .to_radians();
-        let seed = match f.seed {
-            Some(s) => s,
-            None => 1,
-        };
+        let seed = f.seed.unwrap_or(1);
         let mut current = CurrentConfig::steady(speed, dir_rad);
         if let Some(v) = &e.current_variation {
             let k = |n: &str| format!("environment.current_variation.{n}");
