@@ -41,8 +41,16 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores available, single-threaded runs")
 }
 
-/// Run the benchmarks on `scenario` and print the medians.
-pub fn run(quick: bool, scenario: &Path) -> Result<()> {
+/// Run the benchmarks on the scenarios and print the medians.
+pub fn run(quick: bool, scenarios: &[std::path::PathBuf]) -> Result<()> {
+    println!("machine: {}", machine());
+    for (i, s) in scenarios.iter().enumerate() {
+        run_one(quick, s, i == 0)?;
+    }
+    Ok(())
+}
+
+fn run_one(quick: bool, scenario: &Path, steps: bool) -> Result<()> {
     let scn = Scenario::from_file(scenario, None).with_context(|| {
         "bench needs a scenario (run from the repository root or pass --scenario)"
     })?;
@@ -54,10 +62,19 @@ pub fn run(quick: bool, scenario: &Path) -> Result<()> {
         scn.control_dt_s,
     )?;
     let reps = if quick { 5 } else { 41 };
-    println!("machine: {}", machine());
+    let loaded = scn.sensors.is_some() || scn.environment.waves.is_some();
+    let target = if loaded { 5_000 } else { 10_000 };
     println!(
-        "scenario: {} ({:.0} s simulated, plant step {} s, control {} s)",
-        scn.name, scn.duration_s, scn.plant_dt_s, scn.control_dt_s
+        "scenario: {} ({:.0} s simulated, plant step {} s, control {} s{})",
+        scn.name,
+        scn.duration_s,
+        scn.plant_dt_s,
+        scn.control_dt_s,
+        if loaded {
+            ", with current, waves, sensors and Kalman filters"
+        } else {
+            ", no environment"
+        }
     );
 
     // 1. Whole runs with in-memory logging (one row per control step).
@@ -79,13 +96,16 @@ pub fn run(quick: bool, scenario: &Path) -> Result<()> {
             rtf_csv.push(run.summary.simulated_s / t_all);
         }
         println!(
-            "simulate {:<5} median {:>6.0}x real time with logging to memory, {:>6.0}x with CSV text, {reps} runs (target >= 10000x)",
+            "simulate {:<5} median {:>6.0}x real time with logging to memory, {:>6.0}x with CSV text, {reps} runs (target >= {target}x)",
             kind.name(),
             median(rtf),
             median(rtf_csv)
         );
     }
 
+    if !steps {
+        return Ok(());
+    }
     // 2. Controller step (three planes) + allocation.
     let batches = if quick { 5 } else { 31 };
     println!(

@@ -153,9 +153,13 @@ enum Command {
         /// Fewer repetitions (for a smoke test).
         #[arg(long)]
         quick: bool,
-        /// Scenario to time.
-        #[arg(long, default_value = "scenarios/paper-heading.toml")]
-        scenario: PathBuf,
+        /// Scenarios to time (the controller-step figures use the first).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "scenarios/paper-heading.toml,scenarios/lake-heading.toml"
+        )]
+        scenario: Vec<PathBuf>,
     },
 }
 

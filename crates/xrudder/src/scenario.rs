@@ -10,6 +10,8 @@ use crate::design::mrac::MracConfig;
 use crate::environment::current::{Current, CurrentConfig, GaussMarkov};
 use crate::environment::waves::{SeaState, Spectrum, WaveField};
 use crate::error::{InputError, Result};
+use crate::estimation::EstimatorConfig;
+use crate::sensors::SensorConfig;
 
 /// `"orthogonal"` or `"paper"`.
 pub fn parse_bum(s: &str) -> Option<BumChoice> {
@@ -71,6 +73,35 @@ struct ScenarioFile {
     faults: Vec<FaultFile>,
     allocation: Option<AllocationFile>,
     fault_detection: Option<DetectionFile>,
+    sensors: Option<SensorsFile>,
+    estimator: Option<EstimatorFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorsFile {
+    enabled: bool,
+    profile: Option<String>,
+    depth: Option<ChannelFile>,
+    attitude: Option<ChannelFile>,
+    heading: Option<ChannelFile>,
+    gyro: Option<ChannelFile>,
+    dvl: Option<ChannelFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ChannelFile {
+    rate_hz: Option<f64>,
+    noise_sigma: Option<f64>,
+    bias_sigma: Option<f64>,
+    bias_drift_sigma: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EstimatorFile {
+    process_noise_scale: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -338,6 +369,10 @@ pub struct Scenario {
     pub allocation: AllocationConfig,
     /// Fin-failure detection, if enabled.
     pub detection: Option<DetectionConfig>,
+    /// Sensors (SI). `None`: perfect sensing, the controllers read the true state.
+    pub sensors: Option<SensorConfig>,
+    /// Kalman-filter settings, used with `sensors`.
+    pub estimator: EstimatorConfig,
 }
 
 impl Scenario {
@@ -755,7 +790,63 @@ impl Scenario {
             }),
             _ => None,
         };
+        let sensors = match &f.sensors {
+            Some(sf) if sf.enabled => {
+                let mut cfg =
+                    match sf.profile.as_deref().unwrap_or("typical") {
+                        "typical" => SensorConfig::typical(),
+                        "perfect" => SensorConfig::perfect(),
+                        other => return Err(InputError::invalid(
+                            path,
+                            "sensors.profile",
+                            format!(
+                                "unknown value \"{other}\": expected \"typical\" or \"perfect\""
+                            ),
+                        )
+                        .into()),
+                    };
+                // Angles in the file are degrees (deg, deg/s), the rest SI.
+                let deg = std::f64::consts::PI / 180.0;
+                for (name, file, ch, scale) in [
+                    ("depth", &sf.depth, &mut cfg.depth, 1.0),
+                    ("attitude", &sf.attitude, &mut cfg.attitude, deg),
+                    ("heading", &sf.heading, &mut cfg.heading, deg),
+                    ("gyro", &sf.gyro, &mut cfg.gyro, deg),
+                    ("dvl", &sf.dvl, &mut cfg.dvl, 1.0),
+                ] {
+                    if let Some(cf) = file {
+                        let k = |n: &str| format!("sensors.{name}.{n}");
+                        if let Some(v) = cf.rate_hz {
+                            ch.rate_hz = c.range(&k("rate_hz"), v, 1e-3, 1e4)?;
+                        }
+                        if let Some(v) = cf.noise_sigma {
+                            ch.noise_sigma = c.range(&k("noise_sigma"), v, 0.0, 1e3)? * scale;
+                        }
+                        if let Some(v) = cf.bias_sigma {
+                            ch.bias_sigma = c.range(&k("bias_sigma"), v, 0.0, 1e3)? * scale;
+                        }
+                        if let Some(v) = cf.bias_drift_sigma {
+                            ch.bias_drift_sigma =
+                                c.range(&k("bias_drift_sigma"), v, 0.0, 1e3)? * scale;
+                        }
+                    }
+                }
+                if let Err(err) = cfg.validate() {
+                    return Err(InputError::invalid(path, "sensors", err.to_string()).into());
+                }
+                Some(cfg)
+            }
+            _ => None,
+        };
+        let mut estimator = EstimatorConfig::default();
+        if let Some(ef) = &f.estimator {
+            if let Some(v) = ef.process_noise_scale {
+                estimator.process_noise_scale = c.positive("estimator.process_noise_scale", v)?;
+            }
+        }
         Ok(Scenario {
+            sensors,
+            estimator,
             faults,
             allocation,
             detection,

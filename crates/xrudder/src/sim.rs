@@ -11,11 +11,13 @@ use xrudder_core::plane::PlaneController;
 use crate::environment::current::Current;
 use crate::environment::waves::WaveField;
 use crate::error::{Error, Result};
+use crate::estimation::Estimator;
 use crate::integrate::rk4_step;
 use crate::log::Log;
 use crate::model::{self, State, IFIN, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ};
 use crate::params::N_FINS;
 use crate::scenario::{FaultEvent, FaultMode, Scenario};
+use crate::sensors::Sensors;
 use crate::trim::trim;
 use xrudder_core::allocation::FinHealth;
 
@@ -59,6 +61,14 @@ pub const BASE_COLUMNS: &[&str] = &[
     "wave_e_mps",
     "wave_d_mps",
     "wave_elevation_m",
+    "depth_est_m",
+    "pitch_est_deg",
+    "heading_est_deg",
+    "roll_est_deg",
+    "heave_est_mps",
+    "sway_est_mps",
+    "pitch_rate_est_dps",
+    "yaw_rate_est_dps",
 ];
 
 /// Extra log columns a controller contributes (σ̂, u1, u2, θ̂, …).
@@ -133,6 +143,27 @@ fn apply_fault(plant: &mut crate::params::Vehicle, x: &mut State, f: &FaultEvent
     }
 }
 
+/// The controllers' plane states: the truth, or the Kalman estimate from the sensors'
+/// readings at time `t` (predicting with last step's delivered virtual deflections).
+fn sense(
+    sensing: &mut Option<(Sensors, Estimator)>,
+    t: f64,
+    x: &State,
+    applied: [f64; 3],
+) -> Measurement {
+    match sensing {
+        None => measure(x),
+        Some((sensors, est)) => {
+            let r = sensors.sample(t, x);
+            est.step(applied, &r)
+        }
+    }
+}
+
+fn virtual_array(v: &xrudder_core::allocation::Virtual) -> [f64; 3] {
+    [v.rudder, v.stern, v.roll]
+}
+
 /// Water velocity at the vehicle, NED: current at its depth plus the wave orbital velocity.
 fn water_at(current: &Current, waves: &WaveField, x: &State, t: f64) -> Vector3<f64> {
     let c = current.velocity_ned(x[IZ]);
@@ -192,6 +223,27 @@ where
     let mut told = vec![false; scn.faults.len()];
     let mut current = Current::new(&scn.environment.current, scn.seed)
         .map_err(|e| Error::Numerical(e.to_string()))?;
+    // Sensing: perfect (the true plane states) or sensors + Kalman filters at the call rate.
+    let mut sensing = match &scn.sensors {
+        Some(cfg) => {
+            let t = trim(&scn.vehicle)?;
+            let models = crate::linearise::plane_models(&scn.vehicle, &t);
+            let sensors =
+                Sensors::new(cfg, scn.seed).map_err(|e| Error::Numerical(e.to_string()))?;
+            let est = Estimator::new(
+                &models,
+                &t,
+                cfg,
+                &scn.estimator,
+                scn.control_dt_s / calls.max(1) as f64,
+                &x,
+            )
+            .map_err(|e| Error::Numerical(e.to_string()))?;
+            Some((sensors, est))
+        }
+        None => None,
+    };
+    let mut applied = [0.0f64; 3];
     let waves = match &scn.environment.waves {
         Some(sea) => {
             WaveField::new(sea, scn.vehicle.g_mps2).map_err(|e| Error::Numerical(e.to_string()))?
@@ -244,7 +296,9 @@ where
             ap.set_fin_health(known);
         }
         ap.observe_fins(&model::fin_angles(&x));
-        let cmd = ap.update(&measure(&x), &reference);
+        let meas = sense(&mut sensing, t, &x, applied);
+        let cmd = ap.update(&meas, &reference);
+        applied = virtual_array(&cmd.allocation.delivered);
         let mut fins = cmd.allocation.fins;
         let st = ap.status();
         row.clear();
@@ -304,6 +358,14 @@ where
             wav[1],
             wav[2],
             waves.elevation(x[IX], x[IY], t),
+            meas.vertical[3],
+            deg(meas.vertical[2]),
+            deg(meas.horizontal[2]),
+            deg(meas.roll[1]),
+            meas.vertical[0],
+            meas.horizontal[0],
+            deg(meas.vertical[1]),
+            deg(meas.horizontal[1]),
         ]);
         if let Some((_, f)) = extra {
             f(ap, &mut row);
@@ -320,7 +382,10 @@ where
                 // Intermediate controller calls (adaptation at Ts); the command they return is
                 // the held one except for the L1 law's own refresh logic.
                 ap.observe_fins(&model::fin_angles(&x));
-                let c = ap.update(&measure(&x), &reference);
+                let tc = t + (call * n_inner) as f64 * dt;
+                let meas = sense(&mut sensing, tc, &x, applied);
+                let c = ap.update(&meas, &reference);
+                applied = virtual_array(&c.allocation.delivered);
                 fins = c.allocation.fins;
             }
             for j in 0..n_inner {

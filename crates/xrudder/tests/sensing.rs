@@ -1,0 +1,164 @@
+//! Sensors and the Kalman filter in the loop, heading wrap-around, and the speed cost of fin
+//! activity (issue 4).
+
+use std::path::PathBuf;
+
+use nalgebra::Vector3;
+use xrudder::controllers::{simulate, ControllerKind};
+use xrudder::model::{self, State, IFIN, IU};
+use xrudder::params::Vehicle;
+use xrudder::scenario::Scenario;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn lake() -> Scenario {
+    Scenario::from_file(&repo().join("scenarios/lake-heading.toml"), None).unwrap()
+}
+
+fn col(r: &xrudder::sim::Run, n: &str) -> Vec<f64> {
+    r.log.column(n).unwrap()
+}
+
+#[test]
+fn controllers_see_the_estimate_when_sensors_are_on() {
+    let scn = lake();
+    let r = simulate(&scn, ControllerKind::Lqr).unwrap();
+    let (d, de) = (col(&r, "depth_m"), col(&r, "depth_est_m"));
+    let err: Vec<f64> = d.iter().zip(&de).map(|(a, b)| b - a).collect();
+    let rms = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
+    // Non-zero (noise and bias) but well under the raw 2 cm pressure-sensor noise plus 1 cm bias.
+    assert!(rms > 1e-4 && rms < 0.03, "depth estimate rms error {rms}");
+    // Without sensors the "estimate" is the truth, exactly.
+    let mut perfect = lake();
+    perfect.sensors = None;
+    let p = simulate(&perfect, ControllerKind::Lqr).unwrap();
+    assert_eq!(col(&p, "depth_m"), col(&p, "depth_est_m"));
+    assert_eq!(col(&p, "heading_deg"), col(&p, "heading_est_deg"));
+    // And the commands differ: the controller acted on the noisy estimate.
+    assert_ne!(col(&r, "delta_r_deg"), col(&p, "delta_r_deg"));
+}
+
+#[test]
+fn sensor_noise_is_reproducible_from_the_seed() {
+    let a = simulate(&lake(), ControllerKind::L1ac)
+        .unwrap()
+        .log
+        .to_csv();
+    let b = simulate(&lake(), ControllerKind::L1ac)
+        .unwrap()
+        .log
+        .to_csv();
+    assert_eq!(a, b);
+    let mut other = lake();
+    other.seed += 1;
+    let c = simulate(&other, ControllerKind::L1ac).unwrap().log.to_csv();
+    assert_ne!(a, c);
+}
+
+#[test]
+fn heading_through_plus_minus_180_takes_the_short_way() {
+    // From 170° to 190° (= −170°): a 20° turn to starboard, with sensors and estimator.
+    for kind in [
+        ControllerKind::Lqr,
+        ControllerKind::L1ac,
+        ControllerKind::Mrac,
+    ] {
+        let mut scn = lake();
+        scn.environment.current.speed_mps = 0.0;
+        scn.initial.heading_rad = 170f64.to_radians();
+        scn.commands[0].heading_rad = Some(170f64.to_radians());
+        scn.commands[1].heading_rad = Some(-170f64.to_radians());
+        let r = simulate(&scn, kind).unwrap();
+        let h = col(&r, "heading_deg");
+        let (lo, hi) = h
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        assert!(
+            lo > 160.0 && hi < 200.0,
+            "{}: heading went {lo}..{hi}",
+            kind.name()
+        );
+        let last = h.last().unwrap();
+        assert!((last - 190.0).abs() < 3.0, "{}: final {last}", kind.name());
+        // The estimate stays continuous through 180°.
+        let he = col(&r, "heading_est_deg");
+        let jump = he
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(jump < 5.0, "{}: estimate jumps {jump}°", kind.name());
+    }
+}
+
+#[test]
+fn fin_drag_costs_speed() {
+    // The X-rudder's "squeeze" δ1 − δ2 − δ3 + δ4 makes no force or moment, only drag
+    // (math.md 6): held at 10°, it lowers the steady speed; the surge equation trims at u0.
+    let v = Vehicle::from_file(&repo().join("vehicles/paper-xrudder.toml"), None).unwrap();
+    let steady = |sq: f64| {
+        let fins = [sq, -sq, -sq, sq];
+        let mut x = State::zeros();
+        x[IU] = v.design_speed_mps;
+        for i in 0..4 {
+            x[IFIN + i] = fins[i];
+        }
+        for _ in 0..20_000 {
+            x = xrudder::integrate::rk4_step(
+                |s| model::derivative(&v, s, &fins, &Vector3::zeros()),
+                &x,
+                0.01,
+            );
+        }
+        x[IU]
+    };
+    let (u0, u10) = (steady(0.0), steady(10f64.to_radians()));
+    assert!((u0 - v.design_speed_mps).abs() < 1e-6, "trim speed {u0}");
+    // X = T − X_u|u| u² − x_dd Σδ² (u/u0)²: u = u0 √(T / (T + x_dd Σδ²)).
+    let (t, sum_sq) = (
+        2.8 * v.design_speed_mps.powi(2),
+        4.0 * 10f64.to_radians().powi(2),
+    );
+    let want = v.design_speed_mps * (t / (t + 4.0 * sum_sq)).sqrt();
+    assert!(
+        (u10 - want).abs() < 1e-3,
+        "speed with squeeze {u10} vs {want}"
+    );
+    assert!(u10 < 0.97 * u0);
+}
+
+#[test]
+fn in_the_lake_l1_moves_the_rudder_more_and_loses_more_speed() {
+    // Paper Figs. 13, 14, 17, with noise, waves and fin drag in the loop.
+    let scn = lake();
+    let lqr = simulate(&scn, ControllerKind::Lqr).unwrap();
+    let l1 = simulate(&scn, ControllerKind::L1ac).unwrap();
+    let m = |r: &xrudder::sim::Run| xrudder::metrics::metrics(&r.log, None);
+    let (a, b) = (m(&lqr), m(&l1));
+    assert!(
+        b.rudder_total_variation_deg > 1.2 * a.rudder_total_variation_deg,
+        "{} vs {}",
+        b.rudder_total_variation_deg,
+        a.rudder_total_variation_deg
+    );
+    assert!(
+        b.mean_speed_mps < a.mean_speed_mps,
+        "{} vs {}",
+        b.mean_speed_mps,
+        a.mean_speed_mps
+    );
+    // And removes the current's heading error (Fig. 15).
+    assert!(
+        a.heading_steady_error_deg.abs() > 8.0,
+        "LQR {}",
+        a.heading_steady_error_deg
+    );
+    assert!(
+        b.heading_steady_error_deg.abs() < 1.5,
+        "L1 {}",
+        b.heading_steady_error_deg
+    );
+}
