@@ -148,6 +148,26 @@ enum Command {
         #[command(flatten)]
         tuning: Tuning,
     },
+    /// Frequency-domain and L1-norm analysis of the L1 design (paper Fig. 5): Bode of G1, G2,
+    /// Gd per plane (PNG, SVG, CSV), the L1 norms and the stability condition (analysis.json).
+    Analyze {
+        /// Vehicle file (TOML).
+        vehicle: PathBuf,
+        /// Linear-model preset.
+        #[arg(long)]
+        preset: Option<String>,
+        /// Lipschitz bounds of the matched and unmatched uncertainty, L1,L2.
+        #[arg(long, value_delimiter = ',', default_value = "0.1,0.1")]
+        lipschitz: Vec<f64>,
+        /// Controller period T, s.
+        #[arg(long, default_value_t = 0.1)]
+        control_dt: f64,
+        /// Output directory.
+        #[arg(long, default_value = "out/analysis")]
+        out: PathBuf,
+        #[command(flatten)]
+        tuning: Tuning,
+    },
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
@@ -232,6 +252,21 @@ fn run(cli: Cli) -> Result<()> {
             preset.as_deref(),
             &out,
             report,
+            &tuning,
+        ),
+        Command::Analyze {
+            vehicle,
+            preset,
+            lipschitz,
+            control_dt,
+            out,
+            tuning,
+        } => analyze(
+            &vehicle,
+            preset.as_deref(),
+            &lipschitz,
+            control_dt,
+            &out,
             &tuning,
         ),
         Command::Bench { quick, scenario } => bench::run(quick, &scenario),
@@ -358,6 +393,41 @@ fn compare(
         t0.elapsed().as_secs_f64()
     );
     print!("{}", cmp.table());
+    println!("wrote {} files to {}", files.len(), out.display());
+    Ok(())
+}
+
+fn analyze(
+    path: &Path,
+    preset: Option<&str>,
+    lipschitz: &[f64],
+    control_dt: f64,
+    out: &Path,
+    tuning: &Tuning,
+) -> Result<()> {
+    anyhow::ensure!(
+        lipschitz.len() == 2 && lipschitz.iter().all(|v| v.is_finite() && *v >= 0.0),
+        "--lipschitz takes two non-negative numbers L1,L2, got {lipschitz:?}"
+    );
+    anyhow::ensure!(
+        control_dt.is_finite() && control_dt > 0.0,
+        "--control-dt must be positive, got {control_dt}"
+    );
+    let veh = xrudder::params::Vehicle::from_file(path, preset)?;
+    let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
+    tuning.apply(&mut l1, &mut mrac)?;
+    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
+    let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
+    let files = a.write(&veh, out)?;
+    println!(
+        "vehicle: {}{}",
+        veh.name,
+        veh.preset
+            .as_ref()
+            .map(|p| format!(", preset {p}"))
+            .unwrap_or_default()
+    );
+    print!("{}", a.text());
     println!("wrote {} files to {}", files.len(), out.display());
     Ok(())
 }

@@ -792,19 +792,20 @@ impl Scenario {
         };
         let sensors = match &f.sensors {
             Some(sf) if sf.enabled => {
-                let mut cfg =
-                    match sf.profile.as_deref().unwrap_or("typical") {
-                        "typical" => SensorConfig::typical(),
-                        "perfect" => SensorConfig::perfect(),
-                        other => return Err(InputError::invalid(
+                let mut cfg = match sf.profile.as_deref().unwrap_or("typical") {
+                    "typical" => SensorConfig::typical(),
+                    "perfect" => SensorConfig::perfect(),
+                    other => {
+                        return Err(InputError::invalid(
                             path,
                             "sensors.profile",
                             format!(
                                 "unknown value \"{other}\": expected \"typical\" or \"perfect\""
                             ),
                         )
-                        .into()),
-                    };
+                        .into())
+                    }
+                };
                 // Angles in the file are degrees (deg, deg/s), the rest SI.
                 let deg = std::f64::consts::PI / 180.0;
                 for (name, file, ch, scale) in [

@@ -1,4 +1,5 @@
 //! Results for people: metrics, figures, frequency analysis, reports.
 
 pub mod analysis;
+pub mod analyze;
 pub mod plot;
