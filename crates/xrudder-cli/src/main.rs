@@ -168,6 +168,19 @@ enum Command {
         #[command(flatten)]
         tuning: Tuning,
     },
+    /// Regenerate every figure of the paper from the shipped scenarios on both presets, the
+    /// HTML reports, and the reproduction table (paper-reproduction.md).
+    Reproduce {
+        /// Directory of the shipped scenarios.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        /// Also write the table to this file (e.g. docs/paper-reproduction.md).
+        #[arg(long)]
+        doc: Option<PathBuf>,
+    },
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
@@ -269,6 +282,29 @@ fn run(cli: Cli) -> Result<()> {
             &out,
             &tuning,
         ),
+        Command::Reproduce {
+            scenarios,
+            out,
+            doc,
+        } => {
+            let t0 = std::time::Instant::now();
+            let r = xrudder::report::reproduce::reproduce(&scenarios, &out)?;
+            let files = r.write_markdown(&out, doc.as_deref(), "scripts/reproduce.sh")?;
+            println!(
+                "reproduced in {:.1} s; tables: {}",
+                t0.elapsed().as_secs_f64(),
+                files
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            println!(
+                "figures and report.html per scenario under {}",
+                out.display()
+            );
+            Ok(())
+        }
         Command::Bench { quick, scenario } => bench::run(quick, &scenario),
     }
 }

@@ -3,3 +3,4 @@
 pub mod analysis;
 pub mod analyze;
 pub mod plot;
+pub mod reproduce;

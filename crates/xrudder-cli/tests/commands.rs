@@ -1,0 +1,213 @@
+//! The report commands end to end: `compare`, `analyze`, `simulate --controller l1ac|mrac`.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("xrudder-cmd-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_xrudder"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+const KEYS: &[&str] = &[
+    "heading_overshoot_deg",
+    "heading_settling_s",
+    "heading_steady_error_deg",
+    "heading_max_deviation_deg",
+    "depth_overshoot_m",
+    "depth_settling_s",
+    "depth_steady_error_m",
+    "depth_max_deviation_m",
+    "pitch_max_deg",
+    "rudder_rms_deg",
+    "rudder_total_variation_deg",
+    "mean_speed_mps",
+    "min_speed_mps",
+];
+
+#[test]
+fn compare_writes_every_file_and_every_metric() {
+    // A short version of the paper's heading scenario.
+    let dir = tmp("compare");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(repo().join("scenarios/paper-heading.toml"))
+        .unwrap()
+        .replace("duration_s = 60.0", "duration_s = 15.0")
+        .replace(
+            "vehicle = \"../vehicles/paper-xrudder.toml\"",
+            &format!(
+                "vehicle = \"{}\"",
+                repo().join("vehicles/paper-xrudder.toml").display()
+            ),
+        );
+    let scn = dir.join("short.toml");
+    std::fs::write(&scn, text).unwrap();
+    let out = dir.join("out");
+    let (code, stdout, stderr) = run(&[
+        "compare",
+        scn.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("rudder_total_variation_deg"), "{stdout}");
+    for f in [
+        "lqr.csv",
+        "l1ac.csv",
+        "mrac.csv",
+        "metrics.json",
+        "metrics.csv",
+        "response.png",
+        "response.svg",
+        "rudder.png",
+        "rudder.svg",
+        "speed.png",
+        "speed.svg",
+        "l1-estimates-l1ac.png",
+        "report.html",
+    ] {
+        let p = out.join(f);
+        assert!(
+            p.is_file() && std::fs::metadata(&p).unwrap().len() > 100,
+            "{f} missing or empty"
+        );
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    for c in ["lqr", "l1ac", "mrac"] {
+        for k in KEYS {
+            let v = &json[c][k];
+            assert!(v.is_number(), "{c}.{k} = {v}");
+        }
+    }
+    // The report is self-contained: figures inline, no external references.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("data:image/png;base64,")
+            && !html.contains("http://")
+            && !html.contains("https://")
+    );
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn compare_of_allocators_on_the_fin_failure_scenario() {
+    let out = tmp("ff");
+    let (code, stdout, stderr) = run(&[
+        "compare",
+        "scenarios/fin-failure.toml",
+        "--controllers",
+        "lqr",
+        "--allocations",
+        "pseudo-inverse,failure-aware",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let base = json["lqr+pseudo-inverse"]["depth_max_deviation_after_fault_m"]
+        .as_f64()
+        .unwrap();
+    let fa = json["lqr+failure-aware"]["depth_max_deviation_after_fault_m"]
+        .as_f64()
+        .unwrap();
+    assert!(fa < 0.35 * base, "{fa} vs {base}\n{stdout}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn analyze_writes_bode_tables_and_norms() {
+    let out = tmp("analyze");
+    let (code, stdout, stderr) = run(&[
+        "analyze",
+        "vehicles/paper-xrudder.toml",
+        "--preset",
+        "paper-literal",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("-46.0 dB at 0.01"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("analysis.json")).unwrap()).unwrap();
+    assert_eq!(json["planes"].as_array().unwrap().len(), 2);
+    assert!(
+        json["planes"][0]["l1_norm_g_um"].is_null(),
+        "vertical G_um must be undefined (non-minimum phase)"
+    );
+    assert!(json["planes"][1]["l1_norm_g_um"].as_f64().unwrap() > 0.0);
+    let csv = std::fs::read_to_string(out.join("bode-horizontal.csv")).unwrap();
+    assert!(csv.starts_with("w_radps,g1_mag_db"));
+    assert_eq!(csv.lines().count(), 201);
+    for f in [
+        "bode-vertical.png",
+        "bode-vertical.svg",
+        "bode-horizontal.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn simulate_l1ac_and_mrac_write_their_columns() {
+    for (c, col) in [("l1ac", "sigma_h3"), ("mrac", "theta_norm_h")] {
+        let out = tmp(c);
+        let (code, stdout, stderr) = run(&[
+            "simulate",
+            "scenarios/paper-heading.toml",
+            "--controller",
+            c,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stdout.contains("final heading error"));
+        let csv = std::fs::read_to_string(out.join(format!("{c}.csv"))).unwrap();
+        assert!(csv.lines().next().unwrap().contains(col), "{c}: no {col}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+#[test]
+fn bad_tuning_values_are_refused() {
+    let (code, _, stderr) = run(&[
+        "simulate",
+        "scenarios/paper-heading.toml",
+        "--controller",
+        "l1ac",
+        "--l1-ts",
+        "0.03",
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("multiple of Ts"), "{stderr}");
+    let (code, _, stderr) = run(&[
+        "compare",
+        "scenarios/paper-heading.toml",
+        "--controllers",
+        "pid",
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("unknown controller"), "{stderr}");
+}
