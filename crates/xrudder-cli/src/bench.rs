@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use nalgebra::{Vector2, Vector3, Vector4};
 use xrudder::controllers::{
-    design_all, l1_autopilot, lqr_autopilot, mrac_autopilot, simulate_with, ControllerKind,
+    design_scenario, l1_autopilot, lqr_autopilot, mrac_autopilot, simulate_with, ControllerKind,
 };
 use xrudder::scenario::Scenario;
 use xrudder_core::autopilot::{Autopilot, Measurement, Reference};
@@ -54,13 +54,7 @@ fn run_one(quick: bool, scenario: &Path, steps: bool) -> Result<()> {
     let scn = Scenario::from_file(scenario, None).with_context(|| {
         "bench needs a scenario (run from the repository root or pass --scenario)"
     })?;
-    let d = design_all(
-        &scn.vehicle,
-        &scn.weights,
-        &scn.l1,
-        &scn.mrac,
-        scn.control_dt_s,
-    )?;
+    let d = design_scenario(&scn)?;
     let reps = if quick { 5 } else { 41 };
     let loaded = scn.sensors.is_some() || scn.environment.waves.is_some();
     let target = if loaded { 5_000 } else { 10_000 };

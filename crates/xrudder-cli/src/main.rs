@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use xrudder::controllers::{design_all, simulate_with, ControllerKind};
+use xrudder::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
 use xrudder::design::l1::L1Config;
 use xrudder::design::mrac::MracConfig;
 
@@ -316,14 +316,7 @@ fn design(
     json: bool,
     tuning: &Tuning,
 ) -> Result<()> {
-    anyhow::ensure!(
-        control_dt.is_finite() && control_dt > 0.0,
-        "--control-dt must be positive, got {control_dt}"
-    );
-    let veh = xrudder::params::Vehicle::from_file(path, preset)?;
-    let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
-    tuning.apply(&mut l1, &mut mrac)?;
-    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
+    let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     if json {
         println!(
             "{}",
@@ -344,13 +337,7 @@ fn simulate(
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
     let kind = controller.kind();
-    let d = design_all(
-        &scn.vehicle,
-        &scn.weights,
-        &scn.l1,
-        &scn.mrac,
-        scn.control_dt_s,
-    )?;
+    let d = design_scenario(&scn)?;
     if kind == ControllerKind::Mrac {
         for m in [&d.mrac.0, &d.mrac.1] {
             if let Some(r) = &m.risk {
@@ -445,14 +432,7 @@ fn analyze(
         lipschitz.len() == 2 && lipschitz.iter().all(|v| v.is_finite() && *v >= 0.0),
         "--lipschitz takes two non-negative numbers L1,L2, got {lipschitz:?}"
     );
-    anyhow::ensure!(
-        control_dt.is_finite() && control_dt > 0.0,
-        "--control-dt must be positive, got {control_dt}"
-    );
-    let veh = xrudder::params::Vehicle::from_file(path, preset)?;
-    let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
-    tuning.apply(&mut l1, &mut mrac)?;
-    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
+    let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
     let files = a.write(&veh, out)?;
     println!(
@@ -466,4 +446,22 @@ fn analyze(
     print!("{}", a.text());
     println!("wrote {} files to {}", files.len(), out.display());
     Ok(())
+}
+
+/// Load a vehicle and design all its controllers with the command line's tuning.
+fn design_vehicle(
+    path: &Path,
+    preset: Option<&str>,
+    control_dt: f64,
+    tuning: &Tuning,
+) -> Result<(xrudder::params::Vehicle, xrudder::controllers::Designs)> {
+    anyhow::ensure!(
+        control_dt.is_finite() && control_dt > 0.0,
+        "--control-dt must be positive, got {control_dt}"
+    );
+    let veh = xrudder::params::Vehicle::from_file(path, preset)?;
+    let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
+    tuning.apply(&mut l1, &mut mrac)?;
+    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
+    Ok((veh, d))
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use xrudder_core::allocation::Method;
 
-use crate::controllers::{design_all, simulate_with, ControllerKind};
+use crate::controllers::{design_scenario, simulate_with, ControllerKind};
 use crate::error::{Error, Result};
 use crate::metrics::{metrics, Metrics, METRIC_NAMES};
 use crate::report::plot::{Figure, Panel, Series, PALETTE};
@@ -71,13 +71,7 @@ pub struct Comparison {
 
 /// Run every spec on `scn` (same scenario, same seed, same designs).
 pub fn compare(scn: &Scenario, specs: &[RunSpec]) -> Result<Comparison> {
-    let d = design_all(
-        &scn.vehicle,
-        &scn.weights,
-        &scn.l1,
-        &scn.mrac,
-        scn.control_dt_s,
-    )?;
+    let d = design_scenario(scn)?;
     let fault = scn.faults.first().map(|f| f.time_s);
     let mut runs = Vec::with_capacity(specs.len());
     for s in specs {

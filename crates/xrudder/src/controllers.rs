@@ -102,6 +102,17 @@ pub fn design_all(
     })
 }
 
+/// [`design_all`] with a scenario's vehicle, weights, controller parameters and period.
+pub fn design_scenario(scn: &Scenario) -> Result<Designs> {
+    design_all(
+        &scn.vehicle,
+        &scn.weights,
+        &scn.l1,
+        &scn.mrac,
+        scn.control_dt_s,
+    )
+}
+
 /// Names of the extra CSV columns of a controller.
 pub fn extra_columns(kind: ControllerKind) -> Vec<String> {
     let v: &[&str] = match kind {
@@ -229,12 +240,6 @@ pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Resul
 
 /// Design everything for a scenario and run one controller.
 pub fn simulate(scn: &Scenario, kind: ControllerKind) -> Result<Run> {
-    let d = design_all(
-        &scn.vehicle,
-        &scn.weights,
-        &scn.l1,
-        &scn.mrac,
-        scn.control_dt_s,
-    )?;
+    let d = design_scenario(scn)?;
     simulate_with(scn, &d, kind)
 }

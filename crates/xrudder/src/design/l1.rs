@@ -283,17 +283,7 @@ pub fn design_l1_plane(
         return Err(L1DesignError::Singular("H_m(0)"));
     }
     let f0: Vec<f64> = n_j.iter().map(|nj| poly::eval(nj, 0.0) / nm0).collect();
-    let zeros_text = zeros
-        .iter()
-        .map(|z| {
-            if z.im.abs() < 1e-9 {
-                format!("{:.4}", z.re)
-            } else {
-                format!("{:.4}{:+.4}j", z.re, z.im)
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ");
+    let zeros_text = poly::format_roots(&zeros);
     let (variant, reason, n_den) = if minimum_phase {
         (
             FilterVariant::Dynamic,

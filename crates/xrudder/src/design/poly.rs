@@ -71,6 +71,20 @@ pub fn roots(p: &[f64]) -> Vec<Complex<f64>> {
     eigenvalues(&c)
 }
 
+/// Roots as text: `-0.5148, 0.0980+0.6570j, …` (4 decimals).
+pub fn format_roots(r: &[Complex<f64>]) -> String {
+    r.iter()
+        .map(|z| {
+            if z.im.abs() < 1e-9 {
+                format!("{:.4}", z.re)
+            } else {
+                format!("{:.4}{:+.4}j", z.re, z.im)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The monic polynomial with the given roots (complex ones must come in conjugate pairs).
 pub fn from_roots(r: &[Complex<f64>]) -> Vec<f64> {
     let mut p = vec![1.0];

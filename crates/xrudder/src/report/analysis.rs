@@ -730,17 +730,7 @@ pub fn plane_maps(d: &L1PlaneDesign) -> Result<PlaneMaps, AnalysisError> {
     };
     let zeros = poly::roots(&n_m);
     let minimum_phase = d.minimum_phase && zeros.iter().all(|z| z.re < -1e-9);
-    let zeros_text = zeros
-        .iter()
-        .map(|z| {
-            if z.im.abs() < 1e-9 {
-                format!("{:.4}", z.re)
-            } else {
-                format!("{:.4}{:+.4}j", z.re, z.im)
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ");
+    let zeros_text = poly::format_roots(&zeros);
     let (g_um, mut note) = if minimum_phase {
         match filter_over(&d.config, &n_j, &n_m).and_then(|f| unmatched(&f)) {
             Ok(g) => (

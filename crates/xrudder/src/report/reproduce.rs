@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use xrudder_core::allocation::Method;
 
 use crate::compare::{compare, specs, write_file, Comparison};
-use crate::controllers::{design_all, ControllerKind};
+use crate::controllers::{design_scenario, ControllerKind};
 use crate::error::Result;
 use crate::report::analyze::{analyze, VehicleAnalysis};
 use crate::scenario::Scenario;
@@ -95,13 +95,7 @@ pub fn reproduce(scenarios_dir: &Path, out: &Path) -> Result<Reproduction> {
         let lake_heading = run("lake-heading.toml")?;
         let lake_depth = run("lake-depth.toml")?;
         let scn = load("paper-heading.toml")?;
-        let d = design_all(
-            &scn.vehicle,
-            &scn.weights,
-            &scn.l1,
-            &scn.mrac,
-            scn.control_dt_s,
-        )?;
+        let d = design_scenario(&scn)?;
         let analysis = analyze(&d, (0.1, 0.1))?;
         analysis.write(&scn.vehicle, &out.join(p).join("analysis"))?;
         presets.push(PresetResults {
