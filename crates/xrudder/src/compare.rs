@@ -231,7 +231,7 @@ impl Comparison {
                     format!("fin {f}"),
                     t(i),
                     self.col(i, &format!("fin{f}_deg")),
-                    3 + f,
+                    f - 1,
                 ));
             }
             fig = fig.panel(p);
