@@ -46,7 +46,7 @@ struct Tuning {
     #[arg(long)]
     mrac_theta_max: Option<f64>,
     /// Allocation method: pseudo-inverse, weighted, redistributed or failure-aware
-    /// (overrides the scenario's [allocation] method).
+    /// (overrides the scenario's `[allocation]` method).
     #[arg(long)]
     allocation: Option<String>,
 }

@@ -116,7 +116,7 @@ pub fn rms(x: &[f64]) -> f64 {
     (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
 }
 
-/// Total variation Σ |x[i] − x[i−1]|.
+/// Total variation `Σ |x[i] − x[i−1]|`.
 pub fn total_variation(x: &[f64]) -> f64 {
     x.windows(2).map(|w| (w[1] - w[0]).abs()).sum()
 }
