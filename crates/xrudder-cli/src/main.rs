@@ -64,26 +64,28 @@ impl Tuning {
         }
         if let Some(v) = &self.l1_bum {
             l1.bum = xrudder::scenario::parse_bum(v).ok_or_else(|| {
-                anyhow::anyhow!("--l1-bum: unknown value \"{v}\": expected orthogonal or paper")
+                Usage(format!(
+                    "--l1-bum: unknown value \"{v}\": expected orthogonal or paper"
+                ))
             })?;
         }
         if let Some(v) = &self.l1_nmp {
             l1.nmp = xrudder::scenario::parse_nmp(v).ok_or_else(|| {
-                anyhow::anyhow!("--l1-nmp: unknown value \"{v}\": expected static or mirror")
+                Usage(format!(
+                    "--l1-nmp: unknown value \"{v}\": expected static or mirror"
+                ))
             })?;
         }
         if let Some(v) = self.mrac_gamma {
-            anyhow::ensure!(
-                v.is_finite() && v >= 0.0,
-                "--mrac-gamma must be a non-negative number, got {v}"
-            );
+            usage(v.is_finite() && v >= 0.0, || {
+                format!("--mrac-gamma must be a non-negative number, got {v}")
+            })?;
             mrac.gamma = v;
         }
         if let Some(v) = self.mrac_theta_max {
-            anyhow::ensure!(
-                v.is_finite() && v > 0.0,
-                "--mrac-theta-max must be positive, got {v}"
-            );
+            usage(v.is_finite() && v > 0.0, || {
+                format!("--mrac-theta-max must be positive, got {v}")
+            })?;
             mrac.theta_max = v;
         }
         Ok(())
@@ -228,9 +230,31 @@ fn main() -> ExitCode {
                     c.downcast_ref::<xrudder::Error>(),
                     Some(xrudder::Error::Input(_))
                 ) || c.downcast_ref::<xrudder::InputError>().is_some()
+                    || c.downcast_ref::<Usage>().is_some()
             });
             ExitCode::from(if input { 2 } else { 1 })
         }
+    }
+}
+
+/// A bad command-line value (exit code 2, like a bad file).
+#[derive(Debug)]
+struct Usage(String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// `Err(Usage)` unless `ok`.
+fn usage(ok: bool, msg: impl FnOnce() -> String) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Usage(msg()).into())
     }
 }
 
@@ -366,7 +390,7 @@ fn load_scenario(
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
     if let Some(m) = &tuning.allocation {
         scn.allocation.method = xrudder::scenario::parse_method(m)
-            .ok_or_else(|| anyhow::anyhow!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware"))?;
+            .ok_or_else(|| Usage(format!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?;
     }
     Ok(scn)
 }
@@ -384,18 +408,19 @@ fn compare(
     let mut kinds = Vec::new();
     for c in controllers {
         kinds.push(ControllerKind::parse(c.trim()).ok_or_else(|| {
-            anyhow::anyhow!("--controllers: unknown controller \"{c}\": expected lqr, l1ac or mrac")
+            Usage(format!(
+                "--controllers: unknown controller \"{c}\": expected lqr, l1ac or mrac"
+            ))
         })?);
     }
-    anyhow::ensure!(
-        !kinds.is_empty(),
-        "--controllers: name at least one controller"
-    );
+    usage(!kinds.is_empty(), || {
+        format!("--controllers: name at least one controller")
+    })?;
     let mut methods = Vec::new();
     for a in allocations {
         methods.push(
             xrudder::scenario::parse_method(a.trim())
-                .ok_or_else(|| anyhow::anyhow!("--allocations: unknown value \"{a}\": expected pseudo-inverse, weighted, redistributed or failure-aware"))?,
+                .ok_or_else(|| Usage(format!("--allocations: unknown value \"{a}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?,
         );
     }
     let specs = xrudder::compare::specs(&kinds, &methods);
@@ -428,10 +453,10 @@ fn analyze(
     out: &Path,
     tuning: &Tuning,
 ) -> Result<()> {
-    anyhow::ensure!(
+    usage(
         lipschitz.len() == 2 && lipschitz.iter().all(|v| v.is_finite() && *v >= 0.0),
-        "--lipschitz takes two non-negative numbers L1,L2, got {lipschitz:?}"
-    );
+        || format!("--lipschitz takes two non-negative numbers L1,L2, got {lipschitz:?}"),
+    )?;
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
     let files = a.write(&veh, out)?;
@@ -455,10 +480,9 @@ fn design_vehicle(
     control_dt: f64,
     tuning: &Tuning,
 ) -> Result<(xrudder::params::Vehicle, xrudder::controllers::Designs)> {
-    anyhow::ensure!(
-        control_dt.is_finite() && control_dt > 0.0,
-        "--control-dt must be positive, got {control_dt}"
-    );
+    usage(control_dt.is_finite() && control_dt > 0.0, || {
+        format!("--control-dt must be positive, got {control_dt}")
+    })?;
     let veh = xrudder::params::Vehicle::from_file(path, preset)?;
     let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
     tuning.apply(&mut l1, &mut mrac)?;

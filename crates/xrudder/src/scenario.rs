@@ -588,6 +588,10 @@ impl Scenario {
         if let Some(l) = &f.l1 {
             if let Some(v) = l.ts_s {
                 l1.ts_s = c.range("l1.ts_s", v, 1e-4, control_dt)?;
+                let k = control_dt / l1.ts_s;
+                if (k - k.round()).abs() > 1e-9 * k {
+                    return Err(InputError::invalid(path, "l1.ts_s", format!("the controller period control_dt_s = {control_dt} s must be a whole multiple of it, got {v} s")).into());
+                }
             }
             if let Some(v) = l.bandwidth_radps {
                 l1.bandwidth_radps = c.range("l1.bandwidth_radps", v, 1e-3, 1e3)?;
