@@ -414,7 +414,7 @@ fn compare(
         })?);
     }
     usage(!kinds.is_empty(), || {
-        format!("--controllers: name at least one controller")
+        "--controllers: name at least one controller".to_string()
     })?;
     let mut methods = Vec::new();
     for a in allocations {
