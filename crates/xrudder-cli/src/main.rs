@@ -183,6 +183,33 @@ enum Command {
         #[arg(long)]
         doc: Option<PathBuf>,
     },
+    /// Run a scenario over many seeds (waves, current variation, sensor noise) for each
+    /// controller; write montecarlo.csv and print mean and 5/50/95 % quantiles per metric.
+    /// Bit-identical for any number of threads.
+    Montecarlo {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Number of seeds.
+        #[arg(long, default_value_t = 100)]
+        runs: usize,
+        /// First seed (the others follow it).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Controllers, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac")]
+        controllers: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Linear-model preset, overriding the scenario's.
+        #[arg(long)]
+        preset: Option<String>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        tuning: Tuning,
+    },
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
@@ -306,6 +333,42 @@ fn run(cli: Cli) -> Result<()> {
             &out,
             &tuning,
         ),
+        Command::Montecarlo {
+            scenario,
+            runs,
+            seed,
+            controllers,
+            threads,
+            preset,
+            out,
+            tuning,
+        } => {
+            let scn = load_scenario(&scenario, preset.as_deref(), &tuning)?;
+            let kinds = parse_kinds(&controllers)?;
+            usage(runs > 0, || "--runs must be at least 1".to_string())?;
+            let threads = threads.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            let mc = xrudder::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
+            std::fs::create_dir_all(&out).with_context(|| {
+                format!("{}: cannot create the output directory", out.display())
+            })?;
+            let file =
+                xrudder::compare::write_file(&out.join("montecarlo.csv"), mc.csv().as_bytes())?;
+            println!(
+                "scenario: {}, {} seeds from {seed} x {} controllers = {} runs in {:.2} s on {threads} threads",
+                scn.name,
+                runs,
+                kinds.len(),
+                mc.cases.len(),
+                mc.wall_s
+            );
+            print!("{}", mc.summary(&kinds));
+            println!("wrote {}", file.display());
+            Ok(())
+        }
         Command::Reproduce {
             scenarios,
             out,
@@ -405,17 +468,7 @@ fn compare(
     tuning: &Tuning,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
-    let mut kinds = Vec::new();
-    for c in controllers {
-        kinds.push(ControllerKind::parse(c.trim()).ok_or_else(|| {
-            Usage(format!(
-                "--controllers: unknown controller \"{c}\": expected lqr, l1ac or mrac"
-            ))
-        })?);
-    }
-    usage(!kinds.is_empty(), || {
-        "--controllers: name at least one controller".to_string()
-    })?;
+    let kinds = parse_kinds(controllers)?;
     let mut methods = Vec::new();
     for a in allocations {
         methods.push(
@@ -488,4 +541,20 @@ fn design_vehicle(
     tuning.apply(&mut l1, &mut mrac)?;
     let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
     Ok((veh, d))
+}
+
+/// `lqr,l1ac,mrac` → controller kinds.
+fn parse_kinds(names: &[String]) -> Result<Vec<ControllerKind>> {
+    let mut kinds = Vec::new();
+    for c in names {
+        kinds.push(ControllerKind::parse(c.trim()).ok_or_else(|| {
+            Usage(format!(
+                "--controllers: unknown controller \"{c}\": expected lqr, l1ac or mrac"
+            ))
+        })?);
+    }
+    usage(!kinds.is_empty(), || {
+        "--controllers: name at least one controller".to_string()
+    })?;
+    Ok(kinds)
 }

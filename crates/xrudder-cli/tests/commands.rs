@@ -94,8 +94,9 @@ fn compare_writes_every_file_and_every_metric() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     for c in ["lqr", "l1ac", "mrac"] {
         for k in KEYS {
-            let v = &json[c][k];
-            assert!(v.is_number(), "{c}.{k} = {v}");
+            let v = json[c].get(*k).unwrap_or_else(|| panic!("{c}.{k} missing"));
+            // Settling is null when the run (15 s here) ends before the output settles.
+            assert!(v.is_number() || (k.ends_with("settling_s") && v.is_null()), "{c}.{k} = {v}");
         }
     }
     // The report is self-contained: figures inline, no external references.

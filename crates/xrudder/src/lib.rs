@@ -18,6 +18,7 @@ pub mod linearise;
 pub mod log;
 pub mod metrics;
 pub mod model;
+pub mod montecarlo;
 pub mod params;
 pub mod report;
 pub mod scenario;

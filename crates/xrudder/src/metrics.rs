@@ -4,9 +4,10 @@
 //! run: it starts at t0 with size Δ = target − previous command.
 //! - overshoot: max over t ≥ t0 of sign(Δ)·(y − target), at least 0 (0 if Δ = 0);
 //! - settling: the time after t0 of the last entry into the band |y − target| ≤ 5 % |Δ|
-//!   (0 if Δ = 0 or the output never leaves the band);
+//!   (0 if Δ = 0 or the output never leaves the band; NaN if it ends outside the band);
 //! - steady error: mean of y − target over the last 10 % of the run (signed);
-//! - max deviation: max |y − target| after t0 + settling (over the whole run if Δ = 0).
+//! - max deviation: max |y − target| after t0 + settling (over the whole run if Δ = 0, from
+//!   t0 on if it never settles).
 //!
 //! Heading differences are wrapped to (−180°, 180°].
 
@@ -91,12 +92,21 @@ pub fn step_metrics(t: &[f64], y: &[f64], cmd: &[f64], angle: bool) -> StepMetri
             }
         }
     }
-    let settling_s = if delta != 0.0 {
+    let settled = delta == 0.0 || err(n - 1).abs() <= band;
+    let settling_s = if delta == 0.0 {
+        0.0
+    } else if settled {
         t[settle_idx] - t0
     } else {
-        0.0
+        f64::NAN
     };
-    let from = if delta != 0.0 { settle_idx } else { 0 };
+    let from = if delta == 0.0 {
+        0
+    } else if settled {
+        settle_idx
+    } else {
+        k0
+    };
     let max_deviation = (from..n).map(|i| err(i).abs()).fold(0.0f64, f64::max);
     let tail = (n / 10).max(1);
     let steady_error = (n - tail..n).map(err).sum::<f64>() / tail as f64;
@@ -336,6 +346,17 @@ mod tests {
             "{} vs {bound}",
             m.settling_s
         );
+    }
+
+    #[test]
+    fn a_response_that_ends_outside_the_band_has_no_settling_time() {
+        let t = grid(100, 0.1);
+        let cmd: Vec<f64> = t.iter().map(|t| if *t > 1.0 { 1.0 } else { 0.0 }).collect();
+        let y: Vec<f64> = t.iter().map(|t| if *t > 1.0 { 0.8 } else { 0.0 }).collect();
+        let m = step_metrics(&t, &y, &cmd, false);
+        assert!(m.settling_s.is_nan());
+        assert!((m.max_deviation - 0.2).abs() < 1e-12, "{}", m.max_deviation);
+        assert!((m.steady_error + 0.2).abs() < 1e-12);
     }
 
     #[test]

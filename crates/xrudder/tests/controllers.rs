@@ -142,3 +142,33 @@ fn l1_depth_command_is_a_low_passed_lqr_command() {
     let lag = t10(&l1) - t10(&lqr);
     assert!((0.05..1.0).contains(&lag), "lag at 10 %: {lag} s");
 }
+
+#[test]
+fn monte_carlo_is_bit_identical_for_any_thread_count() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/lake-heading.toml");
+    let mut scn = Scenario::from_file(&p, None).unwrap();
+    scn.duration_s = 20.0;
+    let kinds = [ControllerKind::Lqr, ControllerKind::L1ac];
+    let one = xrudder::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1).unwrap();
+    let two = xrudder::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 2).unwrap();
+    let three = xrudder::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 3).unwrap();
+    assert_eq!(one.csv(), two.csv());
+    assert_eq!(one.csv(), three.csv());
+    assert_eq!(one.cases.len(), 12);
+    // Different seeds, different seas: the cases differ from each other.
+    let a = one.cases[0].metrics.rudder_total_variation_deg;
+    let b = one.cases[2].metrics.rudder_total_variation_deg;
+    assert_ne!(a, b);
+    // And a case equals the single run with that seed.
+    let mut single = scn.clone();
+    single.seed = 101;
+    if let Some(w) = &mut single.environment.waves {
+        w.seed = 101;
+    }
+    let r = simulate(&single, ControllerKind::Lqr).unwrap();
+    let m = xrudder::metrics::metrics(&r.log, None);
+    assert_eq!(
+        m.rudder_total_variation_deg.to_bits(),
+        one.cases[2].metrics.rudder_total_variation_deg.to_bits()
+    );
+}

@@ -1,0 +1,165 @@
+//! Monte Carlo: one scenario run over many seeds (waves, current variation, sensor noise),
+//! for each controller, on any number of threads. Every run is seeded from its index alone
+//! and results are stored by index, so the output is bit-identical whatever the thread count.
+
+use std::fmt::Write as _;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use crate::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::error::{Error, Result};
+use crate::metrics::{metrics, Metrics, METRIC_NAMES};
+use crate::scenario::Scenario;
+
+/// One Monte Carlo case's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Case {
+    /// The seed of the run.
+    pub seed: u64,
+    /// The controller.
+    pub kind: ControllerKind,
+    /// Its metrics.
+    pub metrics: Metrics,
+}
+
+/// All cases, in (seed, controller) order.
+#[derive(Debug, Clone)]
+pub struct MonteCarlo {
+    /// The cases.
+    pub cases: Vec<Case>,
+    /// Wall-clock time of the runs, s.
+    pub wall_s: f64,
+}
+
+/// Run `runs` seeds `base_seed, base_seed + 1, …` of `scn` for every controller in `kinds`
+/// on `threads` threads (at least 1).
+pub fn monte_carlo(
+    scn: &Scenario,
+    kinds: &[ControllerKind],
+    runs: usize,
+    base_seed: u64,
+    threads: usize,
+) -> Result<MonteCarlo> {
+    let d = design_scenario(scn)?;
+    let fault = scn.faults.first().map(|f| f.time_s);
+    let jobs: Vec<(u64, ControllerKind)> = (0..runs as u64)
+        .flat_map(|i| kinds.iter().map(move |k| (base_seed.wrapping_add(i), *k)))
+        .collect();
+    let slots: Vec<Mutex<Option<Result<Metrics>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let t0 = std::time::Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some((seed, kind)) = jobs.get(i).copied() else {
+                    break;
+                };
+                let mut sc = scn.clone();
+                sc.seed = seed;
+                if let Some(w) = &mut sc.environment.waves {
+                    w.seed = seed;
+                }
+                let r = simulate_with(&sc, &d, kind).map(|run| metrics(&run.log, fault));
+                if let Ok(mut slot) = slots[i].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+    });
+    let mut cases = Vec::with_capacity(jobs.len());
+    for (i, (seed, kind)) in jobs.iter().enumerate() {
+        let r = slots[i]
+            .lock()
+            .map_err(|_| Error::Numerical("monte carlo: a worker thread panicked".into()))?
+            .take()
+            .ok_or_else(|| Error::Numerical("monte carlo: a case was not run".into()))?;
+        cases.push(Case {
+            seed: *seed,
+            kind: *kind,
+            metrics: r?,
+        });
+    }
+    Ok(MonteCarlo {
+        cases,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Quantile `q` ∈ [0, 1] of sorted data (linear interpolation).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+impl MonteCarlo {
+    /// One row per case: seed, controller, every metric.
+    pub fn csv(&self) -> String {
+        let mut s = String::from("seed,controller,");
+        s.push_str(&METRIC_NAMES.join(","));
+        s.push('\n');
+        for c in &self.cases {
+            let _ = write!(s, "{},{}", c.seed, c.kind.name());
+            for v in c.metrics.values() {
+                let _ = write!(s, ",{v}");
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Per controller and metric: mean, 5 %, 50 % and 95 % quantiles (finite values only).
+    pub fn summary(&self, kinds: &[ControllerKind]) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<38} {:<5} {:>10} {:>10} {:>10} {:>10}",
+            "metric", "ctrl", "mean", "p5", "p50", "p95"
+        );
+        for (m, name) in METRIC_NAMES.iter().enumerate() {
+            for k in kinds {
+                let mut v: Vec<f64> = self
+                    .cases
+                    .iter()
+                    .filter(|c| c.kind == *k)
+                    .map(|c| c.metrics.values()[m])
+                    .filter(|x| x.is_finite())
+                    .collect();
+                if v.is_empty() {
+                    continue;
+                }
+                v.sort_by(|a, b| a.total_cmp(b));
+                let mean = v.iter().sum::<f64>() / v.len() as f64;
+                let _ = writeln!(
+                    s,
+                    "{name:<38} {:<5} {mean:>10.4} {:>10.4} {:>10.4} {:>10.4}",
+                    k.name(),
+                    quantile(&v, 0.05),
+                    quantile(&v, 0.5),
+                    quantile(&v, 0.95)
+                );
+            }
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::quantile;
+
+    #[test]
+    fn quantiles_of_a_known_sequence() {
+        let v: Vec<f64> = (0..=100).map(f64::from).collect();
+        assert_eq!(quantile(&v, 0.05), 5.0);
+        assert_eq!(quantile(&v, 0.5), 50.0);
+        assert_eq!(quantile(&[1.0, 2.0], 0.5), 1.5);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
+}
