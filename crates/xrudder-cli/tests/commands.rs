@@ -96,7 +96,13 @@ fn compare_writes_every_file_and_every_metric() {
         for k in KEYS {
             let v = json[c].get(*k).unwrap_or_else(|| panic!("{c}.{k} missing"));
             // Settling is null when the run (15 s here) ends before the output settles.
-            assert!(v.is_number() || (k.ends_with("settling_s") && v.is_null()), "{c}.{k} = {v}");
+            let may_be_null = k.ends_with("settling_s")
+                || k.ends_with("max_deviation_deg")
+                || k.ends_with("max_deviation_m");
+            assert!(
+                v.is_number() || (may_be_null && v.is_null()),
+                "{c}.{k} = {v}"
+            );
         }
     }
     // The report is self-contained: figures inline, no external references.

@@ -6,8 +6,8 @@
 //! - settling: the time after t0 of the last entry into the band |y − target| ≤ 5 % |Δ|
 //!   (0 if Δ = 0 or the output never leaves the band; NaN if it ends outside the band);
 //! - steady error: mean of y − target over the last 10 % of the run (signed);
-//! - max deviation: max |y − target| after t0 + settling (over the whole run if Δ = 0, from
-//!   t0 on if it never settles).
+//! - max deviation: max |y − target| after t0 + settling (over the whole run if Δ = 0; NaN
+//!   if it never settles).
 //!
 //! Heading differences are wrapped to (−180°, 180°].
 
@@ -100,14 +100,12 @@ pub fn step_metrics(t: &[f64], y: &[f64], cmd: &[f64], angle: bool) -> StepMetri
     } else {
         f64::NAN
     };
-    let from = if delta == 0.0 {
-        0
-    } else if settled {
-        settle_idx
+    let from = if delta == 0.0 { 0 } else { settle_idx };
+    let max_deviation = if settled {
+        (from..n).map(|i| err(i).abs()).fold(0.0f64, f64::max)
     } else {
-        k0
+        f64::NAN
     };
-    let max_deviation = (from..n).map(|i| err(i).abs()).fold(0.0f64, f64::max);
     let tail = (n / 10).max(1);
     let steady_error = (n - tail..n).map(err).sum::<f64>() / tail as f64;
     StepMetrics {
@@ -354,8 +352,7 @@ mod tests {
         let cmd: Vec<f64> = t.iter().map(|t| if *t > 1.0 { 1.0 } else { 0.0 }).collect();
         let y: Vec<f64> = t.iter().map(|t| if *t > 1.0 { 0.8 } else { 0.0 }).collect();
         let m = step_metrics(&t, &y, &cmd, false);
-        assert!(m.settling_s.is_nan());
-        assert!((m.max_deviation - 0.2).abs() < 1e-12, "{}", m.max_deviation);
+        assert!(m.settling_s.is_nan() && m.max_deviation.is_nan());
         assert!((m.steady_error + 0.2).abs() < 1e-12);
     }
 

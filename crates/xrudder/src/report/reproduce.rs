@@ -277,14 +277,14 @@ impl Reproduction {
             "\n## Beyond the paper: a stuck fin (paper-corrected, `scenarios/fin-failure.toml`)\n"
         );
         let _ = writeln!(s, "Fin 1 sticks at +10° at t = 8 s during the 60° turn.\n");
-        let _ = writeln!(s, "| run | max depth error after the failure (m) | max heading error after settling (°) | steady heading error (°) |\n|---|---|---|---|");
+        let _ = writeln!(s, "| run | max depth error after the failure (m) | steady depth error (m) | steady heading error (°) |\n|---|---|---|---|");
         for (spec, _, m) in &self.fin_failure.runs {
             let _ = writeln!(
                 s,
-                "| {} | {:.3} | {:.2} | {:.2} |",
+                "| {} | {:.3} | {:.4} | {:.2} |",
                 spec.name,
                 m.depth_max_deviation_after_fault_m,
-                m.heading_max_deviation_deg,
+                m.depth_steady_error_m,
                 m.heading_steady_error_deg
             );
         }
