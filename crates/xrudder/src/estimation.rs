@@ -33,8 +33,17 @@
 //! roll offset `φ = d/ω²` with `p ≈ 0`, which white noise on ṗ cannot represent: with only
 //! `[p, φ]` the normalised φ error was 10–20 (biased estimate) or, with enough noise to follow
 //! it, the gyro-p innovations fell to a third of their predicted size (tests/estimation.rs).
-//! The disturbance state makes both consistent. The vertical and horizontal planes need no
-//! such state.
+//! The disturbance state makes both consistent.
+//!
+//! **Cross-current state.** The plane models describe motion *through the water*, while the
+//! DVL in bottom lock measures sway *over the ground*: in a current they differ by the
+//! current's body-frame sway c. A filter that took the DVL's v for the model's v biased its
+//! yaw-rate estimate by about 1°/s in a 0.2 m/s cross current (the model's N_v v moment was
+//! "seen" without the matching ṙ). The horizontal filter therefore carries a fourth,
+//! internal state c (a random walk, [`CURRENT_DRIFT_DENSITY`]): states `[v_r, r, ψ, c]`,
+//! dynamics on v_r, DVL reading v_r + c, and it outputs the over-ground sway v_r + c, the
+//! same quantity the controllers get with perfect sensing. The vertical plane needs no such
+//! state (no vertical current; wave orbital velocities are fast and go to process noise).
 //!
 //! **Process noise.** A continuous white noise with diagonal density `Q_c` (the constants
 //! below, squared and multiplied by [`EstimatorConfig::process_noise_scale`]), discretised
@@ -114,6 +123,12 @@ pub const ROLL_ACCEL_DENSITY: f64 = 0.001;
 pub const ROLL_DISTURBANCE_DENSITY: f64 = 0.05;
 /// Initial standard deviation of the roll-moment disturbance state, rad/s².
 pub const ROLL_DISTURBANCE_INITIAL_SIGMA: f64 = 0.05;
+
+/// Random-walk density of the cross-current sway state of the horizontal filter, m/s/√s.
+pub const CURRENT_DRIFT_DENSITY: f64 = 0.005;
+
+/// Initial standard deviation of the cross-current sway state, m/s.
+pub const CURRENT_INITIAL_SIGMA: f64 = 0.3;
 /// Process-noise density of the depth rate ζ̇, m/s/√Hz.
 pub const DEPTH_RATE_DENSITY: f64 = 0.001;
 /// Process-noise density of the angle rates θ̇, ψ̇, φ̇, rad/s/√Hz.
@@ -276,6 +291,26 @@ impl<const N: usize> PlaneFilter<N> {
         Some(nu * nu / s)
     }
 
+    /// One scalar update with a general measurement row: z = h·x + noise (variance `r_var`).
+    /// Joseph form; returns the normalised innovation squared ν²/S, or `None` for bad input.
+    pub fn update_row(&mut self, h: &SVector<f64, N>, z: f64, r_var: f64) -> Option<f64> {
+        if !z.is_finite() || !r_var.is_finite() || r_var < 0.0 || !h.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let nu = z - h.dot(&self.x);
+        let ph = self.p * h;
+        let s = h.dot(&ph) + r_var;
+        if !s.is_finite() || s <= 0.0 {
+            return None;
+        }
+        let k = ph / s;
+        self.x += k * nu;
+        let ikh = SMatrix::<f64, N, N>::identity() - k * h.transpose();
+        let p = ikh * self.p * ikh.transpose() + k * k.transpose() * r_var;
+        self.p = symmetric(&p);
+        Some(nu * nu / s)
+    }
+
     /// Replace state `index` by `value` (no covariance change); ignored out of range.
     pub fn set_state(&mut self, index: usize, value: f64) {
         if index < N {
@@ -379,7 +414,7 @@ impl NisStats {
 #[derive(Debug, Clone)]
 pub struct Estimator {
     vertical: PlaneFilter<4>,
-    horizontal: PlaneFilter<3>,
+    horizontal: PlaneFilter<4>,
     roll: PlaneFilter<3>,
     trim_v: Vector4<f64>,
     trim_h: Vector3<f64>,
@@ -395,6 +430,17 @@ pub struct Estimator {
     perfect: bool,
     started: bool,
     nis: NisStats,
+}
+
+/// `(A, B)` of the horizontal model augmented with the cross-current sway `c` as a random walk
+/// (it does not enter the dynamics, only the DVL reading): `[[A, 0], [0, 0]]`, `[B; 0]`.
+fn with_current_state(a: &DMatrix<f64>, b: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = a.nrows();
+    let mut aa = DMatrix::zeros(n + 1, n + 1);
+    aa.view_mut((0, 0), (n, n)).copy_from(a);
+    let mut bb = DMatrix::zeros(n + 1, 1);
+    bb.view_mut((0, 0), (n, 1)).copy_from(b);
+    (aa, bb)
 }
 
 /// `(A, B)` of an n-state plane model whose first state is a rate, augmented with a
@@ -510,10 +556,11 @@ impl Estimator {
             sq(ANGLE_RATE_DENSITY),
             sq(DEPTH_RATE_DENSITY),
         );
-        let qh = Vector3::new(
+        let qh = Vector4::new(
             sq(SWAY_ACCEL_DENSITY),
             sq(YAW_ACCEL_DENSITY),
             sq(ANGLE_RATE_DENSITY),
+            sq(CURRENT_DRIFT_DENSITY),
         );
         let qr = Vector3::new(
             sq(ROLL_ACCEL_DENSITY),
@@ -523,8 +570,13 @@ impl Estimator {
         let p0v = SMatrix::<f64, 4, 4>::from_diagonal(
             &(Vector4::new(r_dvl, r_gyro, r_attitude, r_depth) * k),
         );
-        let p0h =
-            SMatrix::<f64, 3, 3>::from_diagonal(&(Vector3::new(r_dvl, r_gyro, r_heading) * k));
+        let c0 = CURRENT_INITIAL_SIGMA;
+        let p0h = SMatrix::<f64, 4, 4>::from_diagonal(
+            &(Vector4::new(r_dvl + c0 * c0, r_gyro, r_heading, c0 * c0) * k),
+        );
+        // The initial over-ground sway is taken as sway through the water (c = 0, uncertain).
+        let x0h = Vector4::new(x0h[0], x0h[1], x0h[2], 0.0);
+        let (ah, bh) = with_current_state(&models.horizontal.a, &models.horizontal.b);
         let d0 = ROLL_DISTURBANCE_INITIAL_SIGMA;
         let p0r =
             SMatrix::<f64, 3, 3>::from_diagonal(&(Vector3::new(r_gyro, r_attitude, d0 * d0) * k));
@@ -539,9 +591,8 @@ impl Estimator {
         let vertical =
             PlaneFilter::from_continuous(&m.vertical.a, &m.vertical.b, &qv, dt, x0v, p0v)
                 .ok_or_else(|| disc_err("vertical"))?;
-        let horizontal =
-            PlaneFilter::from_continuous(&m.horizontal.a, &m.horizontal.b, &qh, dt, x0h, p0h)
-                .ok_or_else(|| disc_err("horizontal"))?;
+        let horizontal = PlaneFilter::from_continuous(&ah, &bh, &qh, dt, x0h, p0h)
+            .ok_or_else(|| disc_err("horizontal"))?;
         let roll = PlaneFilter::from_continuous(&ar, &br, &qr, dt, x0r, p0r)
             .ok_or_else(|| disc_err("roll"))?;
         Ok(Estimator {
@@ -669,15 +720,19 @@ impl Estimator {
                 false,
                 &mut nis.dvl_w,
             );
-            update(
-                &mut self.horizontal,
-                perfect,
-                0,
-                v - self.trim_h[0],
-                self.r_dvl,
-                false,
-                &mut nis.dvl_v,
-            );
+            // Over-ground sway: v_r + c.
+            let z = v - self.trim_h[0];
+            if perfect {
+                if z.is_finite() {
+                    self.horizontal.set_state(0, z);
+                    self.horizontal.set_state(3, 0.0);
+                }
+            } else if let Some(n) =
+                self.horizontal
+                    .update_row(&Vector4::new(1.0, 0.0, 0.0, 1.0), z, self.r_dvl)
+            {
+                nis.dvl_v.push(n);
+            }
         }
         self.measurement()
     }
@@ -686,7 +741,10 @@ impl Estimator {
     pub fn measurement(&self) -> Measurement {
         Measurement {
             vertical: self.trim_v + self.vertical.state(),
-            horizontal: self.trim_h + self.horizontal.state(),
+            horizontal: {
+                let x = self.horizontal.state();
+                self.trim_h + Vector3::new(x[0] + x[3], x[1], x[2])
+            },
             roll: self.trim_r + self.roll.state().fixed_rows::<2>(0),
         }
     }
@@ -708,14 +766,20 @@ impl Estimator {
         );
         (
             [d(v, 4, 0), d(v, 4, 1), d(v, 4, 2), d(v, 4, 3)],
-            [d(h, 3, 0), d(h, 3, 1), d(h, 3, 2)],
+            // Variance of the output v_r + c.
+            [
+                d(h, 4, 0) + d(h, 4, 3) + 2.0 * h[3 * 4],
+                d(h, 4, 1),
+                d(h, 4, 2),
+            ],
             [d(r, 3, 0), d(r, 3, 1)],
         )
     }
 
-    /// The vertical, horizontal and roll filters (deviation states; the roll filter's third
-    /// state is the roll-acceleration disturbance, rad/s²).
-    pub fn filters(&self) -> (&PlaneFilter<4>, &PlaneFilter<3>, &PlaneFilter<3>) {
+    /// The vertical, horizontal and roll filters (deviation states; the horizontal filter's
+    /// fourth state is the cross-current sway, m/s, the roll filter's third the
+    /// roll-acceleration disturbance, rad/s²).
+    pub fn filters(&self) -> (&PlaneFilter<4>, &PlaneFilter<4>, &PlaneFilter<3>) {
         (&self.vertical, &self.horizontal, &self.roll)
     }
 }

@@ -162,3 +162,30 @@ fn in_the_lake_l1_moves_the_rudder_more_and_loses_more_speed() {
         b.heading_steady_error_deg
     );
 }
+
+#[test]
+fn a_cross_current_does_not_bias_the_yaw_rate_estimate() {
+    // DVL sway is over the ground, the plane model's through the water; the horizontal filter's
+    // cross-current state keeps the yaw-rate estimate unbiased and outputs over-ground sway.
+    let mut scn = lake();
+    scn.environment.waves = None;
+    scn.environment.current.speed_variation = None;
+    scn.environment.current.direction_variation = None;
+    scn.environment.current.speed_mps = 0.2;
+    scn.environment.current.direction_rad = 90f64.to_radians();
+    scn.commands[1].heading_rad = Some(0.0);
+    let r = simulate(&scn, ControllerKind::Lqr).unwrap();
+    let half = |v: Vec<f64>| v[v.len() / 2..].to_vec();
+    let mean_err = |a: &str, b: &str| {
+        let (x, y) = (half(col(&r, a)), half(col(&r, b)));
+        x.iter().zip(&y).map(|(e, t)| e - t).sum::<f64>() / x.len() as f64
+    };
+    let dr = mean_err("yaw_rate_est_dps", "yaw_rate_dps");
+    let dv = mean_err("sway_est_mps", "sway_mps");
+    assert!(dr.abs() < 0.05, "yaw-rate estimate bias {dr} deg/s");
+    assert!(dv.abs() < 0.01, "sway estimate bias {dv} m/s");
+    // The vehicle really is crabbing: over-ground sway of ~0.2 m/s.
+    let v = half(col(&r, "sway_mps"));
+    let vm = v.iter().sum::<f64>() / v.len() as f64;
+    assert!(vm > 0.15, "sway {vm}");
+}
