@@ -73,10 +73,11 @@
 //!
 //! # Measurements
 //!
-//! Each state is measured directly (H is a unit row), one scalar update per reading that
-//! arrived (sequential scalar updates equal the batch update, the channels being
-//! independent): vertical w (DVL), q (gyro), θ (attitude), ζ (depth); horizontal v (DVL),
-//! r (gyro), ψ (heading); roll p (gyro), φ (attitude). The heading innovation is wrapped to
+//! Each state is measured directly (H is a unit row), except the DVL's sway, which reads
+//! v_r + c (H = [1, 0, 0, 1]); one scalar update per reading that arrived (sequential scalar
+//! updates equal the batch update, the channels being independent): vertical w (DVL),
+//! q (gyro), θ (attitude), ζ (depth); horizontal v_r + c (DVL), r (gyro), ψ (heading); roll
+//! p (gyro), φ (attitude). The heading innovation is wrapped to
 //! (−π, π] and the estimate's ψ is kept continuous (it may leave (−π, π]; the controllers
 //! wrap it against the reference). The covariance update is in Joseph form and P is
 //! re-symmetrised after every step.
