@@ -700,20 +700,7 @@ impl Allocator {
             _ => return *base,
         };
         let u = p * (r / r_max);
-        let mut s = r_max;
-        for i in 0..N_FINS {
-            let (ui, bi) = (u[i], base[i]);
-            let bound = if ui > 0.0 {
-                (hi[i] - bi) / ui
-            } else if ui < 0.0 {
-                (lo[i] - bi) / ui
-            } else {
-                continue;
-            };
-            if bound < s {
-                s = bound;
-            }
-        }
+        let s = max_step(&u, base, lo, hi, r_max);
         if s.is_nan() || s <= 0.0 {
             return *base;
         }
@@ -741,22 +728,8 @@ impl Allocator {
                 continue;
             }
             let sign = if dk > 0.0 { 1.0 } else { -1.0 };
-            let w = p.column(k) * sign;
-            let mut beta = fabs(dk);
-            for i in 0..N_FINS {
-                let wi = w[i];
-                let fi = fins[i];
-                let bound = if wi > 0.0 {
-                    (hi[i] - fi) / wi
-                } else if wi < 0.0 {
-                    (lo[i] - fi) / wi
-                } else {
-                    continue;
-                };
-                if bound < beta {
-                    beta = bound;
-                }
-            }
+            let w: SVector<f64, N_FINS> = p.column(k) * sign;
+            let beta = max_step(&w, &fins, lo, hi, fabs(dk));
             if beta.is_nan() || beta <= 0.0 {
                 continue;
             }
@@ -767,6 +740,32 @@ impl Allocator {
         }
         fins
     }
+}
+
+/// The largest step `s ≤ cap` along `dir` from `from` that keeps every fin within
+/// `[lo, hi]` (fins that do not move along `dir` impose nothing).
+fn max_step(
+    dir: &SVector<f64, N_FINS>,
+    from: &SVector<f64, N_FINS>,
+    lo: &[f64; N_FINS],
+    hi: &[f64; N_FINS],
+    cap: f64,
+) -> f64 {
+    let mut s = cap;
+    for i in 0..N_FINS {
+        let d = dir[i];
+        let bound = if d > 0.0 {
+            (hi[i] - from[i]) / d
+        } else if d < 0.0 {
+            (lo[i] - from[i]) / d
+        } else {
+            continue;
+        };
+        if bound < s {
+            s = bound;
+        }
+    }
+    s
 }
 
 /// Fin-failure detector: compares the commanded with the measured fin angles (fin position
