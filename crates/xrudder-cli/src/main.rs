@@ -451,6 +451,13 @@ fn load_scenario(
 ) -> Result<xrudder::scenario::Scenario> {
     let mut scn = xrudder::scenario::Scenario::from_file(path, preset)?;
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
+    let k = scn.control_dt_s / scn.l1.ts_s;
+    usage(
+        scn.l1.ts_s > 0.0 && k >= 1.0 - 1e-9 && (k - k.round()).abs() <= 1e-9 * k,
+        || {
+            format!("--l1-ts: the control period control_dt_s = {} s must be a whole multiple of Ts, got {} s", scn.control_dt_s, scn.l1.ts_s)
+        },
+    )?;
     if let Some(m) = &tuning.allocation {
         scn.allocation.method = xrudder::scenario::parse_method(m)
             .ok_or_else(|| Usage(format!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?;

@@ -147,19 +147,26 @@ pub fn allocator(scn: &Scenario) -> Allocator {
         .with_method(a.method)
 }
 
-/// Apply the scenario's allocation, rate-limit and fault-detection settings to an autopilot.
-pub fn configure<V, H, R>(mut ap: Autopilot<V, H, R>, scn: &Scenario) -> Autopilot<V, H, R>
+/// Apply the scenario's allocation, rate-limit and fault-detection settings to an autopilot
+/// that the runner calls `calls` times per control period (the rate window and the
+/// detector's persistence are per call).
+pub fn configure<V, H, R>(
+    mut ap: Autopilot<V, H, R>,
+    scn: &Scenario,
+    calls: usize,
+) -> Autopilot<V, H, R>
 where
     V: xrudder_core::plane::PlaneController<4>,
     H: xrudder_core::plane::PlaneController<3>,
     R: xrudder_core::plane::PlaneController<2>,
 {
+    let call_dt = scn.control_dt_s / calls.max(1) as f64;
     ap.allocator = allocator(scn);
     if scn.allocation.rate_limited {
-        ap = ap.with_rate_limit(scn.vehicle.fins.rate_max_radps * scn.control_dt_s);
+        ap = ap.with_rate_limit(scn.vehicle.fins.rate_max_radps * call_dt);
     }
     if let Some(d) = &scn.detection {
-        let steps = (d.persistence_s / scn.control_dt_s).round().max(1.0) as u32;
+        let steps = (d.persistence_s / call_dt).round().max(1.0) as u32;
         ap = ap.with_detector(FaultDetector::new(d.threshold_rad, d.still_rad, steps));
     }
     ap
@@ -220,18 +227,18 @@ pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Resul
     match kind {
         ControllerKind::Lqr => run(
             scn,
-            &mut configure(lqr_autopilot(d, &scn.vehicle), scn),
+            &mut configure(lqr_autopilot(d, &scn.vehicle), scn, 1),
             1,
             None,
         ),
         ControllerKind::L1ac => {
-            let mut ap = configure(l1_autopilot(d, &scn.vehicle), scn);
-            let calls = ap.vertical.gains().hold.max(1) as usize;
+            let calls = d.l1.0.hold.max(1) as usize;
+            let mut ap = configure(l1_autopilot(d, &scn.vehicle), scn, calls);
             run(scn, &mut ap, calls, Some((&names, &l1_values)))
         }
         ControllerKind::Mrac => run(
             scn,
-            &mut configure(mrac_autopilot(d, &scn.vehicle), scn),
+            &mut configure(mrac_autopilot(d, &scn.vehicle), scn, 1),
             1,
             Some((&names, &mrac_values)),
         ),
