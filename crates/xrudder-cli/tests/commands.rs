@@ -199,22 +199,49 @@ fn simulate_l1ac_and_mrac_write_their_columns() {
 
 #[test]
 fn bad_tuning_values_are_refused() {
-    let (code, _, stderr) = run(&[
-        "simulate",
-        "scenarios/paper-heading.toml",
-        "--controller",
-        "l1ac",
-        "--l1-ts",
-        "0.03",
-    ]);
-    assert_ne!(code, 0);
-    assert!(stderr.contains("multiple of Ts"), "{stderr}");
-    let (code, _, stderr) = run(&[
-        "compare",
-        "scenarios/paper-heading.toml",
-        "--controllers",
-        "pid",
-    ]);
-    assert_ne!(code, 0);
-    assert!(stderr.contains("unknown controller"), "{stderr}");
+    // Bad command-line values exit 2, like bad files.
+    for (args, want) in [
+        (
+            &[
+                "simulate",
+                "scenarios/paper-heading.toml",
+                "--controller",
+                "l1ac",
+                "--l1-ts",
+                "0.03",
+            ][..],
+            "multiple of Ts",
+        ),
+        (
+            &[
+                "simulate",
+                "scenarios/paper-heading.toml",
+                "--l1-bum",
+                "sideways",
+            ][..],
+            "--l1-bum",
+        ),
+        (
+            &[
+                "compare",
+                "scenarios/paper-heading.toml",
+                "--controllers",
+                "pid",
+            ][..],
+            "unknown controller",
+        ),
+        (
+            &[
+                "compare",
+                "scenarios/fin-failure.toml",
+                "--allocations",
+                "magic",
+            ][..],
+            "--allocations",
+        ),
+    ] {
+        let (code, _, stderr) = run(args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+    }
 }
