@@ -481,6 +481,14 @@ impl Scenario {
         let mut current = CurrentConfig::steady(speed, dir_rad);
         if let Some(v) = &e.current_variation {
             let k = |n: &str| format!("environment.current_variation.{n}");
+            for (tau, sigma, name) in [
+                (v.speed_tau_s, v.speed_sigma_mps, "speed_tau_s"),
+                (v.direction_tau_s, v.direction_sigma_deg, "direction_tau_s"),
+            ] {
+                if tau.is_some() && sigma.is_none() {
+                    return Err(InputError::invalid(path, k(name), "given without its sigma (speed_sigma_mps / direction_sigma_deg): no variation would be applied").into());
+                }
+            }
             if let Some(sig) = v.speed_sigma_mps {
                 let tau = v.speed_tau_s.ok_or_else(|| {
                     InputError::invalid(
@@ -528,6 +536,17 @@ impl Scenario {
                 -10.0,
                 11000.0,
             )?;
+        }
+        if speed < current.speed_bounds_mps.0 || speed > current.speed_bounds_mps.1 {
+            return Err(InputError::invalid(
+                path,
+                "environment.current_speed_mps",
+                format!(
+                    "{speed} m/s is outside environment.current_variation's bounds [speed_min_mps, speed_max_mps] = [{}, {}]",
+                    current.speed_bounds_mps.0, current.speed_bounds_mps.1
+                ),
+            )
+            .into());
         }
         // Check it now, so a bad combination is an input error naming the file.
         if let Err(err) = Current::new(&current, seed) {
@@ -666,6 +685,28 @@ impl Scenario {
                     .into()
                 })
             };
+            // Keys of another mode are a mistake, not something to ignore.
+            let used: &[&str] = match fl.mode.as_str() {
+                "stuck" => &["angle_deg"],
+                "effectiveness" => &["factor"],
+                "slow" => &["rate_factor", "lag_factor"],
+                _ => &[],
+            };
+            for (name, v) in [
+                ("angle_deg", fl.angle_deg),
+                ("factor", fl.factor),
+                ("rate_factor", fl.rate_factor),
+                ("lag_factor", fl.lag_factor),
+            ] {
+                if v.is_some() && !used.contains(&name) {
+                    return Err(InputError::invalid(
+                        path,
+                        key(name),
+                        format!("is not used by mode = \"{}\"", fl.mode),
+                    )
+                    .into());
+                }
+            }
             let mode = match fl.mode.as_str() {
                 "stuck" => {
                     let a = need("angle_deg", fl.angle_deg)?;

@@ -179,3 +179,28 @@ fn bad_environment_parameters_are_rejected_with_the_key() {
     let e = bad("tau", "[environment]\ncurrent_speed_mps = 0.2\n[environment.current_variation]\nspeed_sigma_mps = 0.05\n");
     assert!(e.contains("speed_tau_s"), "{e}");
 }
+
+#[test]
+fn keys_that_would_be_ignored_are_refused() {
+    let e = bad("tau-only", "[environment]\ncurrent_speed_mps = 0.2\n[environment.current_variation]\nspeed_tau_s = 20.0\n");
+    assert!(
+        e.contains("environment.current_variation.speed_tau_s") && e.contains("without its sigma"),
+        "{e}"
+    );
+    let e = bad(
+        "bounds",
+        "[environment]\ncurrent_speed_mps = 0.9\n[environment.current_variation]\nspeed_sigma_mps = 0.05\nspeed_tau_s = 20.0\nspeed_max_mps = 0.5\n",
+    );
+    assert!(
+        e.contains("environment.current_speed_mps") && e.contains("outside"),
+        "{e}"
+    );
+    let e = bad(
+        "fault",
+        "[[faults]]\ntime_s = 8.0\nfin = 2\nmode = \"floating\"\nangle_deg = 5.0\n",
+    );
+    assert!(
+        e.contains("faults[0].angle_deg") && e.contains("not used"),
+        "{e}"
+    );
+}
