@@ -39,6 +39,9 @@ struct Tuning {
     /// L1 non-minimum-phase handling: static or mirror.
     #[arg(long)]
     l1_nmp: Option<String>,
+    /// L1 predictor: continuous (the paper's eq. 18) or sampled (exact sampled-data loop).
+    #[arg(long)]
+    l1_predictor: Option<String>,
     /// MRAC adaptation gain Γ.
     #[arg(long)]
     mrac_gamma: Option<f64>,
@@ -75,6 +78,18 @@ impl Tuning {
                     "--l1-nmp: unknown value \"{v}\": expected static or mirror"
                 ))
             })?;
+        }
+        if let Some(v) = &self.l1_predictor {
+            l1.predictor = match v.as_str() {
+                "continuous" => xrudder::design::l1::Predictor::Continuous,
+                "sampled" => xrudder::design::l1::Predictor::Sampled,
+                _ => {
+                    return Err(Usage(format!(
+                        "--l1-predictor: unknown value \"{v}\": expected continuous or sampled"
+                    ))
+                    .into())
+                }
+            };
         }
         if let Some(v) = self.mrac_gamma {
             usage(v.is_finite() && v >= 0.0, || {

@@ -216,6 +216,7 @@ struct L1File {
     bum: Option<String>,
     nmp: Option<String>,
     sigma_max: Option<f64>,
+    predictor: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -646,6 +647,21 @@ impl Scenario {
                         format!("unknown value \"{v}\": expected \"static\" or \"mirror\""),
                     )
                 })?;
+            }
+            if let Some(v) = &l.predictor {
+                l1.predictor =
+                    match v.as_str() {
+                        "continuous" => crate::design::l1::Predictor::Continuous,
+                        "sampled" => crate::design::l1::Predictor::Sampled,
+                        other => return Err(InputError::invalid(
+                            path,
+                            "l1.predictor",
+                            format!(
+                                "unknown value \"{other}\": expected \"continuous\" or \"sampled\""
+                            ),
+                        )
+                        .into()),
+                    };
             }
             if let Some(v) = l.sigma_max {
                 l1.sigma_max = c.positive("l1.sigma_max", v)?;

@@ -267,3 +267,79 @@ fn mrac_compensates_matched_disturbance_within_its_bound() {
         }
     }
 }
+
+#[test]
+fn sampled_data_predictor_keeps_estimates_at_zero_on_the_nominal_plant() {
+    // The plant with the LQR feedback held over Ts is exactly what the sampled predictor
+    // models, so a 60° step leaves σ̂ at rounding level; the paper's continuous predictor
+    // sees the hold as a disturbance while the vehicle turns.
+    use xrudder::design::l1::Predictor;
+    let r = 60f64.to_radians();
+    let zero = SVector::<f64, 3>::zeros();
+    let peak_sigma = |pred: Predictor| {
+        let d = designs(
+            "paper-literal",
+            L1Config {
+                predictor: pred,
+                ..L1Config::default()
+            },
+        );
+        let p = &d.lqr.horizontal;
+        let (ad, bd) = xrudder::design::poly::zoh(&p.model.a, &p.model.b, TS);
+        let ad = SMatrix::<f64, 3, 3>::from_fn(|i, j| ad[(i, j)]);
+        let bd = SVector::<f64, 3>::from_fn(|i, _| bd[(i, 0)]);
+        let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
+        let mut x = zero;
+        let mut peak = 0.0f64;
+        for _ in 0..400 {
+            let u = l1.update(&x, r);
+            peak = l1
+                .l1_status()
+                .sigma
+                .iter()
+                .fold(peak, |m, s| m.max(s.abs()));
+            x = ad * x + bd * u;
+        }
+        (peak, x[2])
+    };
+    let (cont, _) = peak_sigma(Predictor::Continuous);
+    let (samp, final_psi) = peak_sigma(Predictor::Sampled);
+    assert!(cont > 1e-3, "continuous predictor σ̂ peak {cont}");
+    assert!(samp < 1e-9, "sampled predictor σ̂ peak {samp}");
+    assert!(
+        (final_psi - r).abs() < 1e-3,
+        "reaches the command: {final_psi}"
+    );
+}
+
+#[test]
+fn sampled_data_predictor_still_rejects_a_constant_disturbance() {
+    use xrudder::design::l1::Predictor;
+    let d = designs(
+        "paper-literal",
+        L1Config {
+            predictor: Predictor::Sampled,
+            ..L1Config::default()
+        },
+    );
+    let p = &d.lqr.horizontal;
+    let dist = SVector::<f64, 3>::new(0.0, 0.05, 0.0);
+    let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
+    let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
+    let (_, y_lqr, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut lqr, 2, 0.0, 80.0);
+    let (_, y_l1, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut l1, 2, 0.0, 80.0);
+    let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
+    assert!(e_l1 < e_lqr / 20.0, "L1 {e_l1} vs LQR {e_lqr}");
+    // And it needs Ts = T.
+    let v = Vehicle::from_file(
+        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml"),
+        None,
+    )
+    .unwrap();
+    let cfg = L1Config {
+        predictor: Predictor::Sampled,
+        ts_s: 0.05,
+        ..L1Config::default()
+    };
+    assert!(design_all(&v, &v.controller, &cfg, &MracConfig::default(), 0.1).is_err());
+}

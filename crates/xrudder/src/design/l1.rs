@@ -39,6 +39,20 @@ pub enum NmpPolicy {
     Mirror,
 }
 
+/// The predictor's model of the loop (docs/l1ac.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Predictor {
+    /// The paper's eq. 18: the continuous closed loop A_m = A − B_m K stepped exactly over Ts.
+    /// The vehicle gets −Kx through a zero-order hold, so the difference shows up in σ̂.
+    #[default]
+    Continuous,
+    /// The exact sampled-data loop: A_d − B_d K with (A_d, B_d) the ZOH of (A, B) over Ts,
+    /// disturbances entering through Φ_A(Ts) [B_m B_um]. On the nominal plant the prediction
+    /// error is then zero and σ̂ stays zero. Needs Ts = T.
+    Sampled,
+}
+
 /// Which realisation of C(s) H_m⁻¹ H_um the design used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -69,6 +83,8 @@ pub struct L1Config {
     pub nmp: NmpPolicy,
     /// Bound on each σ̂ component.
     pub sigma_max: f64,
+    /// The predictor's model of the loop.
+    pub predictor: Predictor,
 }
 
 impl Default for L1Config {
@@ -81,6 +97,7 @@ impl Default for L1Config {
             bum: BumChoice::Orthogonal,
             nmp: NmpPolicy::Static,
             sigma_max: 100.0,
+            predictor: Predictor::Continuous,
         }
     }
 }
@@ -132,6 +149,14 @@ pub struct L1PlaneDesign {
     pub hold: u32,
     /// Configuration used.
     pub config: L1Config,
+    /// The online predictor step `x̂ ← P_a x̂ + P_b (P_m u2 + P_full σ̂)`: P_a.
+    pub pred_a: DMatrix<f64>,
+    /// P_b.
+    pub pred_b: DMatrix<f64>,
+    /// P_m (n×1).
+    pub pred_m: DMatrix<f64>,
+    /// P_full (n×n): the first column P_m, then the unmatched directions.
+    pub pred_full: DMatrix<f64>,
 }
 
 /// Why an L1 design failed.
@@ -259,7 +284,35 @@ pub fn design_l1_plane(
         .clone()
         .try_inverse()
         .ok_or(L1DesignError::Singular("Φ(Ts)"))?;
-    let adapt = -(&b_full_inv * phi_inv * &exp_am);
+    let ratio_hold = (control_dt_s / cfg.ts_s).round();
+    // The predictor: continuous A_m (eq. 18) or the exact sampled-data loop.
+    let (pred_a, pred_b, pred_m, pred_full, adapt) = match cfg.predictor {
+        Predictor::Continuous => (
+            exp_am.clone(),
+            phi.clone(),
+            b.clone(),
+            b_full.clone(),
+            -(&b_full_inv * phi_inv * &exp_am),
+        ),
+        Predictor::Sampled => {
+            if ratio_hold != 1.0 {
+                return Err(L1DesignError::Parameter(format!(
+                    "the sampled-data predictor needs Ts = T (got Ts = {} s, T = {control_dt_s} s)",
+                    cfg.ts_s
+                )));
+            }
+            let (ea, phia) = poly::zoh(a, &DMatrix::identity(n, n), cfg.ts_s);
+            let bd = &phia * b;
+            let ad_cl = ea - &bd * &lqr.lqr.k;
+            let full_d = &phia * &b_full;
+            let inv = full_d
+                .clone()
+                .try_inverse()
+                .ok_or(L1DesignError::Singular("Φ_A(Ts) [B_m B_um]"))?;
+            let adapt = -(inv * &ad_cl);
+            (ad_cl, DMatrix::identity(n, n), bd, full_d, adapt)
+        }
+    };
     let mut c = DMatrix::zeros(1, n);
     c[(0, output)] = 1.0;
     let am_inv = a_m
@@ -396,6 +449,10 @@ pub fn design_l1_plane(
         state_per_unit_reference: ss,
         hold: ratio.round() as u32,
         config: *cfg,
+        pred_a,
+        pred_b,
+        pred_m,
+        pred_full,
     })
 }
 
@@ -403,13 +460,7 @@ impl L1PlaneDesign {
     /// The online gains, for a plane of `N` states, with the LQR design it augments.
     pub fn gains<const N: usize>(&self, lqr: &PlaneDesign) -> L1Gains<N> {
         let sm = |m: &DMatrix<f64>| SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)]);
-        let mut b_full = SMatrix::<f64, N, N>::zeros();
-        for i in 0..N {
-            b_full[(i, 0)] = self.b_m[(i, 0)];
-            for j in 1..N {
-                b_full[(i, j)] = self.b_um[(i, j - 1)];
-            }
-        }
+        let b_full = sm(&self.pred_full);
         let m = self.filter_ad.nrows();
         let k = self.filter_bd.ncols();
         let filter = DiscreteFilter {
@@ -443,9 +494,9 @@ impl L1PlaneDesign {
             u_trim: lqr.u_trim,
             u_max: lqr.u_max,
             output: self.output,
-            exp_am: sm(&self.exp_am),
-            phi: sm(&self.phi),
-            b_m: SVector::from_fn(|i, _| self.b_m[(i, 0)]),
+            exp_am: sm(&self.pred_a),
+            phi: sm(&self.pred_b),
+            b_m: SVector::from_fn(|i, _| self.pred_m[(i, 0)]),
             b_full,
             adapt: sm(&self.adapt),
             filter,
