@@ -649,19 +649,20 @@ impl Scenario {
                 })?;
             }
             if let Some(v) = &l.predictor {
-                l1.predictor =
-                    match v.as_str() {
-                        "continuous" => crate::design::l1::Predictor::Continuous,
-                        "sampled" => crate::design::l1::Predictor::Sampled,
-                        other => return Err(InputError::invalid(
+                l1.predictor = match v.as_str() {
+                    "continuous" => crate::design::l1::Predictor::Continuous,
+                    "sampled" => crate::design::l1::Predictor::Sampled,
+                    other => {
+                        return Err(InputError::invalid(
                             path,
                             "l1.predictor",
                             format!(
                                 "unknown value \"{other}\": expected \"continuous\" or \"sampled\""
                             ),
                         )
-                        .into()),
-                    };
+                        .into())
+                    }
+                };
             }
             if let Some(v) = l.sigma_max {
                 l1.sigma_max = c.positive("l1.sigma_max", v)?;
