@@ -116,6 +116,10 @@ impl<const N: usize> MracPlane<N> {
     fn project(&self, yx: SVector<f64, N>, yb: f64) -> (SVector<f64, N>, f64) {
         let g = &self.gains;
         let tm2 = g.theta_max * g.theta_max;
+        if !(tm2 > 0.0 && tm2.is_finite() && g.epsilon > 0.0 && g.epsilon.is_finite()) {
+            // A degenerate bound: no adaptation rather than a non-finite update.
+            return (SVector::zeros(), 0.0);
+        }
         let n2 = self.theta_x.norm_squared() + self.theta_b * self.theta_b;
         let f = ((1.0 + g.epsilon) * n2 - tm2) / (g.epsilon * tm2);
         let c = 2.0 * (1.0 + g.epsilon) / (g.epsilon * tm2);

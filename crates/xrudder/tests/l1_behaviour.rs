@@ -343,3 +343,22 @@ fn sampled_data_predictor_still_rejects_a_constant_disturbance() {
     };
     assert!(design_all(&v, &v.controller, &cfg, &MracConfig::default(), 0.1).is_err());
 }
+
+#[test]
+fn mrac_with_a_degenerate_bound_stays_finite() {
+    let d = designs("paper-corrected", L1Config::default());
+    for (theta_max, eps) in [(0.0, 0.1), (1.0, 0.0), (f64::NAN, 0.1)] {
+        let mut g = d.mrac.1.gains::<3>(&d.lqr.horizontal);
+        g.theta_max = theta_max;
+        g.epsilon = eps;
+        let mut m = MracPlane::new(g);
+        for k in 0..50 {
+            let x = SVector::<f64, 3>::new(0.01 * k as f64, 0.02, 0.3);
+            let u = m.update(&x, 0.5);
+            assert!(
+                u.is_finite() && u.abs() <= 25f64.to_radians() + 1e-12,
+                "θmax {theta_max}, ε {eps}: {u}"
+            );
+        }
+    }
+}
