@@ -30,6 +30,53 @@ pub struct Measurement {
     pub roll: Vector2<f64>,
 }
 
+/// Plausibility limits of the measured plane states: a measurement outside them is rejected
+/// like a non-finite one (the last command is held and the status says so), so that a
+/// corrupted but finite sensor value cannot drive the adaptive laws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementLimits {
+    /// |w|, |v| at most, m/s.
+    pub velocity_mps: f64,
+    /// |p|, |q|, |r| at most, rad/s.
+    pub rate_radps: f64,
+    /// |θ|, |φ| at most, rad.
+    pub angle_rad: f64,
+    /// Depth range, m (down positive).
+    pub depth_m: (f64, f64),
+}
+
+impl Default for MeasurementLimits {
+    fn default() -> Self {
+        MeasurementLimits {
+            velocity_mps: 10.0,
+            rate_radps: 5.0,
+            angle_rad: 1.5,
+            depth_m: (-20.0, 11_000.0),
+        }
+    }
+}
+
+impl MeasurementLimits {
+    /// Whether `m` is within the limits (and finite; the heading may take any value).
+    pub fn accepts(&self, m: &Measurement) -> bool {
+        let v = self.velocity_mps;
+        let r = self.rate_radps;
+        let a = self.angle_rad;
+        let within = |x: f64, lim: f64| x.is_finite() && x.abs() <= lim;
+        within(m.vertical[0], v)
+            && within(m.vertical[1], r)
+            && within(m.vertical[2], a)
+            && m.vertical[3].is_finite()
+            && m.vertical[3] >= self.depth_m.0
+            && m.vertical[3] <= self.depth_m.1
+            && within(m.horizontal[0], v)
+            && within(m.horizontal[1], r)
+            && m.horizontal[2].is_finite()
+            && within(m.roll[0], r)
+            && within(m.roll[1], a)
+    }
+}
+
 /// What the autopilot is asked to hold.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Reference {
@@ -59,6 +106,9 @@ pub struct AutopilotStatus {
     pub roll: PlaneStatus,
     /// Allocation saturated.
     pub allocation_saturated: bool,
+    /// The last measurement was outside [`MeasurementLimits`] (or not finite): the last
+    /// command was held and no law saw it.
+    pub measurement_rejected: bool,
 }
 
 /// Depth, heading and roll laws plus allocation.
@@ -79,6 +129,8 @@ pub struct Autopilot<V, H, R> {
     last_fins: [f64; N_FINS],
     rate_step: Option<f64>,
     fins_started: bool,
+    limits: MeasurementLimits,
+    last: Option<Command>,
 }
 
 impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopilot<V, H, R> {
@@ -96,6 +148,8 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             last_fins: [0.0; N_FINS],
             rate_step: None,
             fins_started: false,
+            limits: MeasurementLimits::default(),
+            last: None,
         }
     }
 
@@ -111,6 +165,12 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         if max_step.is_finite() && max_step > 0.0 {
             self.rate_step = Some(max_step);
         }
+        self
+    }
+
+    /// Use these plausibility limits for the measurements.
+    pub fn with_limits(mut self, limits: MeasurementLimits) -> Self {
+        self.limits = limits;
         self
     }
 
@@ -155,6 +215,22 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
     /// is continuous for the laws' internal states), and the command is taken the short way
     /// round from it (ψc ← ψ + wrap(ψc − ψ)): a turn from 350° to 10° is a 20° turn.
     pub fn update(&mut self, m: &Measurement, r: &Reference) -> Command {
+        if !self.limits.accepts(m) {
+            self.status.measurement_rejected = true;
+            return match self.last {
+                Some(c) => c,
+                None => {
+                    // Nothing to hold yet: trim deflections.
+                    let demand = Virtual::new(
+                        self.horizontal.status().command,
+                        self.vertical.status().command,
+                        self.roll.status().command,
+                    );
+                    let allocation = self.allocator.allocate(demand);
+                    Command { demand, allocation }
+                }
+            };
+        }
         let mut xh = m.horizontal;
         let mut heading_ref = r.heading_rad;
         if xh[2].is_finite() && heading_ref.is_finite() {
@@ -186,7 +262,9 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             horizontal: self.horizontal.status(),
             roll: self.roll.status(),
             allocation_saturated: allocation.saturated,
+            measurement_rejected: false,
         };
+        self.last = Some(Command { demand, allocation });
         Command { demand, allocation }
     }
 
@@ -199,6 +277,7 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         self.status = AutopilotStatus::default();
         self.heading_unwrapped = None;
         self.fins_started = false;
+        self.last = None;
     }
 
     /// Status of the last step.

@@ -162,6 +162,11 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         let g = self.gains;
         let x = x_meas - g.x_trim;
         let r = reference - g.x_trim[g.output];
+        if !g.k.dot(&x).is_finite() || !r.is_finite() {
+            // Finite but overflowing input: reject it before it reaches any state.
+            self.status.plane.input_rejected = true;
+            return self.held;
+        }
         if !self.started {
             // Start the filter in steady state for the output the vehicle has now, so a
             // command that differs from it is low-passed like any later step.
@@ -183,11 +188,17 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         let u2 = (g.filter.c * self.x_f + g.filter.d * v)[0];
         self.kx = g.k.dot(&x);
         let mut saturated = self.status.plane.saturated;
+        let mut rejected = false;
         if self.counter.is_multiple_of(g.hold.max(1)) {
-            self.u1 = -self.kx;
-            let raw = g.u_trim + self.u1 + u2;
-            self.held = clamp_finite(raw, g.u_max);
-            saturated = raw.abs() > g.u_max || !raw.is_finite();
+            let raw = g.u_trim - self.kx + u2;
+            if raw.is_finite() {
+                self.u1 = -self.kx;
+                self.held = clamp_finite(raw, g.u_max);
+                saturated = raw.abs() > g.u_max;
+            } else {
+                // Finite inputs that overflow: hold the last command.
+                rejected = true;
+            }
         }
         self.counter = self.counter.wrapping_add(1);
         self.v_prev = v;
@@ -200,7 +211,7 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
             plane: PlaneStatus {
                 command: self.held,
                 saturated,
-                input_rejected: false,
+                input_rejected: rejected,
             },
             sigma: sig,
             u1: self.u1,

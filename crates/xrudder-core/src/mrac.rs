@@ -78,6 +78,7 @@ pub struct MracPlane<const N: usize> {
     started: bool,
     raw: f64,
     deficit: f64,
+    last_r: f64,
     status: MracStatus,
 }
 
@@ -92,6 +93,7 @@ impl<const N: usize> MracPlane<N> {
             started: false,
             raw: 0.0,
             deficit: 0.0,
+            last_r: 0.0,
             status: MracStatus::default(),
         };
         s.reset();
@@ -149,7 +151,8 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
             self.x_m = x;
             self.started = true;
         } else {
-            self.x_m = g.ref_a * self.x_m + g.ref_b * r + g.ref_bu * self.deficit;
+            // Over the last period the plant was driven with last step's reference.
+            self.x_m = g.ref_a * self.x_m + g.ref_b * self.last_r + g.ref_bu * self.deficit;
         }
         let e = x - self.x_m;
         let mut reg = x;
@@ -168,8 +171,13 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
             }
         }
         let raw = g.u_trim - g.k.dot(&x) + g.k_g * r - (self.theta_x.dot(&reg) + self.theta_b);
-        let u = clamp_finite(raw, g.u_max);
+        let u = if raw.is_finite() {
+            clamp_finite(raw, g.u_max)
+        } else {
+            self.status.plane.command
+        };
         self.raw = raw;
+        self.last_r = r;
         self.deficit = if raw.is_finite() { u - raw } else { 0.0 };
         self.status = MracStatus {
             plane: PlaneStatus {
@@ -191,6 +199,7 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
 
     fn reset(&mut self) {
         self.raw = 0.0;
+        self.last_r = 0.0;
         self.deficit = 0.0;
         self.x_m = SVector::zeros();
         self.theta_x = SVector::zeros();

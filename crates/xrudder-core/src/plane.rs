@@ -57,10 +57,12 @@ pub struct LqrPlane<const N: usize> {
 /// `x` limited to ±`max`; NaN maps to 0.
 #[inline]
 pub fn clamp_finite(x: f64, max: f64) -> f64 {
+    // A NaN or negative limit counts as 0 (f64::clamp would panic on it).
+    let m = if max >= 0.0 { max } else { 0.0 };
     if x.is_nan() {
         0.0
     } else {
-        x.clamp(-max, max)
+        x.clamp(-m, m)
     }
 }
 
@@ -105,6 +107,11 @@ impl<const N: usize> PlaneController<N> for LqrPlane<N> {
             return self.status.command;
         }
         let u = self.feedback(x, reference);
+        if !u.is_finite() {
+            // Finite inputs that overflow: hold, as for non-finite ones.
+            self.status.input_rejected = true;
+            return self.status.command;
+        }
         let um = self.gains.u_max;
         let c = clamp_finite(u, um);
         self.status = PlaneStatus {

@@ -342,7 +342,8 @@ where
                     || st.roll.saturated,
             )),
             f64::from(u8::from(
-                st.vertical.input_rejected
+                st.measurement_rejected
+                    || st.vertical.input_rejected
                     || st.horizontal.input_rejected
                     || st.roll.input_rejected
                     || cmd.allocation.input_rejected,

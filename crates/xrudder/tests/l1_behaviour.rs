@@ -362,3 +362,47 @@ fn mrac_with_a_degenerate_bound_stays_finite() {
         }
     }
 }
+
+#[test]
+fn absurd_but_finite_measurements_are_rejected_by_the_autopilot() {
+    // A corrupted depth of 1e6 m (finite) must not reach the adaptive laws: the autopilot
+    // holds its last command, says so, and carries on when the data is good again.
+    use nalgebra::{Vector2, Vector3, Vector4};
+    use xrudder_core::autopilot::{Measurement, Reference};
+    let d = designs("paper-corrected", L1Config::default());
+    let v = Vehicle::from_file(
+        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml"),
+        None,
+    )
+    .unwrap();
+    let mut ap = xrudder::controllers::l1_autopilot(&d, &v);
+    let good = Measurement {
+        vertical: Vector4::new(0.0, 0.0, 0.0, 5.0),
+        horizontal: Vector3::new(0.0, 0.0, 0.1),
+        roll: Vector2::zeros(),
+    };
+    let r = Reference {
+        depth_m: 5.5,
+        heading_rad: 0.3,
+    };
+    let c0 = ap.update(&good, &r);
+    assert!(!ap.status().measurement_rejected);
+    for bad in [1e6, -1e3, f64::NAN] {
+        let mut m = good;
+        m.vertical[3] = bad;
+        let c = ap.update(&m, &r);
+        assert_eq!(c, c0, "depth {bad}: command changed");
+        assert!(ap.status().measurement_rejected);
+    }
+    let mut m = good;
+    m.vertical[1] = 50.0; // 50 rad/s pitch rate
+    assert_eq!(ap.update(&m, &r), c0);
+    assert!(ap.status().measurement_rejected);
+    // The laws' states were untouched: the next good step is the one that would have come.
+    let mut fresh = xrudder::controllers::l1_autopilot(&d, &v);
+    fresh.update(&good, &r);
+    let a = ap.update(&good, &r);
+    let b = fresh.update(&good, &r);
+    assert_eq!(a, b);
+    assert!(!ap.status().measurement_rejected);
+}

@@ -164,9 +164,9 @@ impl Reproduction {
                 let (a, b) = (col(&p.depth, "lqr", "depth_m"), col(&p.depth, "l1ac", "depth_m"));
                 let l10 = crossing(&t, &b, 5.0, 5.1) - crossing(&t, &a, 5.0, 5.1);
                 let l90 = crossing(&t, &b, 5.0, 5.9) - crossing(&t, &a, 5.0, 5.9);
-                (format!("lag {l10:.1} s at 10 %, {l90:+.1} s at 90 %"), l10 > 0.0)
+                (format!("lag {l10:.1} s at 10 %, {l90:+.1} s at 90 %"), l10 > 0.0 && l90 > 0.0)
             }),
-            note: "The lag is there at the start of the manoeuvre; with the 25° limit both controllers saturate for about a second and L1AC, whose command stays larger afterwards, arrives at 90 % no later than LQR (on the linear model without saturation L1AC lags by 0.7 s, tests/l1_behaviour.rs).",
+            note: "Counted as reproduced only if L1AC is later at 90 % too. On paper-corrected the lag is there at the start only (one control period): with the 25° limit both controllers saturate for about a second and L1AC, whose command stays larger afterwards, arrives at 90 % earlier than LQR. On the linear model without saturation L1AC lags by 0.7 s (tests/l1_behaviour.rs), as the paper says.",
         });
         rows.push(Row {
             claim: "L1AC's stern-plane command is a low-passed LQR command",
