@@ -80,16 +80,11 @@ impl Tuning {
             })?;
         }
         if let Some(v) = &self.l1_predictor {
-            l1.predictor = match v.as_str() {
-                "continuous" => xrudder::design::l1::Predictor::Continuous,
-                "sampled" => xrudder::design::l1::Predictor::Sampled,
-                _ => {
-                    return Err(Usage(format!(
-                        "--l1-predictor: unknown value \"{v}\": expected continuous or sampled"
-                    ))
-                    .into())
-                }
-            };
+            l1.predictor = xrudder::scenario::parse_predictor(v).ok_or_else(|| {
+                Usage(format!(
+                    "--l1-predictor: unknown value \"{v}\": expected continuous or sampled"
+                ))
+            })?;
         }
         if let Some(v) = self.mrac_gamma {
             usage(v.is_finite() && v >= 0.0, || {
@@ -370,8 +365,7 @@ fn run(cli: Cli) -> Result<()> {
             std::fs::create_dir_all(&out).with_context(|| {
                 format!("{}: cannot create the output directory", out.display())
             })?;
-            let file =
-                xrudder::compare::write_file(&out.join("montecarlo.csv"), mc.csv().as_bytes())?;
+            let file = xrudder::log::write_file(&out.join("montecarlo.csv"), mc.csv().as_bytes())?;
             println!(
                 "scenario: {}, {} seeds from {seed} x {} controllers = {} runs in {:.2} s on {threads} threads",
                 scn.name,
@@ -507,11 +501,7 @@ fn compare(
         scn.name,
         scn.source.display(),
         scn.vehicle.name,
-        scn.vehicle
-            .preset
-            .as_ref()
-            .map(|p| format!(", preset {p}"))
-            .unwrap_or_default(),
+        scn.vehicle.preset_label(),
         specs.len(),
         t0.elapsed().as_secs_f64()
     );
@@ -535,14 +525,7 @@ fn analyze(
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
     let files = a.write(&veh, out)?;
-    println!(
-        "vehicle: {}{}",
-        veh.name,
-        veh.preset
-            .as_ref()
-            .map(|p| format!(", preset {p}"))
-            .unwrap_or_default()
-    );
+    println!("vehicle: {}{}", veh.name, veh.preset_label());
     print!("{}", a.text());
     println!("wrote {} files to {}", files.len(), out.display());
     Ok(())

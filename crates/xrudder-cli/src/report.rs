@@ -32,18 +32,7 @@ fn fmt_matrix(m: &DMatrix<f64>) -> String {
 }
 
 fn eig_text(p: &PlaneDesign) -> String {
-    p.lqr
-        .closed_loop_eigenvalues
-        .iter()
-        .map(|e| {
-            if e.im.abs() < 1e-9 {
-                format!("{:.4}", e.re)
-            } else {
-                format!("{:.4}{:+.4}j", e.re, e.im)
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
+    xrudder::design::poly::format_roots(&p.lqr.closed_loop_eigenvalues)
 }
 
 /// Human-readable design report.
@@ -249,11 +238,7 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         o,
         "vehicle:    {}{}",
         scn.vehicle.name,
-        scn.vehicle
-            .preset
-            .as_ref()
-            .map(|p| format!(", preset {p}"))
-            .unwrap_or_default()
+        scn.vehicle.preset_label()
     );
     let _ = writeln!(o, "controller: {controller}");
     let _ = writeln!(o, "final depth error:   {:+.4} m", s.final_depth_error_m);

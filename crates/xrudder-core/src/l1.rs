@@ -162,7 +162,8 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         let g = self.gains;
         let x = x_meas - g.x_trim;
         let r = reference - g.x_trim[g.output];
-        if !g.k.dot(&x).is_finite() || !r.is_finite() {
+        let kx = g.k.dot(&x);
+        if !kx.is_finite() || !r.is_finite() {
             // Finite but overflowing input: reject it before it reaches any state.
             self.status.plane.input_rejected = true;
             return self.held;
@@ -186,7 +187,7 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         }
         let v = self.filter_input(r);
         let u2 = (g.filter.c * self.x_f + g.filter.d * v)[0];
-        self.kx = g.k.dot(&x);
+        self.kx = kx;
         let mut saturated = self.status.plane.saturated;
         let mut rejected = false;
         if self.counter.is_multiple_of(g.hold.max(1)) {

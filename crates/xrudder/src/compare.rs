@@ -8,6 +8,7 @@ use xrudder_core::allocation::Method;
 
 use crate::controllers::{design_scenario, simulate_with, ControllerKind};
 use crate::error::{Error, Result};
+use crate::log::write_file;
 use crate::metrics::{metrics, Metrics, METRIC_NAMES};
 use crate::report::plot::{Figure, Panel, Series, PALETTE};
 use crate::scenario::Scenario;
@@ -396,16 +397,4 @@ impl Comparison {
         h.push_str("</body></html>\n");
         Ok(h)
     }
-}
-
-/// Write `bytes` to `path` through a temporary file (a failed write keeps the old file).
-pub fn write_file(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
-    let tmp = path.with_extension("tmp");
-    let err = |error| Error::Output {
-        file: path.to_path_buf(),
-        error,
-    };
-    std::fs::write(&tmp, bytes).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)?;
-    Ok(path.to_path_buf())
 }

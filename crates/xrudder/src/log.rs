@@ -89,14 +89,23 @@ impl Log {
     /// Write the CSV to `path` (through a temporary file, so a failed write leaves any
     /// previous file intact).
     pub fn write_csv(&self, path: &Path) -> Result<()> {
-        let tmp = path.with_extension("csv.tmp");
-        let err = |error| Error::Output {
-            file: path.to_path_buf(),
-            error,
-        };
-        std::fs::write(&tmp, self.to_csv()).map_err(err)?;
-        std::fs::rename(&tmp, path).map_err(err)
+        write_file(path, self.to_csv().as_bytes()).map(|_| ())
     }
+}
+
+/// Write `bytes` to `path` through a temporary file next to it, so a failed write leaves
+/// any previous file intact. Returns the path.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<std::path::PathBuf> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    let err = |error| Error::Output {
+        file: path.to_path_buf(),
+        error,
+    };
+    std::fs::write(&tmp, bytes).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)?;
+    Ok(path.to_path_buf())
 }
 
 #[cfg(test)]

@@ -985,6 +985,14 @@ impl Vehicle {
         })
     }
 
+    /// `", preset P"` when the vehicle has a linear-model preset, else empty (for labels).
+    pub fn preset_label(&self) -> String {
+        self.preset
+            .as_ref()
+            .map(|p| format!(", preset {p}"))
+            .unwrap_or_default()
+    }
+
     /// The vehicle's pseudo-inverse allocator (a copy).
     pub fn allocator(&self) -> Allocator {
         self.allocator

@@ -34,6 +34,16 @@ pub fn parse_method(s: &str) -> Option<xrudder_core::allocation::Method> {
     }
 }
 
+/// `"continuous"` or `"sampled"`.
+pub fn parse_predictor(s: &str) -> Option<crate::design::l1::Predictor> {
+    use crate::design::l1::Predictor;
+    match s {
+        "continuous" => Some(Predictor::Continuous),
+        "sampled" => Some(Predictor::Sampled),
+        _ => None,
+    }
+}
+
 /// `"static"` or `"mirror"`.
 pub fn parse_nmp(s: &str) -> Option<NmpPolicy> {
     match s {
@@ -649,20 +659,13 @@ impl Scenario {
                 })?;
             }
             if let Some(v) = &l.predictor {
-                l1.predictor = match v.as_str() {
-                    "continuous" => crate::design::l1::Predictor::Continuous,
-                    "sampled" => crate::design::l1::Predictor::Sampled,
-                    other => {
-                        return Err(InputError::invalid(
-                            path,
-                            "l1.predictor",
-                            format!(
-                                "unknown value \"{other}\": expected \"continuous\" or \"sampled\""
-                            ),
-                        )
-                        .into())
-                    }
-                };
+                l1.predictor = parse_predictor(v).ok_or_else(|| {
+                    InputError::invalid(
+                        path,
+                        "l1.predictor",
+                        format!("unknown value \"{v}\": expected \"continuous\" or \"sampled\""),
+                    )
+                })?;
             }
             if let Some(v) = l.sigma_max {
                 l1.sigma_max = c.positive("l1.sigma_max", v)?;

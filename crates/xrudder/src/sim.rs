@@ -183,7 +183,11 @@ pub fn known_health(mode: &FaultMode) -> FinHealth {
 
 /// The initial state of a scenario: trim, at the initial depth, heading and speed.
 pub fn initial_state(scn: &Scenario) -> Result<State> {
-    let t = trim(&scn.vehicle)?;
+    Ok(initial_state_at(scn, &trim(&scn.vehicle)?))
+}
+
+/// [`initial_state`] for an already solved trim point.
+fn initial_state_at(scn: &Scenario, t: &crate::trim::Trim) -> State {
     let mut x = State::zeros();
     x[IX] = scn.initial.north_m;
     x[IY] = scn.initial.east_m;
@@ -196,7 +200,7 @@ pub fn initial_state(scn: &Scenario) -> Result<State> {
     for i in 0..N_FINS {
         x[IFIN + i] = t.fins[i];
     }
-    Ok(x)
+    x
 }
 
 /// A controller's extra log columns: names and a function that appends the values.
@@ -217,7 +221,8 @@ where
 {
     // The plant's own copy of the vehicle: fin faults change it, not the controller's model.
     let mut plant = scn.vehicle.clone();
-    let mut x = initial_state(scn)?;
+    let trim_point = trim(&scn.vehicle)?;
+    let mut x = initial_state_at(scn, &trim_point);
     let mut next_fault = 0usize;
     let mut known = [FinHealth::Healthy; N_FINS];
     let mut told = vec![false; scn.faults.len()];
@@ -226,7 +231,7 @@ where
     // Sensing: perfect (the true plane states) or sensors + Kalman filters at the call rate.
     let mut sensing = match &scn.sensors {
         Some(cfg) => {
-            let t = trim(&scn.vehicle)?;
+            let t = trim_point;
             let models = crate::linearise::plane_models(&scn.vehicle, &t);
             let sensors =
                 Sensors::new(cfg, scn.seed).map_err(|e| Error::Numerical(e.to_string()))?;

@@ -284,7 +284,6 @@ pub fn design_l1_plane(
         .clone()
         .try_inverse()
         .ok_or(L1DesignError::Singular("Φ(Ts)"))?;
-    let ratio_hold = (control_dt_s / cfg.ts_s).round();
     // The predictor: continuous A_m (eq. 18) or the exact sampled-data loop.
     let (pred_a, pred_b, pred_m, pred_full, adapt) = match cfg.predictor {
         Predictor::Continuous => (
@@ -295,7 +294,7 @@ pub fn design_l1_plane(
             -(&b_full_inv * phi_inv * &exp_am),
         ),
         Predictor::Sampled => {
-            if ratio_hold != 1.0 {
+            if ratio.round() != 1.0 {
                 return Err(L1DesignError::Parameter(format!(
                     "the sampled-data predictor needs Ts = T (got Ts = {} s, T = {control_dt_s} s)",
                     cfg.ts_s

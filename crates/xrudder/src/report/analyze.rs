@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use crate::compare::write_file;
 use crate::controllers::Designs;
 use crate::error::{Error, Result};
+use crate::log::write_file;
 use crate::params::Vehicle;
 use crate::report::analysis::{analyze_plane, attenuation_db, BodeTable, PlaneAnalysis};
 use crate::report::plot::{Figure, Panel, Series};

@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 
 use xrudder_core::allocation::Method;
 
-use crate::compare::{compare, specs, write_file, Comparison};
+use crate::compare::{compare, specs, Comparison};
 use crate::controllers::{design_scenario, ControllerKind};
 use crate::error::Result;
+use crate::log::write_file;
 use crate::report::analyze::{analyze, VehicleAnalysis};
 use crate::scenario::Scenario;
 
