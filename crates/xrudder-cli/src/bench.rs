@@ -9,10 +9,10 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use nalgebra::{Vector2, Vector3, Vector4};
-use xrudder::controllers::{
+use xrudder::sim::controllers::{
     design_scenario, l1_autopilot, lqr_autopilot, mrac_autopilot, simulate_with, ControllerKind,
 };
-use xrudder::scenario::Scenario;
+use xrudder::sim::scenario::Scenario;
 use xrudder_core::autopilot::{Autopilot, Measurement, Reference};
 use xrudder_core::plane::PlaneController;
 

@@ -5,9 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use xrudder::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
 use xrudder::design::l1::L1Config;
 use xrudder::design::mrac::MracConfig;
+use xrudder::sim::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
 
 mod bench;
 mod report;
@@ -66,21 +66,21 @@ impl Tuning {
             l1.filter_order = v;
         }
         if let Some(v) = &self.l1_bum {
-            l1.bum = xrudder::scenario::parse_bum(v).ok_or_else(|| {
+            l1.bum = xrudder::sim::scenario::parse_bum(v).ok_or_else(|| {
                 Usage(format!(
                     "--l1-bum: unknown value \"{v}\": expected orthogonal or paper"
                 ))
             })?;
         }
         if let Some(v) = &self.l1_nmp {
-            l1.nmp = xrudder::scenario::parse_nmp(v).ok_or_else(|| {
+            l1.nmp = xrudder::sim::scenario::parse_nmp(v).ok_or_else(|| {
                 Usage(format!(
                     "--l1-nmp: unknown value \"{v}\": expected static or mirror"
                 ))
             })?;
         }
         if let Some(v) = &self.l1_predictor {
-            l1.predictor = xrudder::scenario::parse_predictor(v).ok_or_else(|| {
+            l1.predictor = xrudder::sim::scenario::parse_predictor(v).ok_or_else(|| {
                 Usage(format!(
                     "--l1-predictor: unknown value \"{v}\": expected continuous or sampled"
                 ))
@@ -361,11 +361,12 @@ fn run(cli: Cli) -> Result<()> {
                     .map(|n| n.get())
                     .unwrap_or(1)
             });
-            let mc = xrudder::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
+            let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
             std::fs::create_dir_all(&out).with_context(|| {
                 format!("{}: cannot create the output directory", out.display())
             })?;
-            let file = xrudder::log::write_file(&out.join("montecarlo.csv"), mc.csv().as_bytes())?;
+            let file =
+                xrudder::sim::log::write_file(&out.join("montecarlo.csv"), mc.csv().as_bytes())?;
             println!(
                 "scenario: {}, {} seeds from {seed} x {} controllers = {} runs in {:.2} s on {threads} threads",
                 scn.name,
@@ -457,8 +458,8 @@ fn load_scenario(
     path: &Path,
     preset: Option<&str>,
     tuning: &Tuning,
-) -> Result<xrudder::scenario::Scenario> {
-    let mut scn = xrudder::scenario::Scenario::from_file(path, preset)?;
+) -> Result<xrudder::sim::scenario::Scenario> {
+    let mut scn = xrudder::sim::scenario::Scenario::from_file(path, preset)?;
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
     let k = scn.control_dt_s / scn.l1.ts_s;
     usage(
@@ -468,7 +469,7 @@ fn load_scenario(
         },
     )?;
     if let Some(m) = &tuning.allocation {
-        scn.allocation.method = xrudder::scenario::parse_method(m)
+        scn.allocation.method = xrudder::sim::scenario::parse_method(m)
             .ok_or_else(|| Usage(format!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?;
     }
     Ok(scn)
@@ -488,13 +489,13 @@ fn compare(
     let mut methods = Vec::new();
     for a in allocations {
         methods.push(
-            xrudder::scenario::parse_method(a.trim())
+            xrudder::sim::scenario::parse_method(a.trim())
                 .ok_or_else(|| Usage(format!("--allocations: unknown value \"{a}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?,
         );
     }
-    let specs = xrudder::compare::specs(&kinds, &methods);
+    let specs = xrudder::evaluate::compare::specs(&kinds, &methods);
     let t0 = std::time::Instant::now();
-    let cmp = xrudder::compare::compare(&scn, &specs)?;
+    let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
     let files = cmp.write(&scn, out, report)?;
     println!(
         "scenario: {} ({}), vehicle {}{}, {} runs in {:.2} s",
@@ -537,11 +538,14 @@ fn design_vehicle(
     preset: Option<&str>,
     control_dt: f64,
     tuning: &Tuning,
-) -> Result<(xrudder::params::Vehicle, xrudder::controllers::Designs)> {
+) -> Result<(
+    xrudder::vehicle::params::Vehicle,
+    xrudder::sim::controllers::Designs,
+)> {
     usage(control_dt.is_finite() && control_dt > 0.0, || {
         format!("--control-dt must be positive, got {control_dt}")
     })?;
-    let veh = xrudder::params::Vehicle::from_file(path, preset)?;
+    let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)?;
     let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
     tuning.apply(&mut l1, &mut mrac)?;
     let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;

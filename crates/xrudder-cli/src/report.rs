@@ -5,13 +5,13 @@ use std::path::Path;
 
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
-use xrudder::controllers::Designs;
-use xrudder::design::autopilot::PlaneDesign;
 use xrudder::design::l1::L1PlaneDesign;
+use xrudder::design::lqr::PlaneDesign;
 use xrudder::design::mrac::MracPlaneDesign;
-use xrudder::params::{FinModel, Vehicle};
-use xrudder::scenario::Scenario;
-use xrudder::sim::Summary;
+use xrudder::sim::controllers::Designs;
+use xrudder::sim::runner::Summary;
+use xrudder::sim::scenario::Scenario;
+use xrudder::vehicle::params::{FinModel, Vehicle};
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
@@ -32,7 +32,7 @@ fn fmt_matrix(m: &DMatrix<f64>) -> String {
 }
 
 fn eig_text(p: &PlaneDesign) -> String {
-    xrudder::design::poly::format_roots(&p.lqr.closed_loop_eigenvalues)
+    xrudder::linalg::poly::format_roots(&p.lqr.closed_loop_eigenvalues)
 }
 
 /// Human-readable design report.

@@ -56,7 +56,7 @@ pub enum Error {
         /// Which design (e.g. "vertical-plane LQR").
         context: String,
         /// The underlying error.
-        error: crate::design::lqr::DesignError,
+        error: crate::linalg::DesignError,
     },
     /// A numerical step other than design failed (trim, calibration, linearisation).
     #[error("{0}")]

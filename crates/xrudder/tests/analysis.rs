@@ -4,14 +4,14 @@
 use std::path::PathBuf;
 
 use nalgebra::{Complex, DMatrix};
-use xrudder::controllers::{design_all, Designs};
 use xrudder::design::l1::{L1Config, L1PlaneDesign};
 use xrudder::design::mrac::MracConfig;
-use xrudder::params::Vehicle;
-use xrudder::report::analysis::{
+use xrudder::evaluate::analysis::{
     analyze_plane, attenuation_db, bode, logspace, plane_maps, stability_check, PlaneAnalysis,
     StateSpace,
 };
+use xrudder::sim::controllers::{design_all, Designs};
+use xrudder::vehicle::params::Vehicle;
 
 fn designs(preset: &str) -> Designs {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
@@ -347,7 +347,7 @@ fn plane_analyses_on_both_presets() {
 #[test]
 fn second_order_filter_and_mirrored_variant() {
     use xrudder::design::l1::NmpPolicy;
-    use xrudder::report::analysis::{filter_ss, one_minus_filter_ss};
+    use xrudder::evaluate::analysis::{filter_ss, one_minus_filter_ss};
     let cfg = L1Config {
         filter_order: 2,
         nmp: NmpPolicy::Mirror,

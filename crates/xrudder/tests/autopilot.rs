@@ -4,12 +4,12 @@
 use std::path::PathBuf;
 
 use nalgebra::{DMatrix, Vector3};
-use xrudder::design::autopilot::{design_lqr, lqr_autopilot};
-use xrudder::design::lqr::eigenvalues;
-use xrudder::model::{self, State, IP, IPHI, IQ, IR, ITHETA, IU};
-use xrudder::params::Vehicle;
-use xrudder::scenario::Scenario;
-use xrudder::sim::{run, Run};
+use xrudder::design::lqr::{design_lqr, lqr_autopilot};
+use xrudder::linalg::eigenvalues;
+use xrudder::sim::runner::{run, Run};
+use xrudder::sim::scenario::Scenario;
+use xrudder::vehicle::model::{self, State, IP, IPHI, IQ, IR, ITHETA, IU};
+use xrudder::vehicle::params::Vehicle;
 
 fn repo(p: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

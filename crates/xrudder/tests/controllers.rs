@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use xrudder::controllers::{simulate, ControllerKind};
-use xrudder::scenario::Scenario;
-use xrudder::sim::Run;
+use xrudder::sim::controllers::{simulate, ControllerKind};
+use xrudder::sim::runner::Run;
+use xrudder::sim::scenario::Scenario;
 
 fn scenario(name: &str) -> Scenario {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -149,9 +149,9 @@ fn monte_carlo_is_bit_identical_for_any_thread_count() {
     let mut scn = Scenario::from_file(&p, None).unwrap();
     scn.duration_s = 20.0;
     let kinds = [ControllerKind::Lqr, ControllerKind::L1ac];
-    let one = xrudder::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1).unwrap();
-    let two = xrudder::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 2).unwrap();
-    let three = xrudder::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 3).unwrap();
+    let one = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1).unwrap();
+    let two = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 2).unwrap();
+    let three = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 3).unwrap();
     assert_eq!(one.csv(), two.csv());
     assert_eq!(one.csv(), three.csv());
     assert_eq!(one.cases.len(), 12);
@@ -166,7 +166,7 @@ fn monte_carlo_is_bit_identical_for_any_thread_count() {
         w.seed = 101;
     }
     let r = simulate(&single, ControllerKind::Lqr).unwrap();
-    let m = xrudder::metrics::metrics(&r.log, None);
+    let m = xrudder::evaluate::metrics::metrics(&r.log, None);
     assert_eq!(
         m.rudder_total_variation_deg.to_bits(),
         one.cases[2].metrics.rudder_total_variation_deg.to_bits()

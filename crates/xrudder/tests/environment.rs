@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use xrudder::controllers::{design_all, simulate_with, ControllerKind};
-use xrudder::scenario::Scenario;
+use xrudder::sim::controllers::{design_all, simulate_with, ControllerKind};
+use xrudder::sim::scenario::Scenario;
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -113,10 +113,10 @@ fn waves_reach_the_vehicle_and_decay_with_depth() {
     std::fs::write(&q, shallow).unwrap();
     let run = |path: &Path| {
         let s = Scenario::from_file(path, None).unwrap();
-        xrudder::controllers::simulate(&s, ControllerKind::Lqr).unwrap()
+        xrudder::sim::controllers::simulate(&s, ControllerKind::Lqr).unwrap()
     };
     let (deep, shal) = (run(&p), run(&q));
-    let rms = |r: &xrudder::sim::Run| {
+    let rms = |r: &xrudder::sim::runner::Run| {
         let v = r.log.column("wave_n_mps").unwrap();
         (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
     };
@@ -125,7 +125,7 @@ fn waves_reach_the_vehicle_and_decay_with_depth() {
     // Deep-water decay e^{−k d} with k ≈ ω_p²/g = (2π/5)²/9.81 = 0.161/m: at least e^{−k·3} ≈ 0.62.
     assert!(a5 < 0.75 * a2, "5 m {a5} vs 2 m {a2}");
     // Waves disturb depth more near the surface.
-    let dev = |r: &xrudder::sim::Run, target: f64| {
+    let dev = |r: &xrudder::sim::runner::Run, target: f64| {
         r.log
             .column("depth_m")
             .unwrap()
@@ -143,7 +143,7 @@ fn same_seed_same_bytes_different_seed_different_sea() {
     let (_, b) = scenario_with("seed2", 60.0, &format!("seed = 7\n{extra}"));
     let (_, c) = scenario_with("seed3", 60.0, &format!("seed = 8\n{extra}"));
     let csv = |s: &Scenario| {
-        xrudder::controllers::simulate(s, ControllerKind::L1ac)
+        xrudder::sim::controllers::simulate(s, ControllerKind::L1ac)
             .unwrap()
             .log
             .to_csv()

@@ -9,14 +9,16 @@
 use std::path::PathBuf;
 
 use nalgebra::Vector3;
-use xrudder::estimation::{EstimationError, Estimator, EstimatorConfig};
-use xrudder::integrate::rk4_step;
-use xrudder::linearise::{plane_models, PlaneModels};
-use xrudder::model::{self, State, IFIN, IPHI, IPSI, IQ, IR, ITHETA, IU, IW, IZ};
-use xrudder::params::{Vehicle, N_FINS};
-use xrudder::sensors::{Channel, Gaussian, Readings, SensorConfig, SensorError, Sensors};
-use xrudder::sim::measure;
-use xrudder::trim::{trim, Trim};
+use xrudder::navigation::estimation::{EstimationError, Estimator, EstimatorConfig};
+use xrudder::navigation::sensors::{
+    Channel, Gaussian, Readings, SensorConfig, SensorError, Sensors,
+};
+use xrudder::sim::integrate::rk4_step;
+use xrudder::sim::runner::measure;
+use xrudder::vehicle::linearise::{plane_models, PlaneModels};
+use xrudder::vehicle::model::{self, State, IFIN, IPHI, IPSI, IQ, IR, ITHETA, IU, IW, IZ};
+use xrudder::vehicle::params::{Vehicle, N_FINS};
+use xrudder::vehicle::trim::{trim, Trim};
 use xrudder_core::autopilot::{wrap_pi, Measurement};
 
 const PLANT_DT: f64 = 0.01;

@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use xrudder::controllers::{simulate, ControllerKind};
-use xrudder::scenario::{FaultMode, Scenario};
-use xrudder::sim::Run;
+use xrudder::sim::controllers::{simulate, ControllerKind};
+use xrudder::sim::runner::Run;
+use xrudder::sim::scenario::{FaultMode, Scenario};
 use xrudder_core::allocation::Method;
 
 fn scenario() -> Scenario {

@@ -5,10 +5,10 @@
 use std::path::PathBuf;
 
 use nalgebra::{DMatrix, SMatrix, SVector};
-use xrudder::controllers::{design_all, Designs};
 use xrudder::design::l1::L1Config;
 use xrudder::design::mrac::MracConfig;
-use xrudder::params::Vehicle;
+use xrudder::sim::controllers::{design_all, Designs};
+use xrudder::vehicle::params::Vehicle;
 use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
 use xrudder_core::plane::{LqrPlane, PlaneController};
@@ -48,7 +48,7 @@ fn linear_run<const N: usize>(
         us.push(u);
         let f = |x: &SVector<f64, N>| a * x + b * u + d;
         for _ in 0..sub {
-            x = xrudder::integrate::rk4_step(f, &x, h);
+            x = xrudder::sim::integrate::rk4_step(f, &x, h);
         }
     }
     (t, y, us)
@@ -263,7 +263,7 @@ fn mrac_compensates_matched_disturbance_within_its_bound() {
         let u = capped.update(&x, 0.0);
         assert!(capped.mrac_status().theta_norm <= 0.01 + 1e-12);
         for _ in 0..20 {
-            x = xrudder::integrate::rk4_step(|x| a * x + b * u + dist, &x, 0.005);
+            x = xrudder::sim::integrate::rk4_step(|x| a * x + b * u + dist, &x, 0.005);
         }
     }
 }
@@ -285,7 +285,7 @@ fn sampled_data_predictor_keeps_estimates_at_zero_on_the_nominal_plant() {
             },
         );
         let p = &d.lqr.horizontal;
-        let (ad, bd) = xrudder::design::poly::zoh(&p.model.a, &p.model.b, TS);
+        let (ad, bd) = xrudder::linalg::poly::zoh(&p.model.a, &p.model.b, TS);
         let ad = SMatrix::<f64, 3, 3>::from_fn(|i, j| ad[(i, j)]);
         let bd = SVector::<f64, 3>::from_fn(|i, _| bd[(i, 0)]);
         let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
@@ -375,7 +375,7 @@ fn absurd_but_finite_measurements_are_rejected_by_the_autopilot() {
         None,
     )
     .unwrap();
-    let mut ap = xrudder::controllers::l1_autopilot(&d, &v);
+    let mut ap = xrudder::sim::controllers::l1_autopilot(&d, &v);
     let good = Measurement {
         vertical: Vector4::new(0.0, 0.0, 0.0, 5.0),
         horizontal: Vector3::new(0.0, 0.0, 0.1),
@@ -399,7 +399,7 @@ fn absurd_but_finite_measurements_are_rejected_by_the_autopilot() {
     assert_eq!(ap.update(&m, &r), c0);
     assert!(ap.status().measurement_rejected);
     // The laws' states were untouched: the next good step is the one that would have come.
-    let mut fresh = xrudder::controllers::l1_autopilot(&d, &v);
+    let mut fresh = xrudder::sim::controllers::l1_autopilot(&d, &v);
     fresh.update(&good, &r);
     let a = ap.update(&good, &r);
     let b = fresh.update(&good, &r);

@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 
 use nalgebra::DMatrix;
-use xrudder::design::autopilot::{design_lqr, LqrDesign};
 use xrudder::design::l1::{design_l1_plane, BumChoice, FilterVariant, L1Config, NmpPolicy};
+use xrudder::design::lqr::{design_lqr, LqrDesign};
 use xrudder::design::mrac::{design_mrac_plane, MracConfig};
-use xrudder::design::poly;
-use xrudder::params::Vehicle;
+use xrudder::linalg::poly;
+use xrudder::vehicle::params::Vehicle;
 
 fn lqr(preset: &str) -> LqrDesign {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");

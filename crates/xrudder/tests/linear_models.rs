@@ -3,10 +3,10 @@
 
 use std::path::PathBuf;
 
-use xrudder::calibrate::max_diff;
-use xrudder::linearise::{plane_models, table1_matrices};
-use xrudder::params::Vehicle;
-use xrudder::trim::trim;
+use xrudder::vehicle::calibrate::max_diff;
+use xrudder::vehicle::linearise::{plane_models, table1_matrices};
+use xrudder::vehicle::params::Vehicle;
+use xrudder::vehicle::trim::trim;
 
 fn vehicle_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

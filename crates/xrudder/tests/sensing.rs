@@ -4,10 +4,10 @@
 use std::path::PathBuf;
 
 use nalgebra::Vector3;
-use xrudder::controllers::{simulate, ControllerKind};
-use xrudder::model::{self, State, IFIN, IU};
-use xrudder::params::Vehicle;
-use xrudder::scenario::Scenario;
+use xrudder::sim::controllers::{simulate, ControllerKind};
+use xrudder::sim::scenario::Scenario;
+use xrudder::vehicle::model::{self, State, IFIN, IU};
+use xrudder::vehicle::params::Vehicle;
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -17,7 +17,7 @@ fn lake() -> Scenario {
     Scenario::from_file(&repo().join("scenarios/lake-heading.toml"), None).unwrap()
 }
 
-fn col(r: &xrudder::sim::Run, n: &str) -> Vec<f64> {
+fn col(r: &xrudder::sim::runner::Run, n: &str) -> Vec<f64> {
     r.log.column(n).unwrap()
 }
 
@@ -107,7 +107,7 @@ fn fin_drag_costs_speed() {
             x[IFIN + i] = fins[i];
         }
         for _ in 0..20_000 {
-            x = xrudder::integrate::rk4_step(
+            x = xrudder::sim::integrate::rk4_step(
                 |s| model::derivative(&v, s, &fins, &Vector3::zeros()),
                 &x,
                 0.01,
@@ -136,7 +136,7 @@ fn in_the_lake_l1_moves_the_rudder_more_and_loses_more_speed() {
     let scn = lake();
     let lqr = simulate(&scn, ControllerKind::Lqr).unwrap();
     let l1 = simulate(&scn, ControllerKind::L1ac).unwrap();
-    let m = |r: &xrudder::sim::Run| xrudder::metrics::metrics(&r.log, None);
+    let m = |r: &xrudder::sim::runner::Run| xrudder::evaluate::metrics::metrics(&r.log, None);
     let (a, b) = (m(&lqr), m(&l1));
     assert!(
         b.rudder_total_variation_deg > 1.2 * a.rudder_total_variation_deg,

@@ -12,8 +12,8 @@ use nalgebra::{Complex, DMatrix, DVector, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 use xrudder_core::l1::{DiscreteFilter, L1Gains, FILTER_MAX_INPUTS, FILTER_MAX_STATES};
 
-use crate::design::autopilot::PlaneDesign;
-use crate::design::poly;
+use crate::design::lqr::PlaneDesign;
+use crate::linalg::poly;
 
 /// Choice of the unmatched input matrix B_um (math.md 3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

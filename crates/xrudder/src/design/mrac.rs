@@ -7,9 +7,9 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 use serde::Serialize;
 use xrudder_core::mrac::MracGains;
 
-use crate::design::autopilot::PlaneDesign;
-use crate::design::lqr::{lyapunov, DesignError};
-use crate::design::poly;
+use crate::design::lqr::PlaneDesign;
+use crate::linalg::poly;
+use crate::linalg::{lyapunov, DesignError};
 
 /// MRAC parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

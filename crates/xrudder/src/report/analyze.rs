@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use crate::controllers::Designs;
 use crate::error::{Error, Result};
-use crate::log::write_file;
-use crate::params::Vehicle;
-use crate::report::analysis::{analyze_plane, attenuation_db, BodeTable, PlaneAnalysis};
+use crate::evaluate::analysis::{analyze_plane, attenuation_db, BodeTable, PlaneAnalysis};
 use crate::report::plot::{Figure, Panel, Series};
+use crate::sim::controllers::Designs;
+use crate::sim::log::write_file;
+use crate::vehicle::params::Vehicle;
 
 /// Analysis of both planes of a vehicle.
 #[derive(Debug, Clone)]
@@ -24,7 +24,7 @@ pub struct VehicleAnalysis {
 
 /// Analyse both planes' L1 designs for Lipschitz bounds `(L_matched, L_unmatched)`.
 pub fn analyze(d: &Designs, lipschitz: (f64, f64)) -> Result<VehicleAnalysis> {
-    let e = |err: crate::report::analysis::AnalysisError| Error::Numerical(err.to_string());
+    let e = |err: crate::evaluate::analysis::AnalysisError| Error::Numerical(err.to_string());
     let v = analyze_plane(&d.l1.0, "vertical", lipschitz).map_err(e)?;
     let h = analyze_plane(&d.l1.1, "horizontal", lipschitz).map_err(e)?;
     let attenuation = [0.01, 0.03, 0.1, 1.0]

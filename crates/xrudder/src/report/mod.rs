@@ -1,6 +1,5 @@
-//! Results for people: metrics, figures, frequency analysis, reports.
+//! Results for people: figures, the frequency-analysis outputs, the paper reproduction.
 
-pub mod analysis;
 pub mod analyze;
 pub mod plot;
 pub mod reproduce;

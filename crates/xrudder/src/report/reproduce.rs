@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 
 use xrudder_core::allocation::Method;
 
-use crate::compare::{compare, specs, Comparison};
-use crate::controllers::{design_scenario, ControllerKind};
 use crate::error::Result;
-use crate::log::write_file;
+use crate::evaluate::compare::{compare, specs, Comparison};
 use crate::report::analyze::{analyze, VehicleAnalysis};
-use crate::scenario::Scenario;
+use crate::sim::controllers::{design_scenario, ControllerKind};
+use crate::sim::log::write_file;
+use crate::sim::scenario::Scenario;
 
 /// The presets the reproduction runs on.
 pub const PRESETS: [&str; 2] = ["paper-literal", "paper-corrected"];
@@ -58,7 +58,7 @@ fn col(c: &Comparison, run: &str, name: &str) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-fn metric<'a>(c: &'a Comparison, run: &str) -> &'a crate::metrics::Metrics {
+fn metric<'a>(c: &'a Comparison, run: &str) -> &'a crate::evaluate::metrics::Metrics {
     &c.runs[run_name(c, run)].2
 }
 

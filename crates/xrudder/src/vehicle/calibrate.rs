@@ -15,10 +15,10 @@
 use nalgebra::{DMatrix, Matrix2};
 
 use crate::error::{Error, Result};
-use crate::linearise::{plane_models, table1_matrices};
-use crate::model::{IQ, IR, ITHETA, IV, IW};
-use crate::params::{FinModel, Vehicle};
-use crate::trim;
+use crate::vehicle::linearise::{plane_models, table1_matrices};
+use crate::vehicle::model::{IQ, IR, ITHETA, IV, IW};
+use crate::vehicle::params::{FinModel, Vehicle};
+use crate::vehicle::trim;
 
 /// Residual tolerance of the calibration, per matrix entry.
 pub const CALIBRATION_TOLERANCE: f64 = 1e-6;
@@ -68,7 +68,7 @@ pub fn calibrate(veh: &mut Vehicle) -> Result<()> {
     set_fin_derivatives(veh, [0.0; 4])?;
     trim::trim_thrust(veh)?;
     let t0 = trim::trim(veh)?;
-    let (a0, _) = crate::linearise::linearise_rigid(veh, &t0);
+    let (a0, _) = crate::vehicle::linearise::linearise_rigid(veh, &t0);
 
     // Vertical: nu rows w (8), q (10) ← force rows Z (2), M (4) of ν̇ = M⁻¹τ.
     let gv = minv_block(veh, [2, 4], [2, 4])?;

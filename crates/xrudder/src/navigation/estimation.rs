@@ -4,7 +4,7 @@
 //!
 //! The controllers are per plane (vertical `[w, q, θ, ζ]`, horizontal `[v, r, ψ]`, roll
 //! `[p, φ]`), and each was designed on the linear plane model of
-//! [`crate::linearise::plane_models`]. The estimator runs one linear Kalman filter
+//! [`crate::vehicle::linearise::plane_models`]. The estimator runs one linear Kalman filter
 //! ([`PlaneFilter`]) per plane on exactly those models, so the estimate is the state the
 //! controller's design assumed, the filters stay small (4, 3 and 3 states) and a plane's
 //! filter can be checked against its controller's model. The cross-coupling between the
@@ -17,7 +17,7 @@
 //! `x − x_trim` with the input `δ − δ_trim` (δs for the vertical plane, δr horizontal, δp
 //! roll). The vertical trim carries `w_trim` and `θ_trim`; depth ζ and heading ψ are absolute
 //! (their trim value is 0), which is consistent because the models do not depend on ζ or ψ.
-//! Prediction uses the zero-order-hold discretisation ([`crate::design::poly::zoh`]) of
+//! Prediction uses the zero-order-hold discretisation ([`crate::linalg::poly::zoh`]) of
 //! `(A, B)` over the control period, with the applied deflection held over the period:
 //!
 //! ```text
@@ -83,7 +83,7 @@
 //! re-symmetrised after every step.
 //!
 //! The sensor biases are **not** estimated. The measurement-noise variance of a channel is
-//! `R = noise_sigma² + bias_sigma²` ([`crate::sensors::Channel::variance`]), which keeps the
+//! `R = noise_sigma² + bias_sigma²` ([`crate::navigation::sensors::Channel::variance`]), which keeps the
 //! innovations' size right on average over bias draws but treats the bias as white: a
 //! constant bias passes straight into the estimate, and the filter's covariance does not
 //! include it (with biased sensors the normalised estimation errors are not ~1). With the
@@ -91,24 +91,24 @@
 //! by the heading sensor's bias, so the vehicle holds a heading off by that much; likewise
 //! depth (σ 1 cm), pitch and roll (σ 0.1°), and the gyro and DVL biases shift the rate and
 //! velocity estimates. The bias drift is not in R either (it is slow: see
-//! [`crate::sensors::SensorConfig::typical`]).
+//! [`crate::navigation::sensors::SensorConfig::typical`]).
 //!
 //! # Perfect sensing
 //!
 //! With [`EstimatorConfig::perfect`] the filter gains are bypassed: each state takes its
 //! reading as it arrives (ψ unwrapped onto the continuous estimate) and is predicted with the
 //! model in between; the covariances are zero and no NIS is collected. With
-//! [`crate::sensors::SensorConfig::perfect`] (every channel read at every step) the
+//! [`crate::navigation::sensors::SensorConfig::perfect`] (every channel read at every step) the
 //! estimator then returns the true plane states.
 
 use nalgebra::{DMatrix, SMatrix, SVector, Vector2, Vector3, Vector4};
 use xrudder_core::autopilot::{wrap_pi, Measurement};
 
-use crate::design::poly::zoh;
-use crate::linearise::{PlaneModel, PlaneModels};
-use crate::model::{State, IP, IPHI, IPSI, IQ, IR, ITHETA, IV, IW, IZ};
-use crate::sensors::{Readings, SensorConfig, SensorError};
-use crate::trim::Trim;
+use crate::linalg::poly::zoh;
+use crate::navigation::sensors::{Readings, SensorConfig, SensorError};
+use crate::vehicle::linearise::{PlaneModel, PlaneModels};
+use crate::vehicle::model::{State, IP, IPHI, IPSI, IQ, IR, ITHETA, IV, IW, IZ};
+use crate::vehicle::trim::Trim;
 
 /// Process-noise density of the heave acceleration ẇ, m/s²/√Hz.
 pub const HEAVE_ACCEL_DENSITY: f64 = 0.01;
@@ -141,7 +141,7 @@ pub struct EstimatorConfig {
     /// Factor on the process-noise densities (default 1; ≥ 0).
     pub process_noise_scale: f64,
     /// Take the readings as exact (no filtering); meant for
-    /// [`crate::sensors::SensorConfig::perfect`].
+    /// [`crate::navigation::sensors::SensorConfig::perfect`].
     pub perfect: bool,
 }
 
@@ -494,7 +494,7 @@ fn trim_value(trim: &Trim, i: usize) -> f64 {
 }
 
 impl Estimator {
-    /// `models` from xrudder::linearise::plane_models at the trim `trim`; `dt` the control
+    /// `models` from xrudder::vehicle::linearise::plane_models at the trim `trim`; `dt` the control
     /// period; `sensors` the sensor config (its noise sets R); the initial estimate from the
     /// true initial state `x0` (and P0 from the sensor noise).
     ///

@@ -599,10 +599,10 @@ impl Vehicle {
         let file: VehicleFile = read_toml(path)?;
         let mut v = Self::from_schema(file, path, preset)?;
         if v.calibrated {
-            crate::calibrate::calibrate(&mut v)?;
+            crate::vehicle::calibrate::calibrate(&mut v)?;
         }
         if !v.thrust_from_file {
-            crate::trim::trim_thrust(&mut v)?;
+            crate::vehicle::trim::trim_thrust(&mut v)?;
         }
         Ok(v)
     }

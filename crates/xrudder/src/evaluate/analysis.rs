@@ -21,8 +21,8 @@ use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 
 use crate::design::l1::{FilterVariant, L1Config, L1PlaneDesign};
-use crate::design::lqr::eigenvalues;
-use crate::design::poly;
+use crate::linalg::eigenvalues;
+use crate::linalg::poly;
 
 /// Why an analysis could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

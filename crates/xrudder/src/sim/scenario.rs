@@ -10,8 +10,8 @@ use crate::design::mrac::MracConfig;
 use crate::environment::current::{Current, CurrentConfig, GaussMarkov};
 use crate::environment::waves::{SeaState, Spectrum, WaveField};
 use crate::error::{InputError, Result};
-use crate::estimation::EstimatorConfig;
-use crate::sensors::SensorConfig;
+use crate::navigation::estimation::EstimatorConfig;
+use crate::navigation::sensors::SensorConfig;
 
 /// `"orthogonal"` or `"paper"`.
 pub fn parse_bum(s: &str) -> Option<BumChoice> {
@@ -52,7 +52,7 @@ pub fn parse_nmp(s: &str) -> Option<NmpPolicy> {
         _ => None,
     }
 }
-use crate::params::{
+use crate::vehicle::params::{
     horizontal_weights, read_toml, roll_weights, vertical_weights, Checker, ControllerWeights,
     HorizontalWeightsFile, RollWeightsFile, Vehicle, VerticalWeightsFile,
 };

@@ -3,9 +3,9 @@
 
 use nalgebra::{DMatrix, SVector, Vector3, Vector6};
 
-use crate::model::{self, IP, IPHI, IPSI, IQ, IR, ITHETA, IV, IW, IZ};
-use crate::params::{Vehicle, N_FINS};
-use crate::trim::Trim;
+use crate::vehicle::model::{self, IP, IPHI, IPSI, IQ, IR, ITHETA, IV, IW, IZ};
+use crate::vehicle::params::{Vehicle, N_FINS};
+use crate::vehicle::trim::Trim;
 
 /// Jacobians `(∂f/∂x, ∂f/∂u)` of `f(x, u)` at `(x0, u0)` by central differences with step
 /// `h · max(1, |·|)` per coordinate.
@@ -112,7 +112,7 @@ pub fn plane_models(veh: &Vehicle, trim: &Trim) -> PlaneModels {
 /// Table 1 as matrices: `(A_v, B_v, A_h, B_h)` for coefficients `c` at speed `u0`
 /// (math.md section 1, ζ̇ = w − u0 θ).
 pub fn table1_matrices(
-    c: &crate::params::LinearCoefficients,
+    c: &crate::vehicle::params::LinearCoefficients,
     u0: f64,
 ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let av = DMatrix::from_row_slice(

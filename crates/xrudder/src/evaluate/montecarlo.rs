@@ -6,10 +6,10 @@ use std::fmt::Write as _;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use crate::controllers::{design_scenario, simulate_with, ControllerKind};
 use crate::error::{Error, Result};
-use crate::metrics::{metrics, Metrics, METRIC_NAMES};
-use crate::scenario::Scenario;
+use crate::evaluate::metrics::{metrics, Metrics, METRIC_NAMES};
+use crate::sim::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::sim::scenario::Scenario;
 
 /// One Monte Carlo case's result.
 #[derive(Debug, Clone, Copy, PartialEq)]

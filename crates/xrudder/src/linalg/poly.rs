@@ -3,7 +3,7 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::design::lqr::eigenvalues;
+use crate::linalg::eigenvalues;
 
 /// Characteristic polynomial det(sI − A), by Faddeev–LeVerrier (fine for n ≤ ~8).
 pub fn charpoly(a: &DMatrix<f64>) -> Vec<f64> {

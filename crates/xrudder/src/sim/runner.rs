@@ -11,14 +11,16 @@ use xrudder_core::plane::PlaneController;
 use crate::environment::current::Current;
 use crate::environment::waves::WaveField;
 use crate::error::{Error, Result};
-use crate::estimation::Estimator;
-use crate::integrate::rk4_step;
-use crate::log::Log;
-use crate::model::{self, State, IFIN, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ};
-use crate::params::N_FINS;
-use crate::scenario::{FaultEvent, FaultMode, Scenario};
-use crate::sensors::Sensors;
-use crate::trim::trim;
+use crate::navigation::estimation::Estimator;
+use crate::navigation::sensors::Sensors;
+use crate::sim::integrate::rk4_step;
+use crate::sim::log::Log;
+use crate::sim::scenario::{FaultEvent, FaultMode, Scenario};
+use crate::vehicle::model::{
+    self, State, IFIN, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ,
+};
+use crate::vehicle::params::N_FINS;
+use crate::vehicle::trim::trim;
 use xrudder_core::allocation::FinHealth;
 
 /// The base columns of every run's log, with units in the names.
@@ -120,7 +122,7 @@ pub fn measure(x: &State) -> Measurement {
 }
 
 /// Put a fault into the plant (and, for a stuck fin, the fin at its stuck angle).
-fn apply_fault(plant: &mut crate::params::Vehicle, x: &mut State, f: &FaultEvent) {
+fn apply_fault(plant: &mut crate::vehicle::params::Vehicle, x: &mut State, f: &FaultEvent) {
     let i = f.fin;
     let faults = &mut plant.fins.faults;
     match f.mode {
@@ -187,7 +189,7 @@ pub fn initial_state(scn: &Scenario) -> Result<State> {
 }
 
 /// [`initial_state`] for an already solved trim point.
-fn initial_state_at(scn: &Scenario, t: &crate::trim::Trim) -> State {
+fn initial_state_at(scn: &Scenario, t: &crate::vehicle::trim::Trim) -> State {
     let mut x = State::zeros();
     x[IX] = scn.initial.north_m;
     x[IY] = scn.initial.east_m;
@@ -232,7 +234,7 @@ where
     let mut sensing = match &scn.sensors {
         Some(cfg) => {
             let t = trim_point;
-            let models = crate::linearise::plane_models(&scn.vehicle, &t);
+            let models = crate::vehicle::linearise::plane_models(&scn.vehicle, &t);
             let sensors =
                 Sensors::new(cfg, scn.seed).map_err(|e| Error::Numerical(e.to_string()))?;
             let est = Estimator::new(

@@ -28,7 +28,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use xrudder_core::autopilot::wrap_pi;
 
-use crate::model::{State, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IZ};
+use crate::vehicle::model::{State, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IZ};
 
 /// One sensor channel: update rate, white noise, initial bias and bias random walk.
 ///

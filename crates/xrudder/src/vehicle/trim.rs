@@ -8,8 +8,8 @@
 use nalgebra::{SMatrix, SVector, Vector3, Vector6};
 
 use crate::error::{Error, Result};
-use crate::model;
-use crate::params::{Vehicle, N_FINS};
+use crate::vehicle::model;
+use crate::vehicle::params::{Vehicle, N_FINS};
 
 /// An equilibrium of the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

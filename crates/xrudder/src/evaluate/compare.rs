@@ -6,13 +6,13 @@ use std::path::{Path, PathBuf};
 
 use xrudder_core::allocation::Method;
 
-use crate::controllers::{design_scenario, simulate_with, ControllerKind};
 use crate::error::{Error, Result};
-use crate::log::write_file;
-use crate::metrics::{metrics, Metrics, METRIC_NAMES};
+use crate::evaluate::metrics::{metrics, Metrics, METRIC_NAMES};
 use crate::report::plot::{Figure, Panel, Series, PALETTE};
-use crate::scenario::Scenario;
-use crate::sim::Run;
+use crate::sim::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::sim::log::write_file;
+use crate::sim::runner::Run;
+use crate::sim::scenario::Scenario;
 
 /// One run of a comparison.
 #[derive(Debug, Clone, PartialEq)]

@@ -11,11 +11,11 @@
 //! ```
 //! C_RB and C_A are both written in the Kirchhoff form of their mass matrix (Fossen Thm 3.2),
 //! which for M_RB with r_g = (0, 0, z_g) is the paper's eq. 1 left-hand side. The model is a
-//! function only; integration is in [`crate::integrate`].
+//! function only; integration is in [`crate::sim::integrate`].
 
 use nalgebra::{Matrix3, SVector, Vector3, Vector6};
 
-use crate::params::{FinModel, Vehicle, N_FINS};
+use crate::vehicle::params::{FinModel, Vehicle, N_FINS};
 
 /// Number of states: η (6), ν (6), fin angles (4).
 pub const NX: usize = 12 + N_FINS;

@@ -8,13 +8,13 @@ use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
 use xrudder_core::plane::LqrPlane;
 
-use crate::design::autopilot::{design_lqr, LqrDesign};
 use crate::design::l1::{design_l1_plane, L1Config, L1PlaneDesign};
+use crate::design::lqr::{design_lqr, LqrDesign};
 use crate::design::mrac::{design_mrac_plane, MracConfig, MracPlaneDesign};
 use crate::error::{Error, Result};
-use crate::params::{ControllerWeights, Vehicle};
-use crate::scenario::Scenario;
-use crate::sim::{run, Run};
+use crate::sim::runner::{run, Run};
+use crate::sim::scenario::Scenario;
+use crate::vehicle::params::{ControllerWeights, Vehicle};
 
 /// Which controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -174,7 +174,7 @@ where
 
 /// The LQR autopilot.
 pub fn lqr_autopilot(d: &Designs, veh: &Vehicle) -> Lqr3 {
-    crate::design::autopilot::lqr_autopilot(&d.lqr, veh)
+    crate::design::lqr::lqr_autopilot(&d.lqr, veh)
 }
 
 /// The L1AC autopilot.

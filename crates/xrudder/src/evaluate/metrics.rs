@@ -13,7 +13,7 @@
 
 use serde::Serialize;
 
-use crate::log::Log;
+use crate::sim::log::Log;
 
 /// Step-response figures of one channel.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

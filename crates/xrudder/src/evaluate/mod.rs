@@ -1,0 +1,6 @@
+//! Judging designs and runs: metrics, comparisons, Monte Carlo, frequency analysis.
+
+pub mod analysis;
+pub mod compare;
+pub mod metrics;
+pub mod montecarlo;

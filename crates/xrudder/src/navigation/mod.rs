@@ -1,0 +1,4 @@
+//! What the controllers see: sensors and the per-plane Kalman filters.
+
+pub mod estimation;
+pub mod sensors;

@@ -1,0 +1,8 @@
+//! The vehicle: its file, the 6-DOF model, trim, linearisation and (for the paper's vehicle)
+//! calibration of the model to the paper's Table 1.
+
+pub mod calibrate;
+pub mod linearise;
+pub mod model;
+pub mod params;
+pub mod trim;
