@@ -52,10 +52,12 @@ pub fn parse_nmp(s: &str) -> Option<NmpPolicy> {
         _ => None,
     }
 }
-use crate::vehicle::params::{
-    horizontal_weights, read_toml, roll_weights, vertical_weights, Checker, ControllerWeights,
-    HorizontalWeightsFile, RollWeightsFile, Vehicle, VerticalWeightsFile,
+use crate::input::{read_toml, Checker};
+use crate::vehicle::file::{
+    horizontal_weights, roll_weights, vertical_weights, HorizontalWeightsFile, ParsedVehicle,
+    RollWeightsFile, VerticalWeightsFile,
 };
+use crate::vehicle::params::{ControllerWeights, Vehicle};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -386,9 +388,38 @@ pub struct Scenario {
     pub estimator: EstimatorConfig,
 }
 
+/// A scenario file read and checked, its vehicle parsed but not yet built (calibration and
+/// trim are model steps: [`ParsedScenario::build`]).
+#[derive(Debug, Clone)]
+pub struct ParsedScenario {
+    vehicle: ParsedVehicle,
+    scenario: Scenario,
+}
+
+impl ParsedScenario {
+    /// The checked scenario; its `vehicle` is the vehicle as read, before calibration and trim.
+    pub fn as_read(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Build the vehicle (calibration, thrust trim): the scenario the simulator runs.
+    pub fn build(self) -> Result<Scenario> {
+        let mut scenario = self.scenario;
+        scenario.vehicle = self.vehicle.build()?;
+        Ok(scenario)
+    }
+}
+
 impl Scenario {
-    /// Load a scenario and its vehicle. `preset` overrides the scenario's and the vehicle's.
+    /// Read, check and build a scenario and its vehicle: [`Scenario::parse`] then
+    /// [`ParsedScenario::build`]. `preset` overrides the scenario's and the vehicle's.
     pub fn from_file(path: &Path, preset: Option<&str>) -> Result<Scenario> {
+        Scenario::parse(path, preset)?.build()
+    }
+
+    /// Read and check a scenario and its vehicle file without building the vehicle.
+    /// `preset` overrides the scenario's and the vehicle's.
+    pub fn parse(path: &Path, preset: Option<&str>) -> Result<ParsedScenario> {
         let f: ScenarioFile = read_toml(path)?;
         let c = Checker::new(path);
         let dir = path.parent().unwrap_or(Path::new("."));
@@ -405,7 +436,8 @@ impl Scenario {
             .into());
         }
         let preset = preset.or(f.preset.as_deref());
-        let vehicle = Vehicle::from_file(&vpath, preset)?;
+        let parsed_vehicle = ParsedVehicle::from_file(&vpath, preset)?;
+        let vehicle = parsed_vehicle.as_read().clone();
         let duration = c.range("duration_s", f.duration_s, 1e-3, 1e6)?;
         let plant_dt = c.range("plant_dt_s", f.plant_dt_s, 1e-5, 0.1)?;
         let control_dt = c.range("control_dt_s", f.control_dt_s, plant_dt, 10.0)?;
@@ -910,7 +942,7 @@ impl Scenario {
                 estimator.process_noise_scale = c.positive("estimator.process_noise_scale", v)?;
             }
         }
-        Ok(Scenario {
+        let scenario = Scenario {
             sensors,
             estimator,
             faults,
@@ -930,6 +962,10 @@ impl Scenario {
             environment,
             seed,
             weights,
+        };
+        Ok(ParsedScenario {
+            vehicle: parsed_vehicle,
+            scenario,
         })
     }
 

@@ -1,7 +1,9 @@
 //! The vehicle: its file, the 6-DOF model, trim, linearisation and (for the paper's vehicle)
 //! calibration of the model to the paper's Table 1.
 
+pub mod build;
 pub mod calibrate;
+pub mod file;
 pub mod linearise;
 pub mod model;
 pub mod params;

@@ -1,0 +1,34 @@
+//! Building a vehicle after parsing: the model-dependent steps. For the paper's vehicle the
+//! linear hydrodynamic and fin derivatives are calibrated so that the model linearised at the
+//! design speed gives the preset's Table-1 matrices back; a vehicle without a thrust in its
+//! file gets the thrust that trims it at the design speed.
+
+use std::path::Path;
+
+use super::file::ParsedVehicle;
+use super::params::Vehicle;
+use super::{calibrate, trim};
+use crate::error::Result;
+
+impl ParsedVehicle {
+    /// Calibrate (when the file says `linear_from = "linear-model"`) and trim the thrust (when
+    /// the file gives none): the vehicle the model, design and simulator use.
+    pub fn build(self) -> Result<Vehicle> {
+        let mut v = self.vehicle;
+        if v.calibrated {
+            calibrate::calibrate(&mut v)?;
+        }
+        if !v.thrust_from_file {
+            trim::trim_thrust(&mut v)?;
+        }
+        Ok(v)
+    }
+}
+
+impl Vehicle {
+    /// Read, check and build a vehicle file: [`ParsedVehicle::from_file`] then
+    /// [`ParsedVehicle::build`]. `preset` overrides the file's `linear_model.preset`.
+    pub fn from_file(path: &Path, preset: Option<&str>) -> Result<Vehicle> {
+        ParsedVehicle::from_file(path, preset)?.build()
+    }
+}

@@ -1,0 +1,663 @@
+//! Vehicle parameter files: TOML read into the typed, checked [`Vehicle`] ("parse, don't
+//! validate"). Parsing only parses: it builds no model. A vehicle whose linear derivatives come
+//! from a linear-model preset, or whose thrust is not given, is completed afterwards by
+//! [`ParsedVehicle::build`] (in [`super::build`]).
+//!
+//! The file format is documented key by key in `docs/vehicle-file.md` and in the comments of
+//! the shipped files `vehicles/paper-xrudder.toml` and `vehicles/remus100.toml`. Inside the
+//! library everything is SI and radians; files carry the unit in the key name (`_deg`, `_m`).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use nalgebra::Matrix6;
+use serde::Deserialize;
+
+use super::params::*;
+use crate::error::{Error, InputError, Result};
+use crate::input::{read_toml, Checker};
+use xrudder_core::allocation::Allocator;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehicleFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    physical: PhysicalFile,
+    added_mass: AddedMassFile,
+    hydrodynamics: HydroFile,
+    propulsion: PropulsionFile,
+    fins: FinsFile,
+    linear_model: Option<LinearModelFile>,
+    controller: ControllerFile,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PhysicalFile {
+    mass_kg: f64,
+    length_m: f64,
+    rho_kgm3: f64,
+    #[serde(default = "default_g")]
+    g_mps2: f64,
+    buoyancy_n: Option<f64>,
+    z_g_m: f64,
+    ix_kgm2: f64,
+    iy_kgm2: f64,
+    iz_kgm2: f64,
+    design_speed_mps: f64,
+}
+
+fn default_g() -> f64 {
+    9.81
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AddedMassFile {
+    x_udot_kg: f64,
+    y_vdot_kg: f64,
+    z_wdot_kg: f64,
+    k_pdot_kgm2: f64,
+    m_qdot_kgm2: f64,
+    n_rdot_kgm2: f64,
+    y_rdot_kgm: f64,
+    n_vdot_kgm: f64,
+    z_qdot_kgm: f64,
+    m_wdot_kgm: f64,
+    coriolis: bool,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HydroFile {
+    linear_from: String,
+    x_uabsu: f64,
+    y_vabsv: f64,
+    y_rabsr: f64,
+    z_wabsw: f64,
+    z_qabsq: f64,
+    k_pabsp: f64,
+    m_wabsw: f64,
+    m_qabsq: f64,
+    n_vabsv: f64,
+    n_rabsr: f64,
+    y_uv: Option<f64>,
+    y_ur: Option<f64>,
+    z_uw: Option<f64>,
+    z_uq: Option<f64>,
+    m_uw: Option<f64>,
+    m_uq: Option<f64>,
+    n_uv: Option<f64>,
+    n_ur: Option<f64>,
+    #[serde(default)]
+    x_wq: f64,
+    #[serde(default)]
+    x_qq: f64,
+    #[serde(default)]
+    x_vr: f64,
+    #[serde(default)]
+    x_rr: f64,
+    #[serde(default)]
+    y_wp: f64,
+    #[serde(default)]
+    y_pq: f64,
+    #[serde(default)]
+    z_vp: f64,
+    #[serde(default)]
+    z_rp: f64,
+    #[serde(default)]
+    m_vp: f64,
+    #[serde(default)]
+    m_rp: f64,
+    #[serde(default)]
+    n_wp: f64,
+    #[serde(default)]
+    n_pq: f64,
+    #[serde(default)]
+    k_p: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PropulsionFile {
+    thrust_n: Option<f64>,
+    #[serde(default)]
+    roll_torque_nm: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FinsFile {
+    model: String,
+    max_deg: f64,
+    rate_max_dps: f64,
+    time_constant_s: f64,
+    roll_angles_deg: [f64; N_FINS],
+    deflection_sign: [f64; N_FINS],
+    #[serde(default = "unit_effectiveness")]
+    effectiveness: [f64; N_FINS],
+    // "virtual" model
+    z_ds_n: Option<f64>,
+    m_ds_nm: Option<f64>,
+    y_dr_n: Option<f64>,
+    n_dr_nm: Option<f64>,
+    k_dp_nm: Option<f64>,
+    x_dd_n: Option<f64>,
+    // "lift" model
+    x_m: Option<f64>,
+    radius_m: Option<f64>,
+    area_m2: Option<f64>,
+    lift_slope_per_rad: Option<f64>,
+    drag_coefficient_0: Option<f64>,
+    drag_coefficient_per_rad2: Option<f64>,
+    inflow: Option<bool>,
+}
+
+fn unit_effectiveness() -> [f64; N_FINS] {
+    [1.0; N_FINS]
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinearModelFile {
+    preset: String,
+    presets: BTreeMap<String, LinearCoefficients>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControllerFile {
+    vertical: VerticalWeightsFile,
+    horizontal: HorizontalWeightsFile,
+    roll: RollWeightsFile,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct VerticalWeightsFile {
+    w_max_mps: f64,
+    q_max_radps: f64,
+    pitch_max_deg: f64,
+    depth_max_m: f64,
+    stern_max_deg: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct HorizontalWeightsFile {
+    v_max_mps: f64,
+    r_max_radps: f64,
+    heading_max_deg: f64,
+    rudder_max_deg: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RollWeightsFile {
+    p_max_radps: f64,
+    roll_max_deg: f64,
+    roll_fin_max_deg: f64,
+}
+
+/// A vehicle file read and checked, not yet built: for a file with `linear_from =
+/// "linear-model"` the linear derivatives are still to be calibrated, and a file without
+/// `propulsion.thrust_n` still needs its thrust trimmed. [`ParsedVehicle::build`] does both.
+#[derive(Debug, Clone)]
+pub struct ParsedVehicle {
+    pub(super) vehicle: Vehicle,
+}
+
+impl ParsedVehicle {
+    /// Read and check a vehicle file. `preset` overrides the file's `linear_model.preset`.
+    pub fn from_file(path: &Path, preset: Option<&str>) -> Result<ParsedVehicle> {
+        let file: VehicleFile = read_toml(path)?;
+        Ok(ParsedVehicle {
+            vehicle: Vehicle::from_schema(file, path, preset)?,
+        })
+    }
+
+    /// The checked parameters as read, before calibration and trim.
+    pub fn as_read(&self) -> &Vehicle {
+        &self.vehicle
+    }
+}
+
+impl Vehicle {
+    fn from_schema(f: VehicleFile, path: &Path, preset: Option<&str>) -> Result<Vehicle> {
+        let c = Checker::new(path);
+        let p = &f.physical;
+        let mass = c.positive("physical.mass_kg", p.mass_kg)?;
+        let length = c.positive("physical.length_m", p.length_m)?;
+        let rho = c.positive("physical.rho_kgm3", p.rho_kgm3)?;
+        let g = c.positive("physical.g_mps2", p.g_mps2)?;
+        let weight = mass * g;
+        let buoyancy = match p.buoyancy_n {
+            Some(b) => c.positive("physical.buoyancy_n", b)?,
+            None => weight,
+        };
+        let z_g = c.range("physical.z_g_m", p.z_g_m, -length, length)?;
+        let ix = c.positive("physical.ix_kgm2", p.ix_kgm2)?;
+        let iy = c.positive("physical.iy_kgm2", p.iy_kgm2)?;
+        let iz = c.positive("physical.iz_kgm2", p.iz_kgm2)?;
+        let u0 = c.positive("physical.design_speed_mps", p.design_speed_mps)?;
+
+        let mut m_rb = Matrix6::zeros();
+        m_rb[(0, 0)] = mass;
+        m_rb[(1, 1)] = mass;
+        m_rb[(2, 2)] = mass;
+        // Inertia about the centre of buoyancy (the body origin): parallel axis from the CG.
+        m_rb[(3, 3)] = ix + mass * z_g * z_g;
+        m_rb[(4, 4)] = iy + mass * z_g * z_g;
+        m_rb[(5, 5)] = iz;
+        // r_g = (0, 0, z_g): M_RB = [[m I, −m S(r_g)], [m S(r_g), I_o]].
+        m_rb[(0, 4)] = mass * z_g;
+        m_rb[(4, 0)] = mass * z_g;
+        m_rb[(1, 3)] = -mass * z_g;
+        m_rb[(3, 1)] = -mass * z_g;
+
+        let a = &f.added_mass;
+        let am = |k: &str, v: f64| c.nonpositive(&format!("added_mass.{k}"), v);
+        let mut m_a = Matrix6::zeros();
+        m_a[(0, 0)] = -am("x_udot_kg", a.x_udot_kg)?;
+        m_a[(1, 1)] = -am("y_vdot_kg", a.y_vdot_kg)?;
+        m_a[(2, 2)] = -am("z_wdot_kg", a.z_wdot_kg)?;
+        m_a[(3, 3)] = -am("k_pdot_kgm2", a.k_pdot_kgm2)?;
+        m_a[(4, 4)] = -am("m_qdot_kgm2", a.m_qdot_kgm2)?;
+        m_a[(5, 5)] = -am("n_rdot_kgm2", a.n_rdot_kgm2)?;
+        let y_rdot = c.finite("added_mass.y_rdot_kgm", a.y_rdot_kgm)?;
+        let n_vdot = c.finite("added_mass.n_vdot_kgm", a.n_vdot_kgm)?;
+        let z_qdot = c.finite("added_mass.z_qdot_kgm", a.z_qdot_kgm)?;
+        let m_wdot = c.finite("added_mass.m_wdot_kgm", a.m_wdot_kgm)?;
+        m_a[(1, 5)] = -y_rdot;
+        m_a[(5, 1)] = -n_vdot;
+        m_a[(2, 4)] = -z_qdot;
+        m_a[(4, 2)] = -m_wdot;
+        let m_total = m_rb + m_a;
+        if (m_total - m_total.transpose()).abs().max() > 1e-9 * m_total.abs().max() {
+            return Err(InputError::invalid(
+                path,
+                "added_mass",
+                "the mass matrix must be symmetric: y_rdot_kgm must equal n_vdot_kgm and z_qdot_kgm must equal m_wdot_kgm",
+            )
+            .into());
+        }
+        if m_total.cholesky().is_none() {
+            return Err(InputError::invalid(
+                path,
+                "added_mass",
+                "the mass matrix M_RB + M_A is not positive definite (not invertible as a mass matrix): check the added-mass cross terms against the diagonal",
+            )
+            .into());
+        }
+        let m_inv = m_total.try_inverse().ok_or_else(|| {
+            Error::from(InputError::invalid(
+                path,
+                "added_mass",
+                "the mass matrix M_RB + M_A is singular",
+            ))
+        })?;
+
+        let h = &f.hydrodynamics;
+        let calibrated = match h.linear_from.as_str() {
+            "coefficients" => false,
+            "linear-model" => true,
+            other => {
+                return Err(InputError::invalid(
+                    path,
+                    "hydrodynamics.linear_from",
+                    format!(
+                        "unknown value \"{other}\": expected \"coefficients\" or \"linear-model\""
+                    ),
+                )
+                .into())
+            }
+        };
+        let lin = |k: &str, v: Option<f64>| -> Result<f64> {
+            let key = format!("hydrodynamics.{k}");
+            if calibrated {
+                c.absent(
+                    &key,
+                    v,
+                    "when linear_from = \"linear-model\" (it is computed from the linear model)",
+                )?;
+                Ok(0.0)
+            } else {
+                c.required(&key, v, "when linear_from = \"coefficients\"")
+            }
+        };
+        let q = |k: &str, v: f64| c.finite(&format!("hydrodynamics.{k}"), v);
+        let hydro = Hydro {
+            x_uabsu: c.nonpositive("hydrodynamics.x_uabsu", h.x_uabsu)?,
+            x_wq: q("x_wq", h.x_wq)?,
+            x_qq: q("x_qq", h.x_qq)?,
+            x_vr: q("x_vr", h.x_vr)?,
+            x_rr: q("x_rr", h.x_rr)?,
+            y_vabsv: c.nonpositive("hydrodynamics.y_vabsv", h.y_vabsv)?,
+            y_rabsr: q("y_rabsr", h.y_rabsr)?,
+            y_uv: lin("y_uv", h.y_uv)?,
+            y_ur: lin("y_ur", h.y_ur)?,
+            y_wp: q("y_wp", h.y_wp)?,
+            y_pq: q("y_pq", h.y_pq)?,
+            z_wabsw: c.nonpositive("hydrodynamics.z_wabsw", h.z_wabsw)?,
+            z_qabsq: q("z_qabsq", h.z_qabsq)?,
+            z_uw: lin("z_uw", h.z_uw)?,
+            z_uq: lin("z_uq", h.z_uq)?,
+            z_vp: q("z_vp", h.z_vp)?,
+            z_rp: q("z_rp", h.z_rp)?,
+            z_theta: 0.0,
+            k_pabsp: c.nonpositive("hydrodynamics.k_pabsp", h.k_pabsp)?,
+            k_p: c.nonpositive("hydrodynamics.k_p", h.k_p)?,
+            m_wabsw: q("m_wabsw", h.m_wabsw)?,
+            m_qabsq: c.nonpositive("hydrodynamics.m_qabsq", h.m_qabsq)?,
+            m_uw: lin("m_uw", h.m_uw)?,
+            m_uq: lin("m_uq", h.m_uq)?,
+            m_vp: q("m_vp", h.m_vp)?,
+            m_rp: q("m_rp", h.m_rp)?,
+            m_theta: 0.0,
+            n_vabsv: q("n_vabsv", h.n_vabsv)?,
+            n_rabsr: c.nonpositive("hydrodynamics.n_rabsr", h.n_rabsr)?,
+            n_uv: lin("n_uv", h.n_uv)?,
+            n_ur: lin("n_ur", h.n_ur)?,
+            n_wp: q("n_wp", h.n_wp)?,
+            n_pq: q("n_pq", h.n_pq)?,
+        };
+
+        let (thrust_n, thrust_from_file) = match f.propulsion.thrust_n {
+            Some(t) => (c.finite("propulsion.thrust_n", t)?, true),
+            None => (0.0, false),
+        };
+        let roll_torque = c.finite("propulsion.roll_torque_nm", f.propulsion.roll_torque_nm)?;
+
+        let fins = Self::fins(&c, &f.fins, calibrated)?;
+        let effectiveness_matrix = effectiveness_matrix(&fins);
+        let Some(allocator) = Allocator::new(effectiveness_matrix, fins.max_rad) else {
+            return Err(InputError::invalid(
+                path,
+                "fins.roll_angles_deg",
+                "this fin layout cannot produce pitch, yaw and roll moments independently (effectiveness matrix not of rank 3)",
+            )
+            .into());
+        };
+
+        let (preset_name, linear) = match (&f.linear_model, calibrated) {
+            (None, true) => {
+                return Err(InputError::invalid(
+                    path,
+                    "linear_model",
+                    "missing: required when hydrodynamics.linear_from = \"linear-model\"",
+                )
+                .into())
+            }
+            (None, false) => {
+                if let Some(p) = preset {
+                    return Err(InputError::invalid(
+                        path,
+                        "linear_model.preset",
+                        format!("preset \"{p}\" was asked for, but this vehicle has no linear-model presets"),
+                    )
+                    .into());
+                }
+                (None, None)
+            }
+            (Some(lm), _) => {
+                let name = preset.unwrap_or(&lm.preset).to_string();
+                let Some(coeffs) = lm.presets.get(&name) else {
+                    let known: Vec<&str> = lm.presets.keys().map(String::as_str).collect();
+                    return Err(InputError::invalid(
+                        path,
+                        "linear_model.preset",
+                        format!(
+                            "unknown preset \"{name}\": this file defines {}",
+                            known.join(", ")
+                        ),
+                    )
+                    .into());
+                };
+                let key = format!("linear_model.presets.{name}");
+                for (k, v) in [
+                    ("av11", coeffs.av11),
+                    ("av12", coeffs.av12),
+                    ("av13", coeffs.av13),
+                    ("av21", coeffs.av21),
+                    ("av22", coeffs.av22),
+                    ("av23", coeffs.av23),
+                    ("bv1", coeffs.bv1),
+                    ("bv2", coeffs.bv2),
+                    ("ah11", coeffs.ah11),
+                    ("ah12", coeffs.ah12),
+                    ("ah21", coeffs.ah21),
+                    ("ah22", coeffs.ah22),
+                    ("bh1", coeffs.bh1),
+                    ("bh2", coeffs.bh2),
+                ] {
+                    c.finite(&format!("{key}.{k}"), v)?;
+                }
+                (Some(name), Some(*coeffs))
+            }
+        };
+
+        let cw = &f.controller;
+        let controller = ControllerWeights {
+            vertical: vertical_weights(&c, "controller.vertical", &cw.vertical)?,
+            horizontal: horizontal_weights(&c, "controller.horizontal", &cw.horizontal)?,
+            roll: roll_weights(&c, "controller.roll", &cw.roll)?,
+        };
+
+        Ok(Vehicle {
+            name: f.name,
+            description: f.description,
+            source: path.to_path_buf(),
+            mass_kg: mass,
+            length_m: length,
+            rho_kgm3: rho,
+            g_mps2: g,
+            weight_n: weight,
+            buoyancy_n: buoyancy,
+            z_g_m: z_g,
+            design_speed_mps: u0,
+            m_rb,
+            m_a,
+            m_inv,
+            added_mass_coriolis: a.coriolis,
+            hydro,
+            thrust_n,
+            thrust_from_file,
+            roll_torque_nm: roll_torque,
+            fins,
+            effectiveness_matrix,
+            allocator,
+            preset: preset_name,
+            linear,
+            calibrated,
+            controller,
+        })
+    }
+
+    fn fins(c: &Checker, f: &FinsFile, calibrated: bool) -> Result<Fins> {
+        let max_deg = c.range("fins.max_deg", f.max_deg, 1e-3, 90.0)?;
+        let rate = c.positive("fins.rate_max_dps", f.rate_max_dps)?;
+        let tau = c.range("fins.time_constant_s", f.time_constant_s, 1e-3, 10.0)?;
+        let mut roll_angle_rad = [0.0; N_FINS];
+        let mut sign = [0.0; N_FINS];
+        let mut eff = [0.0; N_FINS];
+        for i in 0..N_FINS {
+            roll_angle_rad[i] = c
+                .finite(&format!("fins.roll_angles_deg[{i}]"), f.roll_angles_deg[i])?
+                .to_radians();
+            let s = f.deflection_sign[i];
+            if s != 1.0 && s != -1.0 {
+                return Err(InputError::invalid(
+                    c.file,
+                    format!("fins.deflection_sign[{i}]"),
+                    format!("must be 1 or -1, got {s}"),
+                )
+                .into());
+            }
+            sign[i] = s;
+            eff[i] = c.range(
+                &format!("fins.effectiveness[{i}]"),
+                f.effectiveness[i],
+                0.0,
+                1.0,
+            )?;
+        }
+        let model = match f.model.as_str() {
+            "virtual" => {
+                let why = "for fins.model = \"virtual\" (it is a key of the \"lift\" model)";
+                for (k, v) in [
+                    ("fins.x_m", f.x_m),
+                    ("fins.radius_m", f.radius_m),
+                    ("fins.area_m2", f.area_m2),
+                    ("fins.lift_slope_per_rad", f.lift_slope_per_rad),
+                    ("fins.drag_coefficient_0", f.drag_coefficient_0),
+                    (
+                        "fins.drag_coefficient_per_rad2",
+                        f.drag_coefficient_per_rad2,
+                    ),
+                    ("fins.inflow", f.inflow.map(f64::from)),
+                ] {
+                    c.absent(k, v, why)?;
+                }
+                if calibrated && eff.iter().any(|e| *e != 1.0) {
+                    return Err(InputError::invalid(
+                        c.file,
+                        "fins.effectiveness",
+                        "must be 1 for every fin when hydrodynamics.linear_from = \"linear-model\" (the linear model describes the healthy vehicle; inject fin faults from a scenario)",
+                    )
+                    .into());
+                }
+                let deriv = |k: &str, v: Option<f64>| -> Result<f64> {
+                    let key = format!("fins.{k}");
+                    if calibrated {
+                        c.absent(&key, v, "when hydrodynamics.linear_from = \"linear-model\" (it is computed from the linear model)")?;
+                        Ok(0.0)
+                    } else {
+                        c.required(&key, v, "for fins.model = \"virtual\"")
+                    }
+                };
+                FinModel::Virtual {
+                    z_ds: deriv("z_ds_n", f.z_ds_n)?,
+                    m_ds: deriv("m_ds_nm", f.m_ds_nm)?,
+                    y_dr: deriv("y_dr_n", f.y_dr_n)?,
+                    n_dr: deriv("n_dr_nm", f.n_dr_nm)?,
+                    k_dp: c.required("fins.k_dp_nm", f.k_dp_nm, "for fins.model = \"virtual\"")?,
+                    x_dd: c.required("fins.x_dd_n", f.x_dd_n, "for fins.model = \"virtual\"")?,
+                }
+            }
+            "lift" => {
+                if calibrated {
+                    return Err(InputError::invalid(
+                        c.file,
+                        "fins.model",
+                        "\"lift\" cannot be combined with hydrodynamics.linear_from = \"linear-model\" (use \"virtual\")",
+                    )
+                    .into());
+                }
+                let why = "for fins.model = \"lift\" (it is a key of the \"virtual\" model)";
+                for (k, v) in [
+                    ("fins.z_ds_n", f.z_ds_n),
+                    ("fins.m_ds_nm", f.m_ds_nm),
+                    ("fins.y_dr_n", f.y_dr_n),
+                    ("fins.n_dr_nm", f.n_dr_nm),
+                    ("fins.k_dp_nm", f.k_dp_nm),
+                    ("fins.x_dd_n", f.x_dd_n),
+                ] {
+                    c.absent(k, v, why)?;
+                }
+                let need = |k: &str, v: Option<f64>| {
+                    c.required(&format!("fins.{k}"), v, "for fins.model = \"lift\"")
+                };
+                FinModel::Lift {
+                    x: need("x_m", f.x_m)?,
+                    radius: c.positive("fins.radius_m", need("radius_m", f.radius_m)?)?,
+                    area: c.positive("fins.area_m2", need("area_m2", f.area_m2)?)?,
+                    cl_alpha: c.positive(
+                        "fins.lift_slope_per_rad",
+                        need("lift_slope_per_rad", f.lift_slope_per_rad)?,
+                    )?,
+                    cd0: need("drag_coefficient_0", f.drag_coefficient_0)?,
+                    cd2: need("drag_coefficient_per_rad2", f.drag_coefficient_per_rad2)?,
+                    inflow: f.inflow.unwrap_or(true),
+                }
+            }
+            other => {
+                return Err(InputError::invalid(
+                    c.file,
+                    "fins.model",
+                    format!("unknown value \"{other}\": expected \"virtual\" or \"lift\""),
+                )
+                .into())
+            }
+        };
+        Ok(Fins {
+            model,
+            max_rad: max_deg.to_radians(),
+            rate_max_radps: rate.to_radians(),
+            time_constant_s: tau,
+            roll_angle_rad,
+            sign,
+            effectiveness: eff,
+            faults: PlantFinFaults::default(),
+        })
+    }
+}
+
+pub(crate) fn vertical_weights(
+    c: &Checker,
+    key: &str,
+    w: &VerticalWeightsFile,
+) -> Result<PlaneWeights> {
+    let k = |n: &str| format!("{key}.{n}");
+    Ok(PlaneWeights {
+        state_max: [
+            c.positive(&k("w_max_mps"), w.w_max_mps)?,
+            c.positive(&k("q_max_radps"), w.q_max_radps)?,
+            c.positive(&k("pitch_max_deg"), w.pitch_max_deg)?
+                .to_radians(),
+            c.positive(&k("depth_max_m"), w.depth_max_m)?,
+        ],
+        n: 4,
+        input_max: c
+            .positive(&k("stern_max_deg"), w.stern_max_deg)?
+            .to_radians(),
+    })
+}
+
+pub(crate) fn horizontal_weights(
+    c: &Checker,
+    key: &str,
+    w: &HorizontalWeightsFile,
+) -> Result<PlaneWeights> {
+    let k = |n: &str| format!("{key}.{n}");
+    Ok(PlaneWeights {
+        state_max: [
+            c.positive(&k("v_max_mps"), w.v_max_mps)?,
+            c.positive(&k("r_max_radps"), w.r_max_radps)?,
+            c.positive(&k("heading_max_deg"), w.heading_max_deg)?
+                .to_radians(),
+            1.0,
+        ],
+        n: 3,
+        input_max: c
+            .positive(&k("rudder_max_deg"), w.rudder_max_deg)?
+            .to_radians(),
+    })
+}
+
+pub(crate) fn roll_weights(c: &Checker, key: &str, w: &RollWeightsFile) -> Result<PlaneWeights> {
+    let k = |n: &str| format!("{key}.{n}");
+    Ok(PlaneWeights {
+        state_max: [
+            c.positive(&k("p_max_radps"), w.p_max_radps)?,
+            c.positive(&k("roll_max_deg"), w.roll_max_deg)?.to_radians(),
+            1.0,
+            1.0,
+        ],
+        n: 2,
+        input_max: c
+            .positive(&k("roll_fin_max_deg"), w.roll_fin_max_deg)?
+            .to_radians(),
+    })
+}
