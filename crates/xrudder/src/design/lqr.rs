@@ -1,14 +1,119 @@
-//! LQR design of the three plane laws from a vehicle (math.md section 2): linearise at trim,
-//! Bryson weights from the vehicle (or scenario) file, K = lqr(A, B, Q, R).
+//! LQR design (math.md section 2): the continuous and discrete LQR gains on top of the
+//! Riccati solvers of [`crate::linalg::riccati`], Bryson's rule for the weights, and the
+//! three plane laws of a vehicle: linearise at trim, Bryson weights from the vehicle (or
+//! scenario) file, K = lqr(A, B, Q, R).
 
-use nalgebra::{DMatrix, SVector};
+use nalgebra::{Complex, DMatrix, SVector};
 use xrudder_core::plane::LqrGains;
 
 use crate::error::{Error, Result};
-use crate::linalg::{bryson, lqr, LqrSolution};
+use crate::linalg::{solve_care, solve_dare, DesignError, RiccatiSolution};
 use crate::vehicle::linearise::{plane_models, PlaneModel};
 use crate::vehicle::params::{ControllerWeights, PlaneWeights, Vehicle};
 use crate::vehicle::trim::{trim, Trim};
+
+/// Result of an LQR design, python-control style (K, S, E).
+#[derive(Debug, Clone)]
+pub struct LqrSolution {
+    /// State-feedback gain (`m x n`); the control law is `u = -K x`.
+    pub k: DMatrix<f64>,
+    /// Stabilising solution of the Riccati equation (`n x n`, symmetric).
+    pub s: DMatrix<f64>,
+    /// Eigenvalues of `A - B K`, sorted by real part descending, then by
+    /// imaginary part descending.
+    pub closed_loop_eigenvalues: Vec<Complex<f64>>,
+    /// Normalised Riccati residual `||Res(S)||_F / max(1, ||Q||_F)`, where
+    /// `Res` is the CARE (for [`lqr`]) or the DARE (for [`dlqr`]) left-hand side.
+    pub residual: f64,
+}
+
+impl From<RiccatiSolution> for LqrSolution {
+    fn from(sol: RiccatiSolution) -> Self {
+        LqrSolution {
+            k: sol.k,
+            s: sol.s,
+            closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
+            residual: sol.residual,
+        }
+    }
+}
+
+/// Continuous-time LQR design for `x' = A x + B u`, minimising
+/// `integral(x'Qx + u'Ru) dt`; the optimal control is `u = -K x` with
+/// `K = R^-1 B' S` and `S` the stabilising CARE solution ([`solve_care`]).
+///
+/// Requirements: `A` is `n x n`, `B` is `n x m`, `Q` is `n x n` symmetric
+/// positive semidefinite, `R` is `m x m` symmetric positive definite, and
+/// `(A, B)` is controllable (see [`controllability_rank`](crate::linalg::controllability_rank)).
+///
+/// # Errors
+///
+/// [`DesignError::DimensionMismatch`], [`DesignError::NonFinite`],
+/// [`DesignError::NotSymmetric`], [`DesignError::NotPositiveDefinite`],
+/// [`DesignError::NotPositiveSemidefinite`], [`DesignError::Uncontrollable`]
+/// for invalid input; [`DesignError::ImaginaryAxisEigenvalue`] if the
+/// Hamiltonian has eigenvalues on the imaginary axis (a mode of `A` on the
+/// imaginary axis that `Q` does not observe, e.g. an unweighted integrator);
+/// [`DesignError::NotConverged`] or [`DesignError::Singular`] on numerical
+/// failure; [`DesignError::NotStabilising`] if `A - B K` is not Hurwitz.
+pub fn lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> std::result::Result<LqrSolution, DesignError> {
+    solve_care(a, b, q, r).map(LqrSolution::from)
+}
+
+/// Discrete-time LQR design for `x[k+1] = A_d x[k] + B_d u[k]`, minimising
+/// `sum(x'Qx + u'Ru)`; the optimal control is `u = -K x` with
+/// `K = (R + B'SB)^-1 B'SA`.
+///
+/// The DARE is solved by the structure-preserving doubling algorithm and
+/// polished with Newton (Hewer) steps. `closed_loop_eigenvalues` are those of
+/// `A_d - B_d K` and `residual` is the normalised DARE residual
+/// (see [`dare_residual`](crate::linalg::dare_residual)).
+///
+/// # Errors
+///
+/// The same validation errors as [`lqr`];
+/// [`DesignError::UnitCircleEigenvalue`] if `A_d` has a mode on the unit
+/// circle that `Q` does not observe (no stabilising solution exists);
+/// [`DesignError::NotConverged`] or [`DesignError::Singular`] on numerical
+/// failure; [`DesignError::NotStabilising`] if `A_d - B_d K` is not Schur
+/// stable.
+pub fn dlqr(
+    a_d: &DMatrix<f64>,
+    b_d: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> std::result::Result<LqrSolution, DesignError> {
+    solve_dare(a_d, b_d, q, r).map(LqrSolution::from)
+}
+
+/// Bryson's rule weight matrix `diag(1 / x_max²)`.
+///
+/// # Errors
+///
+/// [`DesignError::DimensionMismatch`] if `maxima` is empty;
+/// [`DesignError::InvalidMaximum`] if an entry is not finite or not strictly
+/// positive.
+pub fn bryson(maxima: &[f64]) -> std::result::Result<DMatrix<f64>, DesignError> {
+    if maxima.is_empty() {
+        return Err(DesignError::DimensionMismatch(
+            "Bryson's rule needs at least one maximum".to_string(),
+        ));
+    }
+    let mut diag = Vec::with_capacity(maxima.len());
+    for (index, &value) in maxima.iter().enumerate() {
+        let w = 1.0 / (value * value);
+        if !(value.is_finite() && value > 0.0 && w.is_finite()) {
+            return Err(DesignError::InvalidMaximum { index, value });
+        }
+        diag.push(w);
+    }
+    Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag)))
+}
 
 /// One plane's LQR design.
 #[derive(Debug, Clone)]
@@ -149,4 +254,203 @@ pub fn lqr_autopilot(
         LqrPlane::new(design.roll_gains()),
         veh.allocator(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::{care_residual, controllability_rank, is_hurwitz};
+    use nalgebra::linalg::Cholesky;
+
+    fn max_abs(m: &DMatrix<f64>) -> f64 {
+        m.iter().fold(0.0, |acc: f64, x| acc.max(x.abs()))
+    }
+
+    fn m(rows: usize, cols: usize, data: &[f64]) -> DMatrix<f64> {
+        DMatrix::from_row_slice(rows, cols, data)
+    }
+
+    fn deg(x: f64) -> f64 {
+        x.to_radians()
+    }
+
+    fn assert_close(actual: f64, expected: f64, tol: f64, what: &str) {
+        assert!(
+            (actual - expected).abs() <= tol,
+            "{what}: got {actual}, expected {expected} (tol {tol})"
+        );
+    }
+
+    fn assert_spd(s: &DMatrix<f64>) {
+        assert!(max_abs(&(s - s.transpose())) <= 1e-12 * max_abs(s));
+        assert!(
+            Cholesky::new(s.clone()).is_some(),
+            "S not positive definite: {s}"
+        );
+    }
+
+    fn assert_eigs(actual: &[Complex<f64>], expected: &[(f64, f64)], tol: f64) {
+        assert_eq!(actual.len(), expected.len());
+        for (a, &(re, im)) in actual.iter().zip(expected) {
+            assert_close(a.re, re, tol, "eigenvalue real part");
+            assert_close(a.im, im, tol, "eigenvalue imaginary part");
+        }
+    }
+
+    fn vertical() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let a = m(
+            4,
+            4,
+            &[
+                -0.4726, 0.3474, 0.0482, 0.0, //
+                0.5906, -0.4762, -1.7362, 0.0, //
+                0.0, 1.0, 0.0, 0.0, //
+                1.0, 0.0, -1.543, 0.0,
+            ],
+        );
+        let b = m(4, 1, &[-0.2032, -0.1143, 0.0, 0.0]);
+        let q = bryson(&[1.0, 1.0, deg(20.0), 0.5]).unwrap();
+        let r = bryson(&[deg(25.0)]).unwrap();
+        (a, b, q, r)
+    }
+
+    fn horizontal() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let a = m(
+            3,
+            3,
+            &[
+                -0.4726, -0.3642, 0.0, //
+                0.5906, -0.4818, 0.0, //
+                0.0, 1.0, 0.0,
+            ],
+        );
+        let b = m(3, 1, &[-0.3374, -4.7209, 0.0]);
+        let q = bryson(&[0.2, 0.2, deg(30.0)]).unwrap();
+        let r = bryson(&[deg(25.0)]).unwrap();
+        (a, b, q, r)
+    }
+
+    // 3. + 4. Table 1 vertical model.
+    #[test]
+    fn table1_vertical() {
+        let (a, b, q, r) = vertical();
+        let sol = lqr(&a, &b, &q, &r).unwrap();
+        let k_exp = [-0.994972, 0.473876, 0.738647, -0.872665];
+        for (j, &k) in k_exp.iter().enumerate() {
+            assert_close(sol.k[(0, j)], k, 1e-5, "vertical K");
+        }
+        // Integrator gain: -sqrt(q_z / r) = -(25 deg) / 0.5.
+        assert_close(
+            sol.k[(0, 3)],
+            -deg(25.0) / 0.5,
+            1e-9,
+            "vertical integrator gain",
+        );
+        assert_eigs(
+            &sol.closed_loop_eigenvalues,
+            &[
+                (-0.0966, 0.0),
+                (-0.2396, 1.2242),
+                (-0.2396, -1.2242),
+                (-0.5210, 0.0),
+            ],
+            1e-3,
+        );
+        assert!(sol.residual < 1e-10, "residual {}", sol.residual);
+        assert!(care_residual(&a, &b, &q, &r, &sol.s) < 1e-10);
+        assert_spd(&sol.s);
+        assert!(is_hurwitz(&(&a - &b * &sol.k)));
+    }
+
+    // 3. + 4. Table 1 horizontal model.
+    #[test]
+    fn table1_horizontal() {
+        let (a, b, q, r) = horizontal();
+        let sol = lqr(&a, &b, &q, &r).unwrap();
+        let k_exp = [0.210865, -2.197568, -0.833333];
+        for (j, &k) in k_exp.iter().enumerate() {
+            assert_close(sol.k[(0, j)], k, 1e-5, "horizontal K");
+        }
+        // Integrator gain: -sqrt(q_psi / r) = -(25 deg) / (30 deg).
+        assert_close(
+            sol.k[(0, 2)],
+            -25.0 / 30.0,
+            1e-9,
+            "horizontal integrator gain",
+        );
+        assert_eigs(
+            &sol.closed_loop_eigenvalues,
+            &[(-0.2994, 0.0), (-0.6568, 0.0), (-10.3016, 0.0)],
+            1e-3,
+        );
+        assert!(sol.residual < 1e-10, "residual {}", sol.residual);
+        assert_spd(&sol.s);
+        assert!(is_hurwitz(&(&a - &b * &sol.k)));
+    }
+
+    #[test]
+    fn controllability_of_table1_models() {
+        let (a, b, _, _) = vertical();
+        assert_eq!(controllability_rank(&a, &b), 4);
+        let (a, b, _, _) = horizontal();
+        assert_eq!(controllability_rank(&a, &b), 3);
+    }
+
+    #[test]
+    fn bryson_rule() {
+        let w = bryson(&[0.5, 2.0, deg(20.0)]).unwrap();
+        assert_close(w[(0, 0)], 4.0, 1e-15, "1/0.5^2");
+        assert_close(w[(1, 1)], 0.25, 1e-15, "1/2^2");
+        assert_close(
+            w[(2, 2)],
+            1.0 / (deg(20.0) * deg(20.0)),
+            1e-12,
+            "1/(20 deg)^2",
+        );
+        assert_eq!(w[(0, 1)], 0.0);
+        assert_eq!(
+            bryson(&[1.0, 0.0]).unwrap_err(),
+            DesignError::InvalidMaximum {
+                index: 1,
+                value: 0.0
+            }
+        );
+        assert_eq!(
+            bryson(&[-1.0]).unwrap_err(),
+            DesignError::InvalidMaximum {
+                index: 0,
+                value: -1.0
+            }
+        );
+        assert!(matches!(
+            bryson(&[f64::INFINITY]),
+            Err(DesignError::InvalidMaximum { index: 0, .. })
+        ));
+        assert!(matches!(
+            bryson(&[f64::NAN]),
+            Err(DesignError::InvalidMaximum { .. })
+        ));
+        assert!(matches!(
+            bryson(&[]),
+            Err(DesignError::DimensionMismatch(_))
+        ));
+    }
+
+    #[test]
+    fn lqr_and_dlqr_return_the_riccati_solution() {
+        let (a, b, q, r) = horizontal();
+        let sol = lqr(&a, &b, &q, &r).unwrap();
+        let care = solve_care(&a, &b, &q, &r).unwrap();
+        assert_eq!(sol.k, care.k);
+        assert_eq!(sol.s, care.s);
+        assert_eq!(sol.closed_loop_eigenvalues, care.closed_loop_eigenvalues);
+        assert_eq!(sol.residual, care.residual);
+        let ad = DMatrix::identity(3, 3) + &a * 0.1;
+        let bd = &b * 0.1;
+        let sol = dlqr(&ad, &bd, &q, &r).unwrap();
+        let dare = solve_dare(&ad, &bd, &q, &r).unwrap();
+        assert_eq!(sol.k, dare.k);
+        assert_eq!(sol.s, dare.s);
+        assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.norm() < 1.0));
+    }
 }
