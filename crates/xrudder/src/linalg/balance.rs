@@ -2,17 +2,20 @@
 //!
 //! A diagonal similarity `D⁻¹ A D` with `D` a power of the radix (so the scaling is exact and
 //! leaves the eigenvalues unchanged) is chosen so that, for every `i`, the off-diagonal 1-norms
-//! of row `i` and column `i` are within a factor of the radix of each other; sweeps repeat until
-//! no row/column pair changes the sum `c + r` by more than 5 %. This is the algorithm of
+//! of row `i` and column `i` are within a factor of the radix of each other. A pair is only
+//! rescaled when that reduces `c + r` by more than 5 %; sweeps repeat until one changes nothing
+//! (at most 100). This is the algorithm of
 //! Parlett & Reinsch, "Balancing a matrix for calculation of eigenvalues and eigenvectors",
 //! *Numer. Math.* 13 (1969), as in EISPACK `balanc` (without the permutation step that isolates
 //! eigenvalues).
 //!
 //! nalgebra 0.35 has `nalgebra::linalg::balancing::balance_parlett_reinsch`, a variant with
 //! the 2-norm of the whole row and column (diagonal included), no sweep cap and the criterion
-//! on `‖c‖² + ‖r‖²`. It gives other scalings, hence eigenvalues that differ in the last bits,
-//! which move the designed gains and every output downstream (the golden manifest of
-//! `scripts/golden.sh` changes); so this hand-written EISPACK variant stays.
+//! on `‖c‖² + ‖r‖²`. It was tried in place of this function: it picks other scalings, so the
+//! eigenvalues differ in the last bits (e.g. a closed-loop pole −1.1459944151543158 becomes
+//! −1.1459944151543175), which changes the `design --json` output of two designs and the L1
+//! analysis files (6 of the 239 files of `scripts/golden.sh`). The outputs must stay
+//! bit-identical, so this hand-written EISPACK variant stays.
 
 use nalgebra::DMatrix;
 
