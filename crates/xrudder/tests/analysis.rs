@@ -8,8 +8,8 @@ use xrudder::design::l1::{L1Config, L1PlaneDesign};
 use xrudder::design::mrac::MracConfig;
 use xrudder::evaluate::analysis::{
     analyze_plane, attenuation_db, bode, logspace, plane_maps, stability_check, PlaneAnalysis,
-    StateSpace,
 };
+use xrudder::linalg::StateSpace;
 use xrudder::sim::controllers::{design_all, Designs};
 use xrudder::vehicle::params::Vehicle;
 

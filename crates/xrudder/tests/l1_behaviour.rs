@@ -285,7 +285,7 @@ fn sampled_data_predictor_keeps_estimates_at_zero_on_the_nominal_plant() {
             },
         );
         let p = &d.lqr.horizontal;
-        let (ad, bd) = xrudder::linalg::poly::zoh(&p.model.a, &p.model.b, TS);
+        let (ad, bd) = xrudder::linalg::zoh(&p.model.a, &p.model.b, TS);
         let ad = SMatrix::<f64, 3, 3>::from_fn(|i, j| ad[(i, j)]);
         let bd = SVector::<f64, 3>::from_fn(|i, _| bd[(i, 0)]);
         let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));

@@ -7,13 +7,24 @@ use nalgebra::DMatrix;
 use xrudder::design::l1::{design_l1_plane, BumChoice, FilterVariant, L1Config, NmpPolicy};
 use xrudder::design::lqr::{design_lqr, LqrDesign};
 use xrudder::design::mrac::{design_mrac_plane, MracConfig};
-use xrudder::linalg::poly;
+use xrudder::linalg::StateSpace;
 use xrudder::vehicle::params::Vehicle;
 
 fn lqr(preset: &str) -> LqrDesign {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
     let v = Vehicle::from_file(&p, Some(preset)).unwrap();
     design_lqr(&v, &v.controller).unwrap()
+}
+
+/// The continuous u2 filter of a design as one system.
+fn u2_filter(l: &xrudder::design::l1::L1PlaneDesign) -> StateSpace {
+    StateSpace::new(
+        l.filter_a.clone(),
+        l.filter_b.clone(),
+        l.filter_c.clone(),
+        l.filter_d.clone(),
+    )
+    .unwrap()
 }
 
 fn close(got: f64, want: f64, tol: f64, what: &str) {
@@ -92,16 +103,15 @@ fn corrected_vertical_zero_is_the_tail_fin_zero() {
     let m = design_l1_plane(&d.vertical, 3, &cfg, 0.1).unwrap();
     assert_eq!(m.variant, FilterVariant::Mirrored);
     let s = design_l1_plane(&d.vertical, 3, &L1Config::default(), 0.1).unwrap();
-    let dc = |l: &xrudder::design::l1::L1PlaneDesign| {
-        poly::freq_response(&l.filter_a, &l.filter_b, &l.filter_c, &l.filter_d, 0.0)
-    };
+    let dc = |l: &xrudder::design::l1::L1PlaneDesign| u2_filter(l).freq_response(0.0);
     let (hm, hs) = (dc(&m), dc(&s));
-    for j in 0..hm.len() {
+    assert_eq!(hm.shape(), hs.shape());
+    for j in 0..hm.ncols() {
         assert!(
-            (hm[j] - hs[j]).norm() < 1e-9,
+            (hm[(0, j)] - hs[(0, j)]).norm() < 1e-9,
             "DC gain of input {j}: {} vs {}",
-            hm[j],
-            hs[j]
+            hm[(0, j)],
+            hs[(0, j)]
         );
     }
     assert!(m.filter_ad.nrows() > s.filter_ad.nrows());
@@ -145,16 +155,16 @@ fn u2_filter_has_the_reference_path_k_g_c_at_dc_and_c_bandwidth() {
     for (plane, out) in [(&d.vertical, 3usize), (&d.horizontal, 2usize)] {
         let l1 = design_l1_plane(plane, out, &L1Config::default(), 0.1).unwrap();
         let n = plane.model.a.nrows();
-        let h0 = poly::freq_response(&l1.filter_a, &l1.filter_b, &l1.filter_c, &l1.filter_d, 0.0);
+        let h0 = u2_filter(&l1).freq_response(0.0);
         // u2 = −C[σ̂1 + … − K_g r]: DC gain −1 from σ̂1 and +K_g from r.
-        assert!((h0[0].re + 1.0).abs() < 1e-9, "σ̂1 DC {}", h0[0]);
-        assert!((h0[n].re - l1.k_g).abs() < 1e-9, "r DC {}", h0[n]);
+        assert!((h0[(0, 0)].re + 1.0).abs() < 1e-9, "σ̂1 DC {}", h0[(0, 0)]);
+        assert!((h0[(0, n)].re - l1.k_g).abs() < 1e-9, "r DC {}", h0[(0, n)]);
         // |C(j2)| = 1/√2 for the default ω = 2.
-        let h2 = poly::freq_response(&l1.filter_a, &l1.filter_b, &l1.filter_c, &l1.filter_d, 2.0);
+        let h2 = u2_filter(&l1).freq_response(2.0);
         assert!(
-            (h2[0].norm() - 0.5f64.sqrt()).abs() < 1e-9,
+            (h2[(0, 0)].norm() - 0.5f64.sqrt()).abs() < 1e-9,
             "|C(j2)| {}",
-            h2[0].norm()
+            h2[(0, 0)].norm()
         );
         // One-step property of the law: e^{A_m Ts} x̃ + Φ [B_m B_um] σ̂ = 0 for σ̂ = adapt x̃.
         let mut bf = DMatrix::zeros(n, n);

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use xrudder_core::l1::{DiscreteFilter, L1Gains, FILTER_MAX_INPUTS, FILTER_MAX_STATES};
 
 use crate::design::lqr::PlaneDesign;
-use crate::linalg::poly;
+use crate::linalg::{poly, zoh, StateSpace};
 
 /// Choice of the unmatched input matrix B_um (math.md 3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -279,7 +279,7 @@ pub fn design_l1_plane(
         .clone()
         .try_inverse()
         .ok_or(L1DesignError::Singular("[B_m B_um]"))?;
-    let (exp_am, phi) = poly::zoh(&a_m, &DMatrix::identity(n, n), cfg.ts_s);
+    let (exp_am, phi) = zoh(&a_m, &DMatrix::identity(n, n), cfg.ts_s);
     let phi_inv = phi
         .clone()
         .try_inverse()
@@ -300,7 +300,7 @@ pub fn design_l1_plane(
                     cfg.ts_s
                 )));
             }
-            let (ea, phia) = poly::zoh(a, &DMatrix::identity(n, n), cfg.ts_s);
+            let (ea, phia) = zoh(a, &DMatrix::identity(n, n), cfg.ts_s);
             let bd = &phia * b;
             let ad_cl = ea - &bd * &lqr.lqr.k;
             let full_d = &phia * &b_full;
@@ -370,7 +370,12 @@ pub fn design_l1_plane(
         (vec![w * w], vec![w * w, 2.0 * cfg.filter_damping * w, 1.0])
     };
     let n_in = n + 1;
-    let (ac, bc1, cc, _dc) = poly::observable_realisation(std::slice::from_ref(&c_num), &c_den)
+    let StateSpace {
+        a: ac,
+        b: bc1,
+        c: cc,
+        ..
+    } = poly::observable_realisation(std::slice::from_ref(&c_num), &c_den)
         .ok_or_else(|| L1DesignError::Filter("C(s) is improper".into()))?;
     // Weights of the C-block's scalar input: σ̂1 + F0·σ̂2 (static only) − K_g r.
     let mut wv = DMatrix::zeros(1, n_in);
@@ -382,7 +387,12 @@ pub fn design_l1_plane(
     }
     wv[(0, n)] = -k_g;
     let b_c = &bc1 * &wv;
-    let (af, bf, cf, df) = match &n_den {
+    let StateSpace {
+        a: af,
+        b: bf,
+        c: cf,
+        d: df,
+    } = match &n_den {
         Some(den_m) => {
             let den = poly::mul(&c_den, den_m);
             let mut nums = vec![vec![0.0]];
@@ -394,12 +404,7 @@ pub fn design_l1_plane(
                 L1DesignError::Filter("C(s) H_m⁻¹ H_um is improper: raise the filter order".into())
             })?
         }
-        None => (
-            DMatrix::zeros(0, 0),
-            DMatrix::zeros(0, n_in),
-            DMatrix::zeros(1, 0),
-            DMatrix::zeros(1, n_in),
-        ),
+        None => StateSpace::gain(DMatrix::zeros(1, n_in)),
     };
     let mc = ac.nrows();
     let mf = af.nrows();
@@ -418,8 +423,13 @@ pub fn design_l1_plane(
     let mut fc = DMatrix::zeros(1, m);
     fc.view_mut((0, 0), (1, mc)).copy_from(&(-&cc));
     fc.view_mut((0, mc), (1, mf)).copy_from(&(-&cf));
-    let fd = -df;
-    let (fad, fbd) = poly::zoh(&fa, &fb, cfg.ts_s);
+    let filter = StateSpace {
+        a: fa,
+        b: fb,
+        c: fc,
+        d: -df,
+    };
+    let StateSpace { a: fad, b: fbd, .. } = filter.zoh(cfg.ts_s);
     let er = DVector::from_fn(n_in, |i, _| if i == n { 1.0 } else { 0.0 });
     let ss = (DMatrix::identity(m, m) - &fad)
         .try_inverse()
@@ -439,10 +449,10 @@ pub fn design_l1_plane(
         variant,
         variant_reason: reason,
         f0,
-        filter_a: fa,
-        filter_b: fb,
-        filter_c: fc,
-        filter_d: fd,
+        filter_a: filter.a,
+        filter_b: filter.b,
+        filter_c: filter.c,
+        filter_d: filter.d,
         filter_ad: fad,
         filter_bd: fbd,
         state_per_unit_reference: ss,

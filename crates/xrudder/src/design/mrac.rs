@@ -8,8 +8,7 @@ use serde::Serialize;
 use xrudder_core::mrac::MracGains;
 
 use crate::design::lqr::PlaneDesign;
-use crate::linalg::poly;
-use crate::linalg::{lyapunov, DesignError};
+use crate::linalg::{lyapunov, zoh, DesignError};
 
 /// MRAC parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -90,7 +89,7 @@ pub fn design_mrac_plane<const N: usize>(
     let mut c = DMatrix::zeros(1, n);
     c[(0, output)] = 1.0;
     let k_g = -1.0 / (&c * &am_inv * b)[(0, 0)];
-    let (ref_a, ref_b1) = poly::zoh(&a_m, b, dt);
+    let (ref_a, ref_b1) = zoh(&a_m, b, dt);
     let ref_b = &ref_b1 * k_g;
     let ref_bu = ref_b1;
     let mut d = MracPlaneDesign {
@@ -133,7 +132,7 @@ pub fn design_mrac_plane<const N: usize>(
 pub fn probe_activity<const N: usize>(d: &MracPlaneDesign, lqr: &PlaneDesign, step: f64) -> f64 {
     use xrudder_core::mrac::MracPlane;
     use xrudder_core::plane::{LqrGains, LqrPlane, PlaneController};
-    let (ad, bd) = poly::zoh(&lqr.model.a, &lqr.model.b, d.dt);
+    let (ad, bd) = zoh(&lqr.model.a, &lqr.model.b, d.dt);
     let ad = SMatrix::<f64, N, N>::from_fn(|i, j| ad[(i, j)]);
     let bd = SVector::<f64, N>::from_fn(|i, _| bd[(i, 0)]);
     let mut gains = d.gains::<N>(lqr);

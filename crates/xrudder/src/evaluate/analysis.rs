@@ -21,8 +21,8 @@ use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 
 use crate::design::l1::{FilterVariant, L1Config, L1PlaneDesign};
-use crate::linalg::eigenvalues;
 use crate::linalg::poly;
+use crate::linalg::{StateSpace, StateSpaceError};
 
 /// Why an analysis could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -41,433 +41,13 @@ pub enum AnalysisError {
     Improper(String),
 }
 
-/// A continuous linear system `ẋ = A x + B u`, `y = C x + D u`, transfer matrix
-/// `G(s) = C (sI − A)⁻¹ B + D`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StateSpace {
-    /// A, n×n.
-    pub a: DMatrix<f64>,
-    /// B, n×m.
-    pub b: DMatrix<f64>,
-    /// C, p×n.
-    pub c: DMatrix<f64>,
-    /// D, p×m.
-    pub d: DMatrix<f64>,
-}
-
-/// Step of the impulse-response quadrature, as a fraction of `1/max|λ(A)|`.
-const STEP_FRACTION: f64 = 0.05;
-/// The quadrature stops once `‖e^{At}‖_F < DECAY_TOL · max_t ‖e^{At}‖_F`.
-const DECAY_TOL: f64 = 1e-12;
-/// Hard cap on the duration: `CAP_TIME_CONSTANTS / min(−Re λ(A))`.
-const CAP_TIME_CONSTANTS: f64 = 60.0;
-/// Hard cap on the number of quadrature steps (the step grows beyond it).
-const MAX_STEPS: usize = 4_000_000;
-/// Steps between two checks of the decay of `e^{At}`.
-const CHECK_EVERY: usize = 64;
-
-impl StateSpace {
-    /// A system from its four matrices, checked: `A` n×n, `B` n×m, `C` p×n, `D` p×m.
-    pub fn new(
-        a: DMatrix<f64>,
-        b: DMatrix<f64>,
-        c: DMatrix<f64>,
-        d: DMatrix<f64>,
-    ) -> Result<StateSpace, AnalysisError> {
-        let s = StateSpace { a, b, c, d };
-        s.check()?;
-        Ok(s)
-    }
-
-    /// The static gain `y = D u` (no states).
-    pub fn gain(d: DMatrix<f64>) -> StateSpace {
-        let (p, m) = d.shape();
-        StateSpace {
-            a: DMatrix::zeros(0, 0),
-            b: DMatrix::zeros(0, m),
-            c: DMatrix::zeros(p, 0),
-            d,
+impl From<StateSpaceError> for AnalysisError {
+    fn from(e: StateSpaceError) -> Self {
+        match e {
+            StateSpaceError::Dimension(s) => AnalysisError::Dimension(s),
+            StateSpaceError::Unstable(s) => AnalysisError::Unstable(s),
         }
     }
-
-    /// Number of states n.
-    pub fn n_states(&self) -> usize {
-        self.a.nrows()
-    }
-
-    /// Number of inputs m.
-    pub fn n_inputs(&self) -> usize {
-        self.b.ncols()
-    }
-
-    /// Number of outputs p.
-    pub fn n_outputs(&self) -> usize {
-        self.c.nrows()
-    }
-
-    /// `Ok` when `A` is n×n, `B` n×m, `C` p×n and `D` p×m.
-    pub fn check(&self) -> Result<(), AnalysisError> {
-        let n = self.a.nrows();
-        let (m, p) = (self.b.ncols(), self.c.nrows());
-        if self.a.ncols() != n
-            || self.b.nrows() != n
-            || self.c.ncols() != n
-            || self.d.shape() != (p, m)
-        {
-            return Err(AnalysisError::Dimension(format!(
-                "A {:?}, B {:?}, C {:?}, D {:?}",
-                self.a.shape(),
-                self.b.shape(),
-                self.c.shape(),
-                self.d.shape()
-            )));
-        }
-        Ok(())
-    }
-
-    /// Series connection, `self` then `other`: `y = G_other(s) G_self(s) u`. With
-    /// `x = [x_self; x_other]`:
-    /// `A = [[A1, 0], [B2 C1, A2]]`, `B = [B1; B2 D1]`, `C = [D2 C1, C2]`, `D = D2 D1`.
-    /// Needs `other`'s input count to equal `self`'s output count.
-    pub fn series(&self, other: &StateSpace) -> Result<StateSpace, AnalysisError> {
-        self.check()?;
-        other.check()?;
-        if other.n_inputs() != self.n_outputs() {
-            return Err(AnalysisError::Dimension(format!(
-                "series: {} outputs feed {} inputs",
-                self.n_outputs(),
-                other.n_inputs()
-            )));
-        }
-        let (n1, n2) = (self.n_states(), other.n_states());
-        let m = self.n_inputs();
-        let p = other.n_outputs();
-        let mut a = DMatrix::zeros(n1 + n2, n1 + n2);
-        a.view_mut((0, 0), (n1, n1)).copy_from(&self.a);
-        a.view_mut((n1, 0), (n2, n1))
-            .copy_from(&(&other.b * &self.c));
-        a.view_mut((n1, n1), (n2, n2)).copy_from(&other.a);
-        let mut b = DMatrix::zeros(n1 + n2, m);
-        b.view_mut((0, 0), (n1, m)).copy_from(&self.b);
-        b.view_mut((n1, 0), (n2, m))
-            .copy_from(&(&other.b * &self.d));
-        let mut c = DMatrix::zeros(p, n1 + n2);
-        c.view_mut((0, 0), (p, n1)).copy_from(&(&other.d * &self.c));
-        c.view_mut((0, n1), (p, n2)).copy_from(&other.c);
-        let d = &other.d * &self.d;
-        Ok(StateSpace { a, b, c, d })
-    }
-
-    /// Parallel connection with the outputs added: `y = (G_self(s) + G_other(s)) u`, i.e.
-    /// `A = diag(A1, A2)`, `B = [B1; B2]`, `C = [C1, C2]`, `D = D1 + D2`.
-    pub fn parallel(&self, other: &StateSpace) -> Result<StateSpace, AnalysisError> {
-        self.check()?;
-        other.check()?;
-        if self.n_inputs() != other.n_inputs() || self.n_outputs() != other.n_outputs() {
-            return Err(AnalysisError::Dimension(format!(
-                "parallel: {}×{} and {}×{} systems",
-                self.n_outputs(),
-                self.n_inputs(),
-                other.n_outputs(),
-                other.n_inputs()
-            )));
-        }
-        let (n1, n2) = (self.n_states(), other.n_states());
-        let (p, m) = (self.n_outputs(), self.n_inputs());
-        let mut a = DMatrix::zeros(n1 + n2, n1 + n2);
-        a.view_mut((0, 0), (n1, n1)).copy_from(&self.a);
-        a.view_mut((n1, n1), (n2, n2)).copy_from(&other.a);
-        let mut b = DMatrix::zeros(n1 + n2, m);
-        b.view_mut((0, 0), (n1, m)).copy_from(&self.b);
-        b.view_mut((n1, 0), (n2, m)).copy_from(&other.b);
-        let mut c = DMatrix::zeros(p, n1 + n2);
-        c.view_mut((0, 0), (p, n1)).copy_from(&self.c);
-        c.view_mut((0, n1), (p, n2)).copy_from(&other.c);
-        Ok(StateSpace {
-            a,
-            b,
-            c,
-            d: &self.d + &other.d,
-        })
-    }
-
-    /// The output scaled by `k`: `k G(s)` (`C → k C`, `D → k D`).
-    pub fn scaled(&self, k: f64) -> StateSpace {
-        StateSpace {
-            a: self.a.clone(),
-            b: self.b.clone(),
-            c: &self.c * k,
-            d: &self.d * k,
-        }
-    }
-
-    /// The single output `i`: `e_iᵀ G(s)` (rows i of C and D), or `None` out of range.
-    pub fn output(&self, i: usize) -> Option<StateSpace> {
-        if i >= self.n_outputs() || self.d.nrows() != self.n_outputs() {
-            return None;
-        }
-        Some(StateSpace {
-            a: self.a.clone(),
-            b: self.b.clone(),
-            c: self.c.rows(i, 1).into_owned(),
-            d: self.d.rows(i, 1).into_owned(),
-        })
-    }
-
-    /// Frequency response `G(jω) = C (jωI − A)⁻¹ B + D`, p×m. Entries are NaN when jω is a
-    /// pole (jωI − A singular) or the matrices do not fit together.
-    pub fn freq_response(&self, w: f64) -> DMatrix<Complex<f64>> {
-        let (p, m) = (self.c.nrows(), self.b.ncols());
-        let nan = || DMatrix::from_element(p, m, Complex::new(f64::NAN, f64::NAN));
-        if self.check().is_err() {
-            return nan();
-        }
-        let n = self.n_states();
-        let mut jw_a =
-            DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(-self.a[(i, j)], 0.0));
-        for i in 0..n {
-            jw_a[(i, i)] += Complex::new(0.0, w);
-        }
-        let bc = self.b.map(|v| Complex::new(v, 0.0));
-        let x = if n == 0 {
-            DMatrix::zeros(0, m)
-        } else {
-            match jw_a.lu().solve(&bc) {
-                Some(x) => x,
-                None => return nan(),
-            }
-        };
-        let cc = self.c.map(|v| Complex::new(v, 0.0));
-        cc * x + self.d.map(|v| Complex::new(v, 0.0))
-    }
-
-    /// Eigenvalues of A (the poles of every realised mode).
-    pub fn poles(&self) -> Vec<Complex<f64>> {
-        eigenvalues(&self.a)
-    }
-
-    /// Internal stability: every eigenvalue of A has `Re λ < −1e−9 · max(1, max|λ|)`. A
-    /// system without states is stable; inconsistent or non-finite matrices are not.
-    pub fn is_stable(&self) -> bool {
-        self.check().is_ok() && self.stability_margins().is_ok()
-    }
-
-    /// `(max|λ|, min(−Re λ))` of A, or `Unstable` when some `Re λ ≥ −1e−9 · max(1, max|λ|)`.
-    fn stability_margins(&self) -> Result<(f64, f64), AnalysisError> {
-        if self.n_states() == 0 {
-            return Ok((0.0, f64::INFINITY));
-        }
-        let eig = self.poles();
-        if eig.len() != self.n_states()
-            || eig.iter().any(|z| !(z.re.is_finite() && z.im.is_finite()))
-        {
-            return Err(AnalysisError::Unstable(
-                "the eigenvalues of A are not finite".into(),
-            ));
-        }
-        let rho = eig.iter().fold(0.0f64, |m, z| m.max(z.norm()));
-        let alpha = eig.iter().fold(f64::INFINITY, |m, z| m.min(-z.re));
-        if alpha <= 1e-9 * rho.max(1.0) {
-            let worst = eig
-                .iter()
-                .fold(eig[0], |w, z| if z.re > w.re { *z } else { w });
-            return Err(AnalysisError::Unstable(format!(
-                "pole at {:.6}{:+.6}j",
-                worst.re, worst.im
-            )));
-        }
-        Ok((rho, alpha))
-    }
-
-    /// L1 norm (induced ∞→∞ norm) `‖G‖_L1 = max_i Σ_j (|D_ij| + ∫₀^∞ |C_i e^{At} B_j| dt)`.
-    ///
-    /// The impulse response is sampled on a fixed step `h = 0.05 / max|λ(A)|` with the exact
-    /// propagator `e^{Ah}`; on each step `C_i e^{At} B_j` is interpolated by the cubic Hermite
-    /// polynomial through its values and exact derivatives (`C_i A e^{At} B_j`), and `|·|`
-    /// of that cubic is integrated exactly (zero crossings located inside the step), an
-    /// O(h⁴) rule that keeps its order across sign changes. Integration stops when
-    /// `‖e^{At}‖_F < 1e−12 · max_t ‖e^{At}‖_F`, or at `t = 60 / min(−Re λ(A))`; beyond
-    /// 4·10⁶ steps the step is lengthened. `Err(Unstable)` when A is not Hurwitz.
-    pub fn l1_norm(&self) -> Result<f64, AnalysisError> {
-        Ok(self
-            .l1_norms_per_output()?
-            .into_iter()
-            .fold(0.0f64, f64::max))
-    }
-
-    /// L1 norm of output `i` alone: `Σ_j (|D_ij| + ∫₀^∞ |C_i e^{At} B_j| dt)` (see
-    /// [`StateSpace::l1_norm`]).
-    pub fn l1_norm_output(&self, i: usize) -> Result<f64, AnalysisError> {
-        self.check()?;
-        if i >= self.n_outputs() {
-            return Err(AnalysisError::Dimension(format!(
-                "output {i} of a system with {} outputs",
-                self.n_outputs()
-            )));
-        }
-        let row = self.abs_impulse_integrals(&[i])?;
-        Ok((0..self.n_inputs())
-            .map(|j| row[(0, j)] + self.d[(i, j)].abs())
-            .sum())
-    }
-
-    /// The L1 norm of every output row: `Σ_j (|D_ij| + ∫₀^∞ |C_i e^{At} B_j| dt)`, i = 1…p.
-    pub fn l1_norms_per_output(&self) -> Result<Vec<f64>, AnalysisError> {
-        self.check()?;
-        let rows: Vec<usize> = (0..self.n_outputs()).collect();
-        let ints = self.abs_impulse_integrals(&rows)?;
-        Ok(rows
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| {
-                (0..self.n_inputs())
-                    .map(|j| ints[(k, j)] + self.d[(i, j)].abs())
-                    .sum()
-            })
-            .collect())
-    }
-
-    /// `∫₀^∞ |C_i e^{At} B_j| dt` for the selected rows i (matrix rows × inputs).
-    fn abs_impulse_integrals(&self, rows: &[usize]) -> Result<DMatrix<f64>, AnalysisError> {
-        let n = self.n_states();
-        let m = self.n_inputs();
-        let p = rows.len();
-        let mut acc = DMatrix::<f64>::zeros(p, m);
-        let (rho, alpha) = self.stability_margins()?;
-        if n == 0 || m == 0 || p == 0 {
-            return Ok(acc);
-        }
-        let t_cap = CAP_TIME_CONSTANTS / alpha;
-        let mut h = STEP_FRACTION / rho;
-        if t_cap / h > MAX_STEPS as f64 {
-            h = t_cap / MAX_STEPS as f64;
-        }
-        let n_max = (t_cap / h).ceil() as usize;
-        let csel = DMatrix::from_fn(p, n, |k, j| self.c[(rows[k], j)]);
-        let ca = &csel * &self.a;
-        let e = (&self.a * h).exp();
-        let mut e_check = DMatrix::<f64>::identity(n, n);
-        for _ in 0..CHECK_EVERY {
-            e_check = &e * e_check;
-        }
-        // X_k = e^{A t_k} B, Φ at checkpoints only.
-        let mut x = self.b.clone();
-        let mut x_next = DMatrix::<f64>::zeros(n, m);
-        let mut phi = DMatrix::<f64>::identity(n, n);
-        let mut peak = phi.norm().max(1.0);
-        let mut y0 = &csel * &x;
-        let mut dy0 = &ca * &x;
-        let mut y1 = DMatrix::<f64>::zeros(p, m);
-        let mut dy1 = DMatrix::<f64>::zeros(p, m);
-        for k in 1..=n_max {
-            e.mul_to(&x, &mut x_next);
-            std::mem::swap(&mut x, &mut x_next);
-            csel.mul_to(&x, &mut y1);
-            ca.mul_to(&x, &mut dy1);
-            for i in 0..p {
-                for j in 0..m {
-                    acc[(i, j)] += h * hermite_abs_integral(
-                        y0[(i, j)],
-                        y1[(i, j)],
-                        h * dy0[(i, j)],
-                        h * dy1[(i, j)],
-                    );
-                }
-            }
-            std::mem::swap(&mut y0, &mut y1);
-            std::mem::swap(&mut dy0, &mut dy1);
-            if k % CHECK_EVERY == 0 {
-                phi = &e_check * phi;
-                let nrm = phi.norm();
-                if !nrm.is_finite() {
-                    return Err(AnalysisError::Unstable(
-                        "the impulse response did not stay finite".into(),
-                    ));
-                }
-                if nrm < DECAY_TOL * peak {
-                    break;
-                }
-                peak = peak.max(nrm);
-            }
-        }
-        Ok(acc)
-    }
-}
-
-/// `∫₀¹ |q(x)| dx` for the cubic Hermite interpolant `q` with `q(0) = y0`, `q(1) = y1`,
-/// `q'(0) = d0`, `q'(1) = d1`: `q(x) = y0 + d0 x + c2 x² + c3 x³` with
-/// `c2 = 3(y1 − y0) − 2 d0 − d1`, `c3 = 2(y0 − y1) + d0 + d1`. The interval is cut at the
-/// critical points and the roots of q, and `|Q(b) − Q(a)|` (Q the antiderivative) summed.
-fn hermite_abs_integral(y0: f64, y1: f64, d0: f64, d1: f64) -> f64 {
-    let c1 = d0;
-    let c2 = 3.0 * (y1 - y0) - 2.0 * d0 - d1;
-    let c3 = 2.0 * (y0 - y1) + d0 + d1;
-    let q = |x: f64| y0 + x * (c1 + x * (c2 + x * c3));
-    let big_q = |x: f64| x * (y0 + x * (c1 / 2.0 + x * (c2 / 3.0 + x * c3 / 4.0)));
-    // Fast path: no sign change possible if the cubic is monotone-free of roots. A cheap
-    // sufficient test: all of y0, y1 and the Bernstein control values have one sign.
-    let b1 = y0 + d0 / 3.0;
-    let b2 = y1 - d1 / 3.0;
-    if (y0 > 0.0 && y1 > 0.0 && b1 > 0.0 && b2 > 0.0)
-        || (y0 < 0.0 && y1 < 0.0 && b1 < 0.0 && b2 < 0.0)
-    {
-        return (big_q(1.0)).abs();
-    }
-    // Critical points in (0, 1): c1 + 2 c2 x + 3 c3 x² = 0.
-    let mut pts: Vec<f64> = vec![0.0, 1.0];
-    let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, c1);
-    let scale = qa.abs().max(qb.abs()).max(qc.abs());
-    if scale > 0.0 {
-        if qa.abs() <= 1e-12 * scale {
-            if qb != 0.0 {
-                pts.push(-qc / qb);
-            }
-        } else {
-            let disc = qb * qb - 4.0 * qa * qc;
-            if disc >= 0.0 {
-                let sq = disc.sqrt();
-                let t = -0.5 * (qb + qb.signum() * sq);
-                if t != 0.0 {
-                    pts.push(qc / t);
-                    pts.push(t / qa);
-                } else {
-                    pts.push(0.0);
-                }
-            }
-        }
-    }
-    let mut pts: Vec<f64> = pts
-        .into_iter()
-        .filter(|x| x.is_finite() && *x >= 0.0 && *x <= 1.0)
-        .collect();
-    pts.sort_by(f64::total_cmp);
-    // Roots on each monotone piece.
-    let mut cuts: Vec<f64> = Vec::with_capacity(8);
-    for w in pts.windows(2) {
-        let (mut a, mut b) = (w[0], w[1]);
-        cuts.push(a);
-        let (mut fa, fb) = (q(a), q(b));
-        if fa * fb < 0.0 {
-            for _ in 0..100 {
-                let mid = 0.5 * (a + b);
-                if mid <= a || mid >= b {
-                    break;
-                }
-                let fm = q(mid);
-                if (fm < 0.0) == (fa < 0.0) {
-                    a = mid;
-                    fa = fm;
-                } else {
-                    b = mid;
-                }
-            }
-            cuts.push(0.5 * (a + b));
-        }
-    }
-    cuts.push(1.0);
-    cuts.windows(2)
-        .map(|w| (big_q(w[1]) - big_q(w[0])).abs())
-        .sum()
 }
 
 /// A Bode table of one input–output pair: `|G_ij(jω)|` in dB and the unwrapped phase.
@@ -592,32 +172,6 @@ fn filter_pair(cfg: &L1Config, complement: bool) -> Result<StateSpace, AnalysisE
     }
 }
 
-/// `k` independent copies of a SISO system acting channel by channel: `G(s) I_k`
-/// (block-diagonal A, B, C; `D I_k`).
-pub fn diagonal_bank(siso: &StateSpace, k: usize) -> Result<StateSpace, AnalysisError> {
-    siso.check()?;
-    if siso.n_inputs() != 1 || siso.n_outputs() != 1 {
-        return Err(AnalysisError::Dimension(
-            "diagonal_bank needs a SISO system".into(),
-        ));
-    }
-    let n = siso.n_states();
-    let mut a = DMatrix::zeros(n * k, n * k);
-    let mut b = DMatrix::zeros(n * k, k);
-    let mut c = DMatrix::zeros(k, n * k);
-    for i in 0..k {
-        a.view_mut((i * n, i * n), (n, n)).copy_from(&siso.a);
-        b.view_mut((i * n, i), (n, 1)).copy_from(&siso.b);
-        c.view_mut((i, i * n), (1, n)).copy_from(&siso.c);
-    }
-    Ok(StateSpace {
-        a,
-        b,
-        c,
-        d: DMatrix::identity(k, k) * siso.d[(0, 0)],
-    })
-}
-
 /// `20 log10 |1 − C(jω)|`, the attenuation of a matched disturbance relative to the LQR
 /// (math.md 4): first order `ω/√(ω² + ω_c²)`, second order
 /// `|−ω² + 2jζω_cω| / |ω_c² − ω² + 2jζω_cω|`. NaN for an invalid configuration.
@@ -664,12 +218,12 @@ pub struct PlaneMaps {
 /// `(sI − A)⁻¹ B` with all states as outputs: `(A, B, I, 0)`.
 fn state_map(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<StateSpace, AnalysisError> {
     let n = a.nrows();
-    StateSpace::new(
+    Ok(StateSpace::new(
         a.clone(),
         b.clone(),
         DMatrix::identity(n, n),
         DMatrix::zeros(n, b.ncols()),
-    )
+    )?)
 }
 
 /// The polynomial pair (num, den) of C(s) in ascending powers.
@@ -691,10 +245,11 @@ fn filter_over(
     let (c_num, c_den) = filter_poly(cfg);
     let den = poly::mul(&c_den, den_m);
     let nums: Vec<Vec<f64>> = n_j.iter().map(|nj| poly::mul(&c_num, nj)).collect();
-    let (a, b, c, d) = poly::observable_realisation(&nums, &den).ok_or_else(|| {
+    let realisation = poly::observable_realisation(&nums, &den).ok_or_else(|| {
         AnalysisError::Improper("C(s) H_m⁻¹ H_um (raise the filter order)".into())
     })?;
-    StateSpace::new(a, b, c, d)
+    realisation.check()?;
+    Ok(realisation)
 }
 
 /// Build every map of math.md 4 for one plane's L1 design.
@@ -715,7 +270,7 @@ pub fn plane_maps(d: &L1PlaneDesign) -> Result<PlaneMaps, AnalysisError> {
     let omc = one_minus_filter_ss(&d.config)?;
     let cf = filter_ss(&d.config)?;
     let g1 = omc.series(&h_xm)?;
-    let g2 = diagonal_bank(&omc, k)?.series(&h_xum)?;
+    let g2 = omc.diagonal_bank(k)?.series(&h_xum)?;
     let gd = cf.scaled(d.k_g).series(&h_xm)?;
 
     // Numerators over the common denominator det(sI − A_m) (math.md 3.4).
@@ -726,7 +281,7 @@ pub fn plane_maps(d: &L1PlaneDesign) -> Result<PlaneMaps, AnalysisError> {
         .map(|j| poly::tf_numerator(&d.a_m, &d.b_um.columns(j, 1).into_owned(), &c_row))
         .collect();
     let unmatched = |f: &StateSpace| -> Result<StateSpace, AnalysisError> {
-        h_xum.parallel(&f.series(&h_xm)?.scaled(-1.0))
+        Ok(h_xum.parallel(&f.series(&h_xm)?.scaled(-1.0))?)
     };
     let zeros = poly::roots(&n_m);
     let minimum_phase = d.minimum_phase && zeros.iter().all(|z| z.re < -1e-9);
@@ -956,38 +511,6 @@ mod tests {
     }
 
     #[test]
-    fn hermite_abs_integral_of_exact_cubics() {
-        // q(x) = x − 0.5 on [0, 1]: ∫|q| = 1/4.
-        let v = hermite_abs_integral(-0.5, 0.5, 1.0, 1.0);
-        assert!((v - 0.25).abs() < 1e-14, "{v}");
-        // q(x) = (x − 0.2)(x − 0.7) = x² − 0.9x + 0.14: ∫|q| by hand.
-        let q = |x: f64| x * x - 0.9 * x + 0.14;
-        let big = |x: f64| x * x * x / 3.0 - 0.45 * x * x + 0.14 * x;
-        let want =
-            (big(0.2) - big(0.0)).abs() + (big(0.7) - big(0.2)).abs() + (big(1.0) - big(0.7)).abs();
-        let v = hermite_abs_integral(q(0.0), q(1.0), -0.9, 2.0 - 0.9);
-        assert!((v - want).abs() < 1e-13, "{v} vs {want}");
-        // A positive constant.
-        assert!((hermite_abs_integral(2.0, 2.0, 0.0, 0.0) - 2.0).abs() < 1e-15);
-    }
-
-    #[test]
-    fn series_parallel_and_scaling_compose_transfer_functions() {
-        let g = first_order(3.0, 2.0);
-        let h = first_order(1.0, 5.0);
-        let s = g.series(&h).unwrap();
-        let p = g.parallel(&h.scaled(-2.0)).unwrap();
-        for w in [0.0, 0.5, 3.0] {
-            let jw = Complex::new(0.0, w);
-            let gg = Complex::new(3.0, 0.0) / (jw + 2.0);
-            let hh = Complex::new(1.0, 0.0) / (jw + 5.0);
-            assert!((s.freq_response(w)[(0, 0)] - gg * hh).norm() < 1e-14);
-            assert!((p.freq_response(w)[(0, 0)] - (gg - hh * 2.0)).norm() < 1e-14);
-        }
-        assert!(g.series(&diagonal_bank(&h, 2).unwrap()).is_err());
-    }
-
-    #[test]
     fn filters_and_unstable_systems() {
         let cfg = L1Config::default();
         let c = filter_ss(&cfg).unwrap();
@@ -1003,7 +526,7 @@ mod tests {
         assert!(!unstable.is_stable());
         assert!(matches!(
             unstable.l1_norm(),
-            Err(AnalysisError::Unstable(_))
+            Err(StateSpaceError::Unstable(_))
         ));
         assert!(StateSpace::gain(DMatrix::from_element(1, 2, -1.5)).is_stable());
         assert_eq!(

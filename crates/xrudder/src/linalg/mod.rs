@@ -11,11 +11,13 @@
 //! | [`lyapunov`] | Lyapunov and Stein equations in Kronecker form |
 //! | [`controllability`] | numerical rank of `[B AB … A^(n−1) B]` |
 //! | [`poly`] | polynomials, characteristic polynomial, transfer-function numerators and realisation |
+//! | [`state_space`] | the [`StateSpace`] system: interconnections, frequency response, ZOH, poles |
+//! | [`l1_norm`] | the L1 (peak-to-peak) norm of a stable system by impulse-response quadrature |
 //! | `dense` (private) | norms, symmetry checks, the pivot-checked LU solve, `vec`/`unvec` |
 //!
 //! The main items are re-exported here (`crate::linalg::eigenvalues`, ...). This module uses
-//! no other module of the crate; its errors ([`DesignError`]) are wrapped by
-//! `crate::error::Error`. The LQR design on top of the Riccati solver lives in
+//! no other module of the crate; its errors ([`DesignError`], [`StateSpaceError`]) are
+//! wrapped or converted by `crate::error::Error` and the analysis errors. The LQR design on top of the Riccati solver lives in
 //! `crate::design::lqr`.
 
 mod balance;
@@ -23,9 +25,11 @@ pub mod controllability;
 mod dense;
 pub mod eigen;
 mod error;
+pub mod l1_norm;
 pub mod lyapunov;
 pub mod poly;
 pub mod riccati;
+pub mod state_space;
 #[cfg(test)]
 mod test_util;
 
@@ -34,3 +38,4 @@ pub use eigen::{eigenvalues, is_hurwitz, is_schur_stable};
 pub use error::{DesignError, StateSpaceError};
 pub use lyapunov::lyapunov;
 pub use riccati::{care, care_residual, dare_residual, solve_care, solve_dare, RiccatiSolution};
+pub use state_space::{zoh, StateSpace};

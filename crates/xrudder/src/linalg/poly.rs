@@ -1,9 +1,11 @@
-//! Small polynomial and linear-system helpers for the filter design. Polynomials are
+//! Small polynomial helpers for the filter design: characteristic polynomial
+//! (Faddeev–LeVerrier), roots by the companion matrix, transfer-function numerators and the
+//! observable canonical realisation of a transfer-function row. Polynomials are
 //! coefficient vectors in ascending powers: `p[k]` multiplies sᵏ.
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::linalg::eigenvalues;
+use super::{eigenvalues, StateSpace};
 
 /// Characteristic polynomial det(sI − A), by Faddeev–LeVerrier (fine for n ≤ ~8).
 pub fn charpoly(a: &DMatrix<f64>) -> Vec<f64> {
@@ -119,13 +121,10 @@ pub fn tf_numerator(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Vec
     trim(d, 1e-10)
 }
 
-/// A state-space realisation (A, B, C, D).
-pub type StateSpace = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
-
 /// A single-output transfer-function row with a common denominator, realised in observable
 /// canonical form: `y = Σ_j num_j(s)/den(s) · v_j`.
 ///
-/// Returns `(A, B, C, D)` with A m×m (m = deg den), B m×k, C 1×m, D 1×k, or `None` when a
+/// Returns the system with A m×m (m = deg den), B m×k, C 1×m, D 1×k, or `None` when a
 /// numerator has a higher degree than the denominator (improper).
 pub fn observable_realisation(nums: &[Vec<f64>], den: &[f64]) -> Option<StateSpace> {
     let m = degree(den);
@@ -163,50 +162,7 @@ pub fn observable_realisation(nums: &[Vec<f64>], den: &[f64]) -> Option<StateSpa
     if m > 0 {
         c[(0, 0)] = 1.0;
     }
-    Some((a, b, c, d))
-}
-
-/// Zero-order-hold discretisation of (A, B) over `dt`, via the block exponential
-/// exp([[A, B], [0, 0]] dt) = [[A_d, B_d], [0, I]].
-pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, dt: f64) -> (DMatrix<f64>, DMatrix<f64>) {
-    let n = a.nrows();
-    let k = b.ncols();
-    let mut m = DMatrix::zeros(n + k, n + k);
-    m.view_mut((0, 0), (n, n)).copy_from(&(a * dt));
-    m.view_mut((0, n), (n, k)).copy_from(&(b * dt));
-    let e = m.exp();
-    (
-        e.view((0, 0), (n, n)).into_owned(),
-        e.view((0, n), (n, k)).into_owned(),
-    )
-}
-
-/// Frequency response of a single-output (A, B, C, D) at jω, one complex value per input.
-pub fn freq_response(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    d: &DMatrix<f64>,
-    w: f64,
-) -> Vec<Complex<f64>> {
-    let n = a.nrows();
-    let mut m = DMatrix::<Complex<f64>>::zeros(n, n);
-    for i in 0..n {
-        for j in 0..n {
-            m[(i, j)] = Complex::new(-a[(i, j)], 0.0);
-        }
-        m[(i, i)] += Complex::new(0.0, w);
-    }
-    let bc = b.map(|v| Complex::new(v, 0.0));
-    let x = m
-        .lu()
-        .solve(&bc)
-        .unwrap_or_else(|| DMatrix::zeros(n, b.ncols()));
-    let cc = c.map(|v| Complex::new(v, 0.0));
-    let y = cc * x;
-    (0..b.ncols())
-        .map(|j| y[(0, j)] + Complex::new(d[(0, j)], 0.0))
-        .collect()
+    Some(StateSpace { a, b, c, d })
 }
 
 #[cfg(test)]
@@ -233,10 +189,11 @@ mod tests {
     fn observable_realisation_reproduces_the_transfer_function() {
         // (2 s + 5)/(s² + 3 s + 2) and a biproper (s² + 1)/(s² + 3 s + 2).
         let den = vec![2.0, 3.0, 1.0];
-        let (a, b, c, d) =
-            observable_realisation(&[vec![5.0, 2.0], vec![1.0, 0.0, 1.0]], &den).unwrap();
+        let g = observable_realisation(&[vec![5.0, 2.0], vec![1.0, 0.0, 1.0]], &den).unwrap();
+        assert!(g.check().is_ok());
         for w in [0.0, 0.3, 1.0, 7.0] {
-            let h = freq_response(&a, &b, &c, &d, w);
+            let r = g.freq_response(w);
+            let h = [r[(0, 0)], r[(0, 1)]];
             let s = Complex::new(0.0, w);
             let dd = s * s + s * 3.0 + 2.0;
             let h0 = (s * 2.0 + 5.0) / dd;
@@ -247,7 +204,7 @@ mod tests {
     }
 
     #[test]
-    fn roots_round_trip_and_zoh_of_an_integrator() {
+    fn roots_round_trip() {
         let p = from_roots(&[
             Complex::new(-1.0, 2.0),
             Complex::new(-1.0, -2.0),
@@ -258,12 +215,6 @@ mod tests {
         assert!(r
             .iter()
             .any(|z| (z - Complex::new(-1.0, 2.0)).norm() < 1e-9));
-        let (ad, bd) = zoh(
-            &DMatrix::from_element(1, 1, 0.0),
-            &DMatrix::from_element(1, 1, 2.0),
-            0.1,
-        );
-        assert!((ad[(0, 0)] - 1.0).abs() < 1e-15 && (bd[(0, 0)] - 0.2).abs() < 1e-15);
         assert!(
             (eval(&p, 0.0) + 15.0).abs() < 1e-12,
             "(s − 3)(s² + 2s + 5) at 0"

@@ -17,7 +17,7 @@
 //! `x − x_trim` with the input `δ − δ_trim` (δs for the vertical plane, δr horizontal, δp
 //! roll). The vertical trim carries `w_trim` and `θ_trim`; depth ζ and heading ψ are absolute
 //! (their trim value is 0), which is consistent because the models do not depend on ζ or ψ.
-//! Prediction uses the zero-order-hold discretisation ([`crate::linalg::poly::zoh`]) of
+//! Prediction uses the zero-order-hold discretisation ([`crate::linalg::zoh`]) of
 //! `(A, B)` over the control period, with the applied deflection held over the period:
 //!
 //! ```text
@@ -104,7 +104,7 @@
 use nalgebra::{DMatrix, SMatrix, SVector, Vector2, Vector3, Vector4};
 use xrudder_core::autopilot::{wrap_pi, Measurement};
 
-use crate::linalg::poly::zoh;
+use crate::linalg::zoh;
 use crate::navigation::sensors::{Readings, SensorConfig, SensorError};
 use crate::vehicle::linearise::{PlaneModel, PlaneModels};
 use crate::vehicle::model::{State, IP, IPHI, IPSI, IQ, IR, ITHETA, IV, IW, IZ};
