@@ -1,7 +1,7 @@
 //! Continuous linear systems in state-space form, `ẋ = A x + B u`, `y = C x + D u`, with
 //! transfer matrix `G(s) = C (sI − A)⁻¹ B + D`.
 //!
-//! - Interconnections: series, parallel, output scaling and selection, the diagonal bank
+//! - Interconnections: series, parallel, output scaling, the diagonal bank
 //!   `G(s) I_k`, by the usual block formulas (Zhou, Doyle & Glover, *Robust and Optimal
 //!   Control*, 1996, ch. 3).
 //! - Frequency response `G(jω)`: one complex LU solve of `(jωI − A) X = B` per frequency.
@@ -167,19 +167,6 @@ impl StateSpace {
             c: &self.c * k,
             d: &self.d * k,
         }
-    }
-
-    /// The single output `i`: `e_iᵀ G(s)` (rows i of C and D), or `None` out of range.
-    pub fn output(&self, i: usize) -> Option<StateSpace> {
-        if i >= self.n_outputs() || self.d.nrows() != self.n_outputs() {
-            return None;
-        }
-        Some(StateSpace {
-            a: self.a.clone(),
-            b: self.b.clone(),
-            c: self.c.rows(i, 1).into_owned(),
-            d: self.d.rows(i, 1).into_owned(),
-        })
     }
 
     /// Frequency response `G(jω) = C (jωI − A)⁻¹ B + D`, p×m. Entries are NaN when jω is a
