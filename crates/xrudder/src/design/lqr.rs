@@ -91,7 +91,9 @@ pub fn dlqr(
     solve_dare(a_d, b_d, q, r).map(LqrSolution::from)
 }
 
-/// Bryson's rule weight matrix `diag(1 / x_max²)`.
+/// Bryson's rule weight matrix `diag(1 / x_max²)` (Bryson & Ho, *Applied Optimal Control*,
+/// 1975): each state (or input) weighted by the inverse square of its largest
+/// acceptable value.
 ///
 /// # Errors
 ///

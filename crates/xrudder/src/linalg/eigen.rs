@@ -1,6 +1,6 @@
 //! Eigenvalues of a real square matrix, and the stability tests built on them.
 //!
-//! The matrix is balanced ([`balance`](super::balance)), reduced to upper Hessenberg form by
+//! The matrix is balanced (`balance`, Parlett–Reinsch), reduced to upper Hessenberg form by
 //! Householder reflections (nalgebra's `Hessenberg`), and its eigenvalues are computed by the
 //! Francis double-shift QR algorithm with deflation on small subdiagonal entries and
 //! exceptional shifts every ten sweeps: EISPACK `hqr` (Martin, Peters & Wilkinson, "The QR

@@ -1,14 +1,14 @@
 //! Dense linear algebra for the offline design and the analysis: eigenvalues, Riccati,
 //! Lyapunov and Stein equations, controllability, polynomials and state-space systems.
 //!
-//! One file per algorithm, each with its method and reference in the module docs:
+//! One file per algorithm, each with its method and references in the module docs:
 //!
 //! | module | what |
 //! |---|---|
 //! | `balance` (private) | Parlett–Reinsch balancing before the eigenvalue iteration |
 //! | [`eigen`] | eigenvalues by Hessenberg reduction and Francis double-shift QR; Hurwitz / Schur stability |
 //! | [`riccati`] | CARE (matrix sign function + Newton–Kleinman) and DARE (doubling + Hewer), residuals |
-//! | [`lyapunov`] | Lyapunov and Stein equations in Kronecker form |
+//! | [`lyapunov`](mod@lyapunov) | Lyapunov and Stein equations in Kronecker form |
 //! | [`controllability`] | numerical rank of `[B AB … A^(n−1) B]` |
 //! | [`poly`] | polynomials, characteristic polynomial, transfer-function numerators and realisation |
 //! | [`state_space`] | the [`StateSpace`] system: interconnections, frequency response, ZOH, poles |
@@ -17,8 +17,8 @@
 //!
 //! The main items are re-exported here (`crate::linalg::eigenvalues`, ...). This module uses
 //! no other module of the crate; its errors ([`DesignError`], [`StateSpaceError`]) are
-//! wrapped or converted by `crate::error::Error` and the analysis errors. The LQR design on top of the Riccati solver lives in
-//! `crate::design::lqr`.
+//! wrapped or converted by `crate::error::Error` and the analysis errors. The LQR design on
+//! top of the Riccati solvers lives in `crate::design::lqr`.
 
 mod balance;
 pub mod controllability;

@@ -36,8 +36,8 @@
 //! Both solvers validate their inputs first (dimensions, finiteness,
 //! symmetry, `R > 0`, `Q >= 0`, controllability of `(A, B)`) and verify that
 //! the resulting closed loop is asymptotically stable. The Hamiltonian's
-//! eigenvalues come from [`eigenvalues`](super::eigenvalues), the Newton
-//! corrections from the Lyapunov and Stein solvers of [`super::lyapunov`].
+//! eigenvalues come from [`eigenvalues`], the Newton
+//! corrections from the Lyapunov and Stein solvers of [`super::lyapunov`](mod@super::lyapunov).
 
 use nalgebra::linalg::{Cholesky, SymmetricEigen, SVD};
 use nalgebra::{Complex, DMatrix, Dyn};
