@@ -1,0 +1,148 @@
+//! Fin saturation: what happens when the method's solution passes a fin's bounds and the
+//! demand cannot be met exactly. [`SaturationMode`] chooses between the direction-preserving
+//! uniform scaling here ([`SaturationMode::Scale`]: the largest multiple `s ≤ 1` of the free
+//! fins' share that fits, so the delivered command is `λ d`, `0 < λ ≤ 1`) and the axis-by-axis
+//! priority of `priority.rs` ([`SaturationMode::Priority`], the default). Both step along a
+//! direction up to the first fin bound ([`max_step`]), computed on normalised demands so that
+//! huge finite demands cannot overflow.
+
+use nalgebra::{SMatrix, SVector};
+
+use super::{fabs, Allocator, N_FINS};
+
+/// How fin saturation is handled when `max_i |(T⁺ d)_i| > δ_max`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SaturationMode {
+    /// Direction-preserving uniform scaling:
+    /// `δ = T⁺ d · δ_max / max_i |(T⁺ d)_i|`, so the delivered command is
+    /// `λ d` with `0 < λ < 1` (same direction, smaller magnitude).
+    Scale,
+    /// Axis-by-axis priority: starting from `δ = 0`, for each axis `k` in the
+    /// priority order add `α_k T⁺ e_k d_k` with the largest `α_k ∈ [0, 1]` that
+    /// keeps every fin within `±δ_max`. The first axis gets as much as it can
+    /// alone, later axes get what is left.
+    #[default]
+    Priority,
+}
+
+impl Allocator {
+    /// Returns the allocator with saturation handling `mode`.
+    pub fn with_mode(mut self, mode: SaturationMode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    /// Current saturation handling mode.
+    pub fn mode(&self) -> SaturationMode {
+        self.mode
+    }
+}
+
+/// Largest absolute entry `max_i |x_i|`, or `None` if any entry is not finite.
+fn max_abs_finite<const N: usize>(x: &SVector<f64, N>) -> Option<f64> {
+    let mut m = 0.0_f64;
+    for &xi in x.iter() {
+        if !xi.is_finite() {
+            return None;
+        }
+        let a = fabs(xi);
+        if a > m {
+            m = a;
+        }
+    }
+    Some(m)
+}
+
+/// Direction-preserving scaling of the free fins' share: `δ = base + s P r`, with the
+/// largest `s ≤ 1` that keeps every fin within its bounds (computed on `r / max|r|` so
+/// huge finite demands cannot overflow).
+pub(super) fn scale(
+    r: &SVector<f64, 3>,
+    base: &SVector<f64, N_FINS>,
+    p: &SMatrix<f64, 4, 3>,
+    lo: &[f64; N_FINS],
+    hi: &[f64; N_FINS],
+) -> SVector<f64, N_FINS> {
+    let r_max = match max_abs_finite(r) {
+        Some(x) if x > 0.0 => x,
+        _ => return *base,
+    };
+    let u = p * (r / r_max);
+    let s = max_step(&u, base, lo, hi, r_max);
+    if s.is_nan() || s <= 0.0 {
+        return *base;
+    }
+    base + u * s
+}
+
+/// The largest step `s ≤ cap` along `dir` from `from` that keeps every fin within
+/// `[lo, hi]` (fins that do not move along `dir` impose nothing).
+pub(super) fn max_step(
+    dir: &SVector<f64, N_FINS>,
+    from: &SVector<f64, N_FINS>,
+    lo: &[f64; N_FINS],
+    hi: &[f64; N_FINS],
+    cap: f64,
+) -> f64 {
+    let mut s = cap;
+    for i in 0..N_FINS {
+        let d = dir[i];
+        let bound = if d > 0.0 {
+            (hi[i] - from[i]) / d
+        } else if d < 0.0 {
+            (lo[i] - from[i]) / d
+        } else {
+            continue;
+        };
+        if bound < s {
+            s = bound;
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::*;
+    use super::super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn scale_mode_exact_numbers() {
+        let m = 0.4;
+        let a = Allocator::x_rudder(m)
+            .expect("valid")
+            .with_mode(SaturationMode::Scale);
+        let out = a.allocate(Virtual::new(0.8 * m, 0.8 * m, 0.0));
+        assert!(out.saturated);
+        let expected = [m, 0.0, m, 0.0];
+        for (f, e) in out.fins.iter().zip(expected) {
+            assert!(close(*f, e, TOL), "{:?}", out.fins);
+        }
+        assert_virtual_close(out.delivered, Virtual::new(0.5 * m, 0.5 * m, 0.0), TOL);
+        assert_virtual_close(out.undelivered, Virtual::new(0.3 * m, 0.3 * m, 0.0), TOL);
+    }
+
+    proptest! {
+        #[test]
+        fn scale_preserves_direction(
+            m in 0.05f64..1.0,
+            a in -5.0f64..5.0, b in -5.0f64..5.0, c in -5.0f64..5.0,
+        ) {
+            let alloc = Allocator::x_rudder(m).expect("valid").with_mode(SaturationMode::Scale);
+            let d = Virtual::new(a * m, b * m, c * m);
+            let dv = d.to_vector();
+            prop_assume!(dv.norm_squared() > 1e-6);
+            let out = alloc.allocate(d);
+            let v = out.delivered.to_vector();
+            let lambda = v.dot(&dv) / dv.norm_squared();
+            prop_assert!(lambda > 0.0 && lambda <= 1.0 + TOL, "lambda {}", lambda);
+            let resid = v - dv * lambda;
+            prop_assert!(resid.iter().all(|x| fabs(*x) <= 1e-12 * (1.0 + m)), "{:?}", resid);
+            if out.saturated {
+                let peak = out.fins.iter().fold(0.0f64, |acc, f| acc.max(fabs(*f)));
+                prop_assert!(close(peak, m, 1e-12));
+            }
+        }
+    }
+}

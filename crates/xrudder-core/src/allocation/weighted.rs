@@ -1,0 +1,106 @@
+//! [`Method::Weighted`](super::Method::Weighted): the weighted minimum-norm inverse
+//!
+//! ```text
+//! δ = W⁻¹Tᵀ(TW⁻¹Tᵀ)⁻¹ d,        W = diag(w)
+//! ```
+//!
+//! the `δ` of least `δᵀWδ` with `Tδ = d`, so a larger weight spares that fin. It is built over
+//! the free fins only (the columns of fixed fins zeroed), which makes it also the working
+//! inverse of the redistributing methods. When the free fins no longer span the three axes
+//! (two or more fixed), the damped least-squares inverse `W⁻¹T_Fᵀ(T_F W⁻¹ T_Fᵀ + λI)⁻¹`,
+//! `λ = 10⁻⁶ tr(T_F W⁻¹ T_Fᵀ)`, gives the best effort instead.
+
+use nalgebra::SMatrix;
+
+use super::{Allocator, N_FINS};
+
+impl Allocator {
+    /// Returns the allocator with fin weights `w` (positive; larger = used less) for
+    /// [`Method::Weighted`](super::Method::Weighted) and the redistributing methods. Invalid
+    /// weights are ignored.
+    pub fn with_weights(mut self, w: [f64; N_FINS]) -> Self {
+        if w.iter().all(|x| x.is_finite() && *x > 0.0) {
+            self.weights = w;
+            self.reconfigure();
+        }
+        self
+    }
+}
+
+/// `W⁻¹ T_Fᵀ (T_F W⁻¹ T_Fᵀ)⁻¹` over the free fins F (columns of the others zeroed). When the
+/// free fins do not span the three axes (two or more failed), a damped least-squares inverse
+/// `W⁻¹T_Fᵀ(T_F W⁻¹ T_Fᵀ + λI)⁻¹` gives the best effort instead.
+pub(super) fn restricted_pinv(
+    t: &SMatrix<f64, 3, 4>,
+    free: &[bool; N_FINS],
+    w: &[f64; N_FINS],
+) -> SMatrix<f64, 4, 3> {
+    let mut tf = *t;
+    let mut winv = SMatrix::<f64, 4, 4>::zeros();
+    for j in 0..N_FINS {
+        if free[j] && w[j] > 0.0 && w[j].is_finite() {
+            winv[(j, j)] = 1.0 / w[j];
+        } else {
+            for i in 0..3 {
+                tf[(i, j)] = 0.0;
+            }
+        }
+    }
+    let a = winv * tf.transpose();
+    let g = tf * a;
+    let diag = g[(0, 0)] * g[(1, 1)] * g[(2, 2)];
+    let det = g.determinant();
+    if diag > 0.0 && det.is_finite() && det / diag >= 1e-9 {
+        if let Some(gi) = g.try_inverse() {
+            return a * gi;
+        }
+    }
+    let lambda = 1e-6 * (g[(0, 0)] + g[(1, 1)] + g[(2, 2)]).max(1e-12);
+    match (g + SMatrix::<f64, 3, 3>::identity() * lambda).try_inverse() {
+        Some(gi) => a * gi,
+        None => SMatrix::zeros(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::*;
+    use super::super::*;
+    use super::restricted_pinv;
+
+    #[test]
+    fn unit_weights_over_all_fins_give_the_pseudo_inverse() {
+        let t = x_rudder_t();
+        let p = restricted_pinv(&t, &[true; N_FINS], &[1.0; N_FINS]);
+        let diff = p - t.transpose() * 4.0;
+        assert!(diff.iter().all(|x| fabs(*x) <= TOL), "{diff}");
+    }
+
+    #[test]
+    fn fixed_fins_get_no_share() {
+        let t = x_rudder_t();
+        // Any three fins span the three axes: still an exact right inverse.
+        let p = restricted_pinv(&t, &[true, true, false, true], &[1.0, 2.0, 1.0, 3.0]);
+        assert!(p.row(2).iter().all(|x| *x == 0.0));
+        let id = t * p - SMatrix::<f64, 3, 3>::identity();
+        assert!(id.iter().all(|x| fabs(*x) <= 1e-12), "{id}");
+        // Two fins cannot: the damped inverse is finite and uses only the free fins.
+        let p = restricted_pinv(&t, &[true, false, false, true], &[1.0; N_FINS]);
+        assert!(p.iter().all(|x| x.is_finite()));
+        assert!(p.row(1).iter().chain(p.row(2).iter()).all(|x| *x == 0.0));
+    }
+
+    #[test]
+    fn invalid_weights_are_ignored() {
+        let a = Allocator::x_rudder(0.4)
+            .expect("valid")
+            .with_method(Method::Weighted);
+        for w in [
+            [1.0, 0.0, 1.0, 1.0],
+            [1.0, -1.0, 1.0, 1.0],
+            [f64::NAN, 1.0, 1.0, 1.0],
+        ] {
+            assert_eq!(a.with_weights(w), a);
+        }
+    }
+}
