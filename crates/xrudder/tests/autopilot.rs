@@ -21,7 +21,7 @@ fn simulate(scenario: &str, preset: Option<&str>) -> (Scenario, Run) {
     let scn = Scenario::from_file(&repo(scenario), preset).unwrap();
     let d = design_lqr(&scn.vehicle, &scn.weights).unwrap();
     let mut ap = lqr_autopilot(&d, &scn.vehicle);
-    let r = run(&scn, &mut ap, 1, None).unwrap();
+    let r = run(&scn, &mut ap, 1).unwrap();
     (scn, r)
 }
 
@@ -134,8 +134,8 @@ fn port_and_starboard_turns_are_mirror_images() {
         c.heading_rad = c.heading_rad.map(|h| -h);
     }
     let d = design_lqr(&scn.vehicle, &scn.weights).unwrap();
-    let a = run(&scn, &mut lqr_autopilot(&d, &scn.vehicle), 1, None).unwrap();
-    let b = run(&mirrored, &mut lqr_autopilot(&d, &scn.vehicle), 1, None).unwrap();
+    let a = run(&scn, &mut lqr_autopilot(&d, &scn.vehicle), 1).unwrap();
+    let b = run(&mirrored, &mut lqr_autopilot(&d, &scn.vehicle), 1).unwrap();
     let diff = |name: &str, sign: f64| {
         let (x, y) = (col(&a, name), col(&b, name));
         x.iter()

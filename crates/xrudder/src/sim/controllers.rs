@@ -12,7 +12,9 @@ use crate::design::l1::{design_l1_plane, L1Config, L1PlaneDesign};
 use crate::design::lqr::{design_lqr, LqrDesign};
 use crate::design::mrac::{design_mrac_plane, MracConfig, MracPlaneDesign};
 use crate::error::{Error, Result};
-use crate::sim::runner::{run, Run};
+use crate::sim::log::{Log, LogSink};
+use crate::sim::record::{ControllerColumns, ExtraColumn};
+use crate::sim::runner::{run_into, Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
@@ -113,20 +115,12 @@ pub fn design_scenario(scn: &Scenario) -> Result<Designs> {
     )
 }
 
-/// Names of the extra CSV columns of a controller.
+/// Names of the extra CSV columns of a controller (declared by its [`ControllerColumns`]).
 pub fn extra_columns(kind: ControllerKind) -> Vec<String> {
-    let v: &[&str] = match kind {
-        ControllerKind::Lqr => &[],
-        ControllerKind::L1ac => &[
-            "sigma_v1", "sigma_v2", "sigma_v3", "sigma_v4", "sigma_h1", "sigma_h2", "sigma_h3",
-            "u1_s_deg", "u2_s_deg", "u1_r_deg", "u2_r_deg",
-        ],
-        ControllerKind::Mrac => &[
-            "theta_norm_v",
-            "theta_norm_h",
-            "mrac_error_v",
-            "mrac_error_h",
-        ],
+    let v = match kind {
+        ControllerKind::Lqr => Lqr3::extra_names(),
+        ControllerKind::L1ac => L1Ap::extra_names(),
+        ControllerKind::Mrac => MracAp::extra_names(),
     };
     v.iter().map(|s| s.to_string()).collect()
 }
@@ -197,50 +191,114 @@ pub fn mrac_autopilot(d: &Designs, veh: &Vehicle) -> MracAp {
     )
 }
 
-fn l1_values(ap: &L1Ap, out: &mut Vec<f64>) {
-    let v = ap.vertical.l1_status();
-    let h = ap.horizontal.l1_status();
-    out.extend_from_slice(&v.sigma);
-    out.extend_from_slice(&h.sigma[..3]);
-    out.extend_from_slice(&[
-        v.u1.to_degrees(),
-        v.u2.to_degrees(),
-        h.u1.to_degrees(),
-        h.u2.to_degrees(),
-    ]);
+impl ControllerColumns for Lqr3 {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[];
 }
 
-fn mrac_values(ap: &MracAp, out: &mut Vec<f64>) {
-    let v = ap.vertical.mrac_status();
-    let h = ap.horizontal.mrac_status();
-    out.extend_from_slice(&[
-        v.theta_norm,
-        h.theta_norm,
-        v.tracking_error,
-        h.tracking_error,
-    ]);
+/// σ̂ of the vertical plane (4) and of the horizontal plane (the first 3), SI; then the
+/// baseline u1 and adaptive u2 of the stern plane and of the rudder, deg.
+impl ControllerColumns for L1Ap {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[
+        ExtraColumn {
+            name: "sigma_v1",
+            value: |a| a.vertical.l1_status().sigma[0],
+        },
+        ExtraColumn {
+            name: "sigma_v2",
+            value: |a| a.vertical.l1_status().sigma[1],
+        },
+        ExtraColumn {
+            name: "sigma_v3",
+            value: |a| a.vertical.l1_status().sigma[2],
+        },
+        ExtraColumn {
+            name: "sigma_v4",
+            value: |a| a.vertical.l1_status().sigma[3],
+        },
+        ExtraColumn {
+            name: "sigma_h1",
+            value: |a| a.horizontal.l1_status().sigma[0],
+        },
+        ExtraColumn {
+            name: "sigma_h2",
+            value: |a| a.horizontal.l1_status().sigma[1],
+        },
+        ExtraColumn {
+            name: "sigma_h3",
+            value: |a| a.horizontal.l1_status().sigma[2],
+        },
+        ExtraColumn {
+            name: "u1_s_deg",
+            value: |a| a.vertical.l1_status().u1.to_degrees(),
+        },
+        ExtraColumn {
+            name: "u2_s_deg",
+            value: |a| a.vertical.l1_status().u2.to_degrees(),
+        },
+        ExtraColumn {
+            name: "u1_r_deg",
+            value: |a| a.horizontal.l1_status().u1.to_degrees(),
+        },
+        ExtraColumn {
+            name: "u2_r_deg",
+            value: |a| a.horizontal.l1_status().u2.to_degrees(),
+        },
+    ];
 }
 
-/// Run one controller on a scenario with its designs.
+/// ‖θ̂‖ per plane, then ‖x − x_m‖ per plane (mixed units).
+impl ControllerColumns for MracAp {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[
+        ExtraColumn {
+            name: "theta_norm_v",
+            value: |a| a.vertical.mrac_status().theta_norm,
+        },
+        ExtraColumn {
+            name: "theta_norm_h",
+            value: |a| a.horizontal.mrac_status().theta_norm,
+        },
+        ExtraColumn {
+            name: "mrac_error_v",
+            value: |a| a.vertical.mrac_status().tracking_error,
+        },
+        ExtraColumn {
+            name: "mrac_error_h",
+            value: |a| a.horizontal.mrac_status().tracking_error,
+        },
+    ];
+}
+
+/// Run one controller on a scenario with its designs, into an in-memory log.
 pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Result<Run> {
-    let names = extra_columns(kind);
+    let mut log = Log::new();
+    let summary = simulate_into(scn, d, kind, &mut log)?;
+    Ok(Run { log, summary })
+}
+
+/// Run one controller on a scenario with its designs, the rows going to `sink`.
+pub fn simulate_into(
+    scn: &Scenario,
+    d: &Designs,
+    kind: ControllerKind,
+    sink: &mut dyn LogSink,
+) -> Result<Summary> {
     match kind {
-        ControllerKind::Lqr => run(
+        ControllerKind::Lqr => run_into(
             scn,
             &mut configure(lqr_autopilot(d, &scn.vehicle), scn, 1),
             1,
-            None,
+            sink,
         ),
         ControllerKind::L1ac => {
             let calls = d.l1.0.hold.max(1) as usize;
             let mut ap = configure(l1_autopilot(d, &scn.vehicle), scn, calls);
-            run(scn, &mut ap, calls, Some((&names, &l1_values)))
+            run_into(scn, &mut ap, calls, sink)
         }
-        ControllerKind::Mrac => run(
+        ControllerKind::Mrac => run_into(
             scn,
             &mut configure(mrac_autopilot(d, &scn.vehicle), scn, 1),
             1,
-            Some((&names, &mrac_values)),
+            sink,
         ),
     }
 }

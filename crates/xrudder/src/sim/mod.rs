@@ -1,8 +1,9 @@
 //! Simulation: the scenario file, the controllers designed for it, the runner (RK4 plant,
-//! environment, sensors, autopilot) and its log.
+//! environment, sensors, autopilot), its typed records and the sinks they go to.
 
 pub mod controllers;
 pub mod integrate;
 pub mod log;
+pub mod record;
 pub mod runner;
 pub mod scenario;

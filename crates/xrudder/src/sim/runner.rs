@@ -1,6 +1,7 @@
 //! The simulation runner: it owns time and I/O. The plant is integrated by RK4 at the plant
 //! step; the autopilot runs every control period T with its fin commands held (zero-order
-//! hold) in between. One log row per control step.
+//! hold) in between. One log row per control step: a [`Record`] and the controller's
+//! [`ControllerColumns`], handed to a [`LogSink`].
 
 use std::time::Instant;
 
@@ -14,7 +15,8 @@ use crate::error::{Error, Result};
 use crate::navigation::estimation::Estimator;
 use crate::navigation::sensors::Sensors;
 use crate::sim::integrate::rk4_step;
-use crate::sim::log::Log;
+use crate::sim::log::{Log, LogSink};
+use crate::sim::record::{ControllerColumns, Record};
 use crate::sim::scenario::{FaultEvent, FaultMode, Scenario};
 use crate::vehicle::model::{
     self, State, IFIN, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ,
@@ -22,64 +24,6 @@ use crate::vehicle::model::{
 use crate::vehicle::params::N_FINS;
 use crate::vehicle::trim::trim;
 use xrudder_core::allocation::FinHealth;
-
-/// The base columns of every run's log, with units in the names.
-pub const BASE_COLUMNS: &[&str] = &[
-    "time_s",
-    "x_m",
-    "y_m",
-    "depth_m",
-    "roll_deg",
-    "pitch_deg",
-    "heading_deg",
-    "surge_mps",
-    "sway_mps",
-    "heave_mps",
-    "roll_rate_dps",
-    "pitch_rate_dps",
-    "yaw_rate_dps",
-    "speed_mps",
-    "depth_cmd_m",
-    "heading_cmd_deg",
-    "delta_s_deg",
-    "delta_r_deg",
-    "delta_p_deg",
-    "undelivered_s_deg",
-    "undelivered_r_deg",
-    "fin1_deg",
-    "fin2_deg",
-    "fin3_deg",
-    "fin4_deg",
-    "fin1_actual_deg",
-    "fin2_actual_deg",
-    "fin3_actual_deg",
-    "fin4_actual_deg",
-    "saturated",
-    "input_rejected",
-    "fins_failed_known",
-    "current_n_mps",
-    "current_e_mps",
-    "wave_n_mps",
-    "wave_e_mps",
-    "wave_d_mps",
-    "wave_elevation_m",
-    "depth_est_m",
-    "pitch_est_deg",
-    "heading_est_deg",
-    "roll_est_deg",
-    "heave_est_mps",
-    "sway_est_mps",
-    "pitch_rate_est_dps",
-    "yaw_rate_est_dps",
-];
-
-/// Extra log columns a controller contributes (σ̂, u1, u2, θ̂, …).
-pub trait ControllerLog {
-    /// Column names, units in the names.
-    fn column_names(&self) -> Vec<String>;
-    /// Values of the last step, in the same order.
-    fn column_values(&self, out: &mut Vec<f64>);
-}
 
 /// Summary figures of a run.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -205,21 +149,35 @@ fn initial_state_at(scn: &Scenario, t: &crate::vehicle::trim::Trim) -> State {
     x
 }
 
-/// A controller's extra log columns: names and a function that appends the values.
-pub type ExtraColumns<'a, A> = (&'a [String], &'a dyn Fn(&A, &mut Vec<f64>));
-
-/// Run `scn` with autopilot `ap`, calling it `calls` times per control period (the L1 law's
-/// T / Ts; 1 otherwise). `extra` adds the controller's own log columns.
-pub fn run<V, H, R>(
-    scn: &Scenario,
-    ap: &mut Autopilot<V, H, R>,
-    calls: usize,
-    extra: Option<ExtraColumns<'_, Autopilot<V, H, R>>>,
-) -> Result<Run>
+/// Run `scn` with autopilot `ap` into an in-memory [`Log`], calling the autopilot `calls`
+/// times per control period (the L1 law's T / Ts; 1 otherwise). The log has the
+/// controller's own columns after the base ones.
+pub fn run<V, H, R>(scn: &Scenario, ap: &mut Autopilot<V, H, R>, calls: usize) -> Result<Run>
 where
     V: PlaneController<4>,
     H: PlaneController<3>,
     R: PlaneController<2>,
+    Autopilot<V, H, R>: ControllerColumns,
+{
+    let mut log = Log::new();
+    let summary = run_into(scn, ap, calls, &mut log)?;
+    Ok(Run { log, summary })
+}
+
+/// [`run`] with the rows going to `sink` (e.g. a [`crate::sim::log::CsvSink`] for a long
+/// run); returns the summary. The sink's `finish` is called only if the run completed.
+pub fn run_into<V, H, R, S>(
+    scn: &Scenario,
+    ap: &mut Autopilot<V, H, R>,
+    calls: usize,
+    sink: &mut S,
+) -> Result<Summary>
+where
+    V: PlaneController<4>,
+    H: PlaneController<3>,
+    R: PlaneController<2>,
+    S: LogSink + ?Sized,
+    Autopilot<V, H, R>: ControllerColumns,
 {
     // The plant's own copy of the vehicle: fin faults change it, not the controller's model.
     let mut plant = scn.vehicle.clone();
@@ -268,12 +226,8 @@ where
     }
     let n_inner = n_sub / calls;
     let n_ctrl = (scn.duration_s / scn.control_dt_s).round() as usize;
-    let mut names: Vec<String> = BASE_COLUMNS.iter().map(|s| s.to_string()).collect();
-    if let Some((extra_names, _)) = extra {
-        names.extend(extra_names.iter().cloned());
-    }
-    let mut log = Log::with_capacity(names, n_ctrl + 1);
-    let mut row: Vec<f64> = Vec::with_capacity(log.width());
+    sink.start(&<Autopilot<V, H, R>>::extra_names(), n_ctrl + 1)?;
+    let mut extra: Vec<f64> = Vec::with_capacity(<Autopilot<V, H, R>>::EXTRA.len());
     ap.reset();
     let start = Instant::now();
     let (mut max_fin, mut max_pitch, mut max_roll) = (0.0f64, 0.0f64, 0.0f64);
@@ -308,77 +262,70 @@ where
         applied = virtual_array(&cmd.allocation.delivered);
         let mut fins = cmd.allocation.fins;
         let st = ap.status();
-        row.clear();
         let cur = current.velocity_ned(x[IZ]);
         let wav = waves.orbital_velocity_ned(x[IX], x[IY], x[IZ], t);
-        let speed = (x[IU] * x[IU] + x[IV] * x[IV] + x[IW] * x[IW]).sqrt();
-        row.extend_from_slice(&[
-            t,
-            x[IX],
-            x[IY],
-            x[IZ],
-            deg(x[IPHI]),
-            deg(x[ITHETA]),
-            deg(x[IPSI]),
-            x[IU],
-            x[IV],
-            x[IW],
-            deg(x[IP]),
-            deg(x[IQ]),
-            deg(x[IR]),
-            speed,
-            depth_c,
-            deg(heading_c),
-            deg(cmd.demand.stern),
-            deg(cmd.demand.rudder),
-            deg(cmd.demand.roll),
-            deg(cmd.allocation.undelivered.stern),
-            deg(cmd.allocation.undelivered.rudder),
-            deg(fins[0]),
-            deg(fins[1]),
-            deg(fins[2]),
-            deg(fins[3]),
-            deg(x[IFIN]),
-            deg(x[IFIN + 1]),
-            deg(x[IFIN + 2]),
-            deg(x[IFIN + 3]),
-            f64::from(u8::from(
-                st.allocation_saturated
-                    || st.vertical.saturated
-                    || st.horizontal.saturated
-                    || st.roll.saturated,
-            )),
-            f64::from(u8::from(
-                st.measurement_rejected
-                    || st.vertical.input_rejected
-                    || st.horizontal.input_rejected
-                    || st.roll.input_rejected
-                    || cmd.allocation.input_rejected,
-            )),
-            ap.allocator
+        let record = Record {
+            time_s: t,
+            x_m: x[IX],
+            y_m: x[IY],
+            depth_m: x[IZ],
+            roll_deg: deg(x[IPHI]),
+            pitch_deg: deg(x[ITHETA]),
+            heading_deg: deg(x[IPSI]),
+            surge_mps: x[IU],
+            sway_mps: x[IV],
+            heave_mps: x[IW],
+            roll_rate_dps: deg(x[IP]),
+            pitch_rate_dps: deg(x[IQ]),
+            yaw_rate_dps: deg(x[IR]),
+            speed_mps: (x[IU] * x[IU] + x[IV] * x[IV] + x[IW] * x[IW]).sqrt(),
+            depth_cmd_m: depth_c,
+            heading_cmd_deg: deg(heading_c),
+            delta_s_deg: deg(cmd.demand.stern),
+            delta_r_deg: deg(cmd.demand.rudder),
+            delta_p_deg: deg(cmd.demand.roll),
+            undelivered_s_deg: deg(cmd.allocation.undelivered.stern),
+            undelivered_r_deg: deg(cmd.allocation.undelivered.rudder),
+            fin1_deg: deg(fins[0]),
+            fin2_deg: deg(fins[1]),
+            fin3_deg: deg(fins[2]),
+            fin4_deg: deg(fins[3]),
+            fin1_actual_deg: deg(x[IFIN]),
+            fin2_actual_deg: deg(x[IFIN + 1]),
+            fin3_actual_deg: deg(x[IFIN + 2]),
+            fin4_actual_deg: deg(x[IFIN + 3]),
+            saturated: st.allocation_saturated
+                || st.vertical.saturated
+                || st.horizontal.saturated
+                || st.roll.saturated,
+            input_rejected: st.measurement_rejected
+                || st.vertical.input_rejected
+                || st.horizontal.input_rejected
+                || st.roll.input_rejected
+                || cmd.allocation.input_rejected,
+            fins_failed_known: ap
+                .allocator
                 .health()
                 .iter()
                 .filter(|h| **h != FinHealth::Healthy)
-                .count() as f64,
-            cur[0],
-            cur[1],
-            wav[0],
-            wav[1],
-            wav[2],
-            waves.elevation(x[IX], x[IY], t),
-            meas.vertical[3],
-            deg(meas.vertical[2]),
-            deg(meas.horizontal[2]),
-            deg(meas.roll[1]),
-            meas.vertical[0],
-            meas.horizontal[0],
-            deg(meas.vertical[1]),
-            deg(meas.horizontal[1]),
-        ]);
-        if let Some((_, f)) = extra {
-            f(ap, &mut row);
-        }
-        log.push(&row);
+                .count(),
+            current_n_mps: cur[0],
+            current_e_mps: cur[1],
+            wave_n_mps: wav[0],
+            wave_e_mps: wav[1],
+            wave_d_mps: wav[2],
+            wave_elevation_m: waves.elevation(x[IX], x[IY], t),
+            depth_est_m: meas.vertical[3],
+            pitch_est_deg: deg(meas.vertical[2]),
+            heading_est_deg: deg(meas.horizontal[2]),
+            roll_est_deg: deg(meas.roll[1]),
+            heave_est_mps: meas.vertical[0],
+            sway_est_mps: meas.horizontal[0],
+            pitch_rate_est_dps: deg(meas.vertical[1]),
+            yaw_rate_est_dps: deg(meas.horizontal[1]),
+        };
+        ap.extra_values(&mut extra);
+        sink.push(&record, &extra)?;
         max_fin = fins.iter().fold(max_fin, |m, f| m.max(f.abs()));
         max_pitch = max_pitch.max(x[ITHETA].abs());
         max_roll = max_roll.max(x[IPHI].abs());
@@ -412,6 +359,7 @@ where
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    sink.finish()?;
     let (depth_c, heading_c) = scn.reference_at(scn.duration_s);
     let simulated = n_ctrl as f64 * scn.control_dt_s;
     let summary = Summary {
@@ -424,5 +372,5 @@ where
         wall_s: wall,
         real_time_factor: simulated / wall.max(1e-12),
     };
-    Ok(Run { log, summary })
+    Ok(summary)
 }
