@@ -13,7 +13,9 @@
 
 use serde::Serialize;
 
-use crate::sim::log::Log;
+use crate::error::Result;
+use crate::sim::log::{Log, LogSink};
+use crate::sim::record::Record;
 
 /// Step-response figures of one channel.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -129,150 +131,262 @@ pub fn total_variation(x: &[f64]) -> f64 {
     x.windows(2).map(|w| (w[1] - w[0]).abs()).sum()
 }
 
-/// The metrics of one run (the keys of `metrics.json`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Metrics {
-    /// Heading overshoot, deg.
-    pub heading_overshoot_deg: f64,
-    /// Heading settling time (±5 % of the step), s.
-    pub heading_settling_s: f64,
-    /// Mean heading error over the last 10 % of the run, deg.
-    pub heading_steady_error_deg: f64,
-    /// Largest |heading error| after settling, deg.
-    pub heading_max_deviation_deg: f64,
-    /// Depth overshoot, m.
-    pub depth_overshoot_m: f64,
-    /// Depth settling time, s.
-    pub depth_settling_s: f64,
-    /// Mean depth error over the last 10 % of the run, m.
-    pub depth_steady_error_m: f64,
-    /// Largest |depth error| after settling, m.
-    pub depth_max_deviation_m: f64,
-    /// Largest |pitch|, deg.
-    pub pitch_max_deg: f64,
-    /// RMS of the X-rudder's virtual commands, √(mean(δr² + δs²)), deg.
-    pub rudder_rms_deg: f64,
-    /// Σ |Δδr| + Σ |Δδs| over the run (virtual commands, one sample per control step), deg.
-    pub rudder_total_variation_deg: f64,
-    /// Σ |Δδ_i| over the four fin commands, deg.
-    pub fin_total_variation_deg: f64,
-    /// Mean speed through the water, m/s.
-    pub mean_speed_mps: f64,
-    /// Lowest speed, m/s.
-    pub min_speed_mps: f64,
-    /// Largest |depth error| from the first fin fault on (NaN without faults), m.
-    pub depth_max_deviation_after_fault_m: f64,
-    /// Largest |heading error| from the first fin fault on (NaN without faults), deg.
-    pub heading_max_deviation_after_fault_deg: f64,
+/// Defines [`Metrics`], [`METRIC_NAMES`], [`N_METRICS`], [`Metrics::values`] and
+/// [`Metrics::from_values`] from one list of `doc, field` entries (the field name is the
+/// metric's name), so names and values cannot disagree.
+macro_rules! metrics_list {
+    ($( $(#[doc = $doc:literal])+ $field:ident, )+) => {
+        /// The metrics of one run (the keys of `metrics.json`).
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+        pub struct Metrics {
+            $( $(#[doc = $doc])+ pub $field: f64, )+
+        }
+
+        /// Number of metrics.
+        pub const N_METRICS: usize = [$(stringify!($field)),+].len();
+
+        /// The metric names, in the order of [`Metrics::values`].
+        pub const METRIC_NAMES: [&str; N_METRICS] = [$(stringify!($field)),+];
+
+        impl Metrics {
+            /// The values in the order of [`METRIC_NAMES`].
+            pub fn values(&self) -> [f64; N_METRICS] {
+                [$(self.$field),+]
+            }
+
+            /// The metrics from their values in the order of [`METRIC_NAMES`].
+            pub fn from_values(v: [f64; N_METRICS]) -> Metrics {
+                let [$($field),+] = v;
+                Metrics { $($field),+ }
+            }
+        }
+    };
 }
 
-fn column(log: &Log, name: &str) -> Vec<f64> {
-    log.column(name).unwrap_or_default()
+metrics_list! {
+    /// Heading overshoot, deg.
+    heading_overshoot_deg,
+    /// Heading settling time (±5 % of the step), s.
+    heading_settling_s,
+    /// Mean heading error over the last 10 % of the run, deg.
+    heading_steady_error_deg,
+    /// Largest |heading error| after settling, deg.
+    heading_max_deviation_deg,
+    /// Depth overshoot, m.
+    depth_overshoot_m,
+    /// Depth settling time, s.
+    depth_settling_s,
+    /// Mean depth error over the last 10 % of the run, m.
+    depth_steady_error_m,
+    /// Largest |depth error| after settling, m.
+    depth_max_deviation_m,
+    /// Largest |pitch|, deg.
+    pitch_max_deg,
+    /// RMS of the X-rudder's virtual commands, √(mean(δr² + δs²)), deg.
+    rudder_rms_deg,
+    /// Σ |Δδr| + Σ |Δδs| over the run (virtual commands, one sample per control step), deg.
+    rudder_total_variation_deg,
+    /// Σ |Δδ_i| over the four fin commands, deg.
+    fin_total_variation_deg,
+    /// Mean speed through the water, m/s.
+    mean_speed_mps,
+    /// Lowest speed, m/s.
+    min_speed_mps,
+    /// Largest |depth error| from the first fin fault on (NaN without faults), m.
+    depth_max_deviation_after_fault_m,
+    /// Largest |heading error| from the first fin fault on (NaN without faults), deg.
+    heading_max_deviation_after_fault_deg,
+}
+
+/// The start of `Iterator::sum` for f64 (its additive identity), so that a running sum
+/// gives the bits of the batch `sum()` it replaces, empty sums included.
+fn sum_start() -> f64 {
+    std::iter::empty::<f64>().sum()
+}
+
+/// The metrics that need one pass over the rows, accumulated row by row in the order (and
+/// with the operations) of the former batch code, so they have the same bits: |pitch| max,
+/// rudder RMS and total variations, speed mean and min, deviations after the fault.
+#[derive(Debug, Clone)]
+struct Online {
+    fault_time_s: Option<f64>,
+    n: usize,
+    pitch_max: f64,
+    rudder_sq: f64,
+    prev: Option<Record>,
+    tv_r: f64,
+    tv_s: f64,
+    tv_fin: [f64; 4],
+    speed_sum: f64,
+    speed_min: f64,
+    after_depth: f64,
+    after_heading: f64,
+}
+
+impl Online {
+    fn new(fault_time_s: Option<f64>) -> Self {
+        Online {
+            fault_time_s,
+            n: 0,
+            pitch_max: 0.0,
+            rudder_sq: sum_start(),
+            prev: None,
+            tv_r: sum_start(),
+            tv_s: sum_start(),
+            tv_fin: [sum_start(); 4],
+            speed_sum: sum_start(),
+            speed_min: f64::INFINITY,
+            after_depth: 0.0,
+            after_heading: 0.0,
+        }
+    }
+
+    fn push(&mut self, r: &Record) {
+        self.n += 1;
+        self.pitch_max = self.pitch_max.max(r.pitch_deg.abs());
+        let both = (r.delta_r_deg * r.delta_r_deg + r.delta_s_deg * r.delta_s_deg).sqrt();
+        self.rudder_sq += both * both;
+        if let Some(p) = &self.prev {
+            self.tv_r += (r.delta_r_deg - p.delta_r_deg).abs();
+            self.tv_s += (r.delta_s_deg - p.delta_s_deg).abs();
+            let (f, pf) = (r.fin_deg(), p.fin_deg());
+            for k in 0..4 {
+                self.tv_fin[k] += (f[k] - pf[k]).abs();
+            }
+        }
+        self.prev = Some(*r);
+        self.speed_sum += r.speed_mps;
+        self.speed_min = self.speed_min.min(r.speed_mps);
+        if let Some(tf) = self.fault_time_s {
+            if r.time_s >= tf - 1e-9 {
+                let d = (r.depth_m - r.depth_cmd_m).abs();
+                let h = wrap180(r.heading_deg - r.heading_cmd_deg).abs();
+                self.after_depth = self.after_depth.max(d);
+                self.after_heading = self.after_heading.max(h);
+            }
+        }
+    }
+
+    /// The metrics: these online figures and the step metrics of the whole series (they
+    /// need the last command change and the run's length, so they stay batch).
+    fn finish(&self, t: &[f64], h: &[f64], hc: &[f64], d: &[f64], dc: &[f64]) -> Metrics {
+        let hm = step_metrics(t, h, hc, true);
+        let dm = step_metrics(t, d, dc, false);
+        let mut fin_tv = 0.0;
+        for tv in self.tv_fin {
+            fin_tv += tv;
+        }
+        let mean = |sum: f64| {
+            if self.n == 0 {
+                f64::NAN
+            } else {
+                sum / self.n as f64
+            }
+        };
+        let after = |v: f64| {
+            if self.fault_time_s.is_some() {
+                v
+            } else {
+                f64::NAN
+            }
+        };
+        Metrics {
+            heading_overshoot_deg: hm.overshoot,
+            heading_settling_s: hm.settling_s,
+            heading_steady_error_deg: hm.steady_error,
+            heading_max_deviation_deg: hm.max_deviation,
+            depth_overshoot_m: dm.overshoot,
+            depth_settling_s: dm.settling_s,
+            depth_steady_error_m: dm.steady_error,
+            depth_max_deviation_m: dm.max_deviation,
+            pitch_max_deg: self.pitch_max,
+            rudder_rms_deg: mean(self.rudder_sq).sqrt(),
+            rudder_total_variation_deg: self.tv_r + self.tv_s,
+            fin_total_variation_deg: fin_tv,
+            mean_speed_mps: mean(self.speed_sum),
+            min_speed_mps: self.speed_min,
+            depth_max_deviation_after_fault_m: after(self.after_depth),
+            heading_max_deviation_after_fault_deg: after(self.after_heading),
+        }
+    }
 }
 
 /// Metrics of a run log; `fault_time_s` is the time of the first fin fault, if any.
 pub fn metrics(log: &Log, fault_time_s: Option<f64>) -> Metrics {
-    let t = column(log, "time_s");
-    let h = column(log, "heading_deg");
-    let hc = column(log, "heading_cmd_deg");
-    let d = column(log, "depth_m");
-    let dc = column(log, "depth_cmd_m");
-    let hm = step_metrics(&t, &h, &hc, true);
-    let dm = step_metrics(&t, &d, &dc, false);
-    let pitch = column(log, "pitch_deg");
-    let dr = column(log, "delta_r_deg");
-    let ds = column(log, "delta_s_deg");
-    let both: Vec<f64> = dr
-        .iter()
-        .zip(&ds)
-        .map(|(a, b)| (a * a + b * b).sqrt())
-        .collect();
-    let speed = column(log, "speed_mps");
-    let mut fin_tv = 0.0;
-    for f in ["fin1_deg", "fin2_deg", "fin3_deg", "fin4_deg"] {
-        fin_tv += total_variation(&column(log, f));
+    let mut online = Online::new(fault_time_s);
+    for r in log.records() {
+        online.push(&r);
     }
-    let after = |y: &[f64], c: &[f64], angle: bool| match fault_time_s {
-        Some(tf) => t
-            .iter()
-            .zip(y.iter().zip(c))
-            .filter(|(t, _)| **t >= tf - 1e-9)
-            .map(|(_, (y, c))| {
-                let e = y - c;
-                if angle {
-                    wrap180(e).abs()
-                } else {
-                    e.abs()
-                }
-            })
-            .fold(0.0f64, f64::max),
-        None => f64::NAN,
-    };
-    Metrics {
-        heading_overshoot_deg: hm.overshoot,
-        heading_settling_s: hm.settling_s,
-        heading_steady_error_deg: hm.steady_error,
-        heading_max_deviation_deg: hm.max_deviation,
-        depth_overshoot_m: dm.overshoot,
-        depth_settling_s: dm.settling_s,
-        depth_steady_error_m: dm.steady_error,
-        depth_max_deviation_m: dm.max_deviation,
-        pitch_max_deg: pitch.iter().map(|p| p.abs()).fold(0.0, f64::max),
-        rudder_rms_deg: rms(&both),
-        rudder_total_variation_deg: total_variation(&dr) + total_variation(&ds),
-        fin_total_variation_deg: fin_tv,
-        mean_speed_mps: if speed.is_empty() {
-            f64::NAN
-        } else {
-            speed.iter().sum::<f64>() / speed.len() as f64
-        },
-        min_speed_mps: speed.iter().copied().fold(f64::INFINITY, f64::min),
-        depth_max_deviation_after_fault_m: after(&d, &dc, false),
-        heading_max_deviation_after_fault_deg: after(&h, &hc, true),
+    let s = log.series();
+    online.finish(
+        s.time_s(),
+        s.heading_deg(),
+        s.heading_cmd_deg(),
+        s.depth_m(),
+        s.depth_cmd_m(),
+    )
+}
+
+/// A [`LogSink`] that computes a run's [`Metrics`] as the rows come, keeping only the
+/// five series the step metrics need (time, heading and depth with their commands):
+/// for runs whose log is not needed (Monte Carlo). Same bits as [`metrics`] of the log.
+#[derive(Debug, Clone)]
+pub struct MetricsSink {
+    online: Online,
+    t: Vec<f64>,
+    h: Vec<f64>,
+    hc: Vec<f64>,
+    d: Vec<f64>,
+    dc: Vec<f64>,
+}
+
+impl MetricsSink {
+    /// A sink for a run whose first fin fault is at `fault_time_s`, if any.
+    pub fn new(fault_time_s: Option<f64>) -> Self {
+        MetricsSink {
+            online: Online::new(fault_time_s),
+            t: Vec::new(),
+            h: Vec::new(),
+            hc: Vec::new(),
+            d: Vec::new(),
+            dc: Vec::new(),
+        }
+    }
+
+    /// The metrics of the rows so far.
+    pub fn metrics(&self) -> Metrics {
+        self.online
+            .finish(&self.t, &self.h, &self.hc, &self.d, &self.dc)
     }
 }
 
-/// The metric names, in the order of [`Metrics::values`].
-pub const METRIC_NAMES: &[&str] = &[
-    "heading_overshoot_deg",
-    "heading_settling_s",
-    "heading_steady_error_deg",
-    "heading_max_deviation_deg",
-    "depth_overshoot_m",
-    "depth_settling_s",
-    "depth_steady_error_m",
-    "depth_max_deviation_m",
-    "pitch_max_deg",
-    "rudder_rms_deg",
-    "rudder_total_variation_deg",
-    "fin_total_variation_deg",
-    "mean_speed_mps",
-    "min_speed_mps",
-    "depth_max_deviation_after_fault_m",
-    "heading_max_deviation_after_fault_deg",
-];
+impl LogSink for MetricsSink {
+    fn start(&mut self, _extra_names: &[&'static str], rows: usize) -> Result<()> {
+        *self = MetricsSink::new(self.online.fault_time_s);
+        for v in [
+            &mut self.t,
+            &mut self.h,
+            &mut self.hc,
+            &mut self.d,
+            &mut self.dc,
+        ] {
+            v.reserve(rows);
+        }
+        Ok(())
+    }
 
-impl Metrics {
-    /// The values in the order of [`METRIC_NAMES`].
-    pub fn values(&self) -> [f64; 16] {
-        [
-            self.heading_overshoot_deg,
-            self.heading_settling_s,
-            self.heading_steady_error_deg,
-            self.heading_max_deviation_deg,
-            self.depth_overshoot_m,
-            self.depth_settling_s,
-            self.depth_steady_error_m,
-            self.depth_max_deviation_m,
-            self.pitch_max_deg,
-            self.rudder_rms_deg,
-            self.rudder_total_variation_deg,
-            self.fin_total_variation_deg,
-            self.mean_speed_mps,
-            self.min_speed_mps,
-            self.depth_max_deviation_after_fault_m,
-            self.heading_max_deviation_after_fault_deg,
-        ]
+    fn push(&mut self, r: &Record, _extra: &[f64]) -> Result<()> {
+        self.online.push(r);
+        self.t.push(r.time_s);
+        self.h.push(r.heading_deg);
+        self.hc.push(r.heading_cmd_deg);
+        self.d.push(r.depth_m);
+        self.dc.push(r.depth_cmd_m);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
     }
 }
 
@@ -376,5 +490,161 @@ mod tests {
         assert!(m.steady_error.abs() < 1e-9, "{}", m.steady_error);
         assert!(m.overshoot.abs() < 1e-9);
         assert!((m.settling_s - 2.0).abs() < 1e-12, "{}", m.settling_s);
+    }
+
+    #[test]
+    fn metric_names_and_values_come_from_one_list() {
+        let mut v = [0.0; N_METRICS];
+        for (i, x) in v.iter_mut().enumerate() {
+            *x = i as f64 + 0.5;
+        }
+        let m = Metrics::from_values(v);
+        assert_eq!(m.values(), v);
+        assert_eq!(METRIC_NAMES.len(), m.values().len());
+        // Serde writes the fields in declaration order: each name next to its value.
+        let json = serde_json::to_string(&m).unwrap();
+        let expect: Vec<String> = METRIC_NAMES
+            .iter()
+            .zip(v)
+            .map(|(n, x)| format!("\"{n}\":{x}"))
+            .collect();
+        assert_eq!(json, format!("{{{}}}", expect.join(",")));
+    }
+
+    /// The former batch computation, by column name, kept as the reference the online
+    /// accumulators must reproduce to the bit.
+    fn batch_reference(log: &Log, fault_time_s: Option<f64>) -> [f64; 8] {
+        let c = |n: &str| log.column(n).unwrap();
+        let (t, h, hc, d, dc) = (
+            c("time_s"),
+            c("heading_deg"),
+            c("heading_cmd_deg"),
+            c("depth_m"),
+            c("depth_cmd_m"),
+        );
+        let (dr, ds, speed) = (c("delta_r_deg"), c("delta_s_deg"), c("speed_mps"));
+        let both: Vec<f64> = dr
+            .iter()
+            .zip(&ds)
+            .map(|(a, b)| (a * a + b * b).sqrt())
+            .collect();
+        let mut fin_tv = 0.0;
+        for f in ["fin1_deg", "fin2_deg", "fin3_deg", "fin4_deg"] {
+            fin_tv += total_variation(&c(f));
+        }
+        let after = |y: &[f64], cmd: &[f64], angle: bool| match fault_time_s {
+            Some(tf) => t
+                .iter()
+                .zip(y.iter().zip(cmd))
+                .filter(|(t, _)| **t >= tf - 1e-9)
+                .map(|(_, (y, c))| {
+                    let e = y - c;
+                    if angle {
+                        wrap180(e).abs()
+                    } else {
+                        e.abs()
+                    }
+                })
+                .fold(0.0f64, f64::max),
+            None => f64::NAN,
+        };
+        [
+            c("pitch_deg").iter().map(|p| p.abs()).fold(0.0, f64::max),
+            rms(&both),
+            total_variation(&dr) + total_variation(&ds),
+            fin_tv,
+            speed.iter().sum::<f64>() / speed.len() as f64,
+            speed.iter().copied().fold(f64::INFINITY, f64::min),
+            after(&d, &dc, false),
+            after(&h, &hc, true),
+        ]
+    }
+
+    fn online_part(m: &Metrics) -> [f64; 8] {
+        [
+            m.pitch_max_deg,
+            m.rudder_rms_deg,
+            m.rudder_total_variation_deg,
+            m.fin_total_variation_deg,
+            m.mean_speed_mps,
+            m.min_speed_mps,
+            m.depth_max_deviation_after_fault_m,
+            m.heading_max_deviation_after_fault_deg,
+        ]
+    }
+
+    struct Both<'a>(&'a mut Log, &'a mut MetricsSink);
+
+    impl LogSink for Both<'_> {
+        fn start(&mut self, e: &[&'static str], rows: usize) -> Result<()> {
+            self.0.start(e, rows)?;
+            self.1.start(e, rows)
+        }
+        fn push(&mut self, r: &Record, e: &[f64]) -> Result<()> {
+            self.0.push(r, e)?;
+            self.1.push(r, e)
+        }
+        fn finish(&mut self) -> Result<()> {
+            self.0.finish()?;
+            self.1.finish()
+        }
+    }
+
+    #[test]
+    fn online_metrics_have_the_bits_of_the_batch_computation() {
+        use crate::sim::controllers::{design_scenario, simulate_into, ControllerKind};
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        for (file, duration) in [("fin-failure.toml", 12.0), ("lake-heading.toml", 8.0)] {
+            let mut scn = crate::sim::scenario::Scenario::from_file(&p.join(file), None).unwrap();
+            scn.duration_s = duration;
+            let fault = scn.faults.first().map(|f| f.time_s);
+            let d = design_scenario(&scn).unwrap();
+            for k in [ControllerKind::Lqr, ControllerKind::L1ac] {
+                let (mut log, mut sink) = (Log::new(), MetricsSink::new(fault));
+                simulate_into(&scn, &d, k, &mut Both(&mut log, &mut sink)).unwrap();
+                let (a, b) = (metrics(&log, fault), sink.metrics());
+                let bits = |m: &Metrics| m.values().map(f64::to_bits);
+                assert_eq!(bits(&a), bits(&b), "{file} {}", k.name());
+                let want = batch_reference(&log, fault).map(f64::to_bits);
+                assert_eq!(
+                    online_part(&a).map(f64::to_bits),
+                    want,
+                    "{file} {}",
+                    k.name()
+                );
+                assert!(a.rudder_total_variation_deg > 0.0);
+                assert_eq!(
+                    fault.is_some(),
+                    a.depth_max_deviation_after_fault_m.is_finite()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn metrics_of_an_empty_or_single_row_log() {
+        let m = metrics(&Log::new(), None);
+        assert!(m.mean_speed_mps.is_nan() && m.rudder_rms_deg.is_nan());
+        assert!(m.heading_settling_s.is_nan());
+        let mut log = Log::new();
+        log.start(&[], 1).unwrap();
+        let r = Record {
+            speed_mps: 1.5,
+            delta_r_deg: 3.0,
+            delta_s_deg: 4.0,
+            ..Record::default()
+        };
+        log.push(&r, &[]).unwrap();
+        let m = metrics(&log, Some(0.0));
+        // Σ over no differences: the bits of an empty `sum()`.
+        let empty: f64 = std::iter::empty::<f64>().sum();
+        assert_eq!(
+            m.rudder_total_variation_deg.to_bits(),
+            (empty + empty).to_bits()
+        );
+        assert_eq!(m.fin_total_variation_deg.to_bits(), (0.0 + empty).to_bits());
+        assert_eq!((m.mean_speed_mps, m.min_speed_mps), (1.5, 1.5));
+        assert_eq!(m.rudder_rms_deg, 5.0);
+        assert_eq!(m.depth_max_deviation_after_fault_m, 0.0);
     }
 }

@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::error::{Error, Result};
-use crate::evaluate::metrics::{metrics, Metrics, METRIC_NAMES};
-use crate::sim::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::evaluate::metrics::{Metrics, MetricsSink, METRIC_NAMES};
+use crate::sim::controllers::{design_scenario, simulate_into, ControllerKind};
 use crate::sim::scenario::Scenario;
 
 /// One Monte Carlo case's result.
@@ -61,7 +61,9 @@ pub fn monte_carlo(
                 if let Some(w) = &mut sc.environment.waves {
                     w.seed = seed;
                 }
-                let r = simulate_with(&sc, &d, kind).map(|run| metrics(&run.log, fault));
+                // Only the metrics are kept: no log, the metrics accumulate as the rows come.
+                let mut sink = MetricsSink::new(fault);
+                let r = simulate_into(&sc, &d, kind, &mut sink).map(|_| sink.metrics());
                 if let Ok(mut slot) = slots[i].lock() {
                     *slot = Some(r);
                 }
