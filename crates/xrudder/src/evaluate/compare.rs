@@ -9,8 +9,11 @@ use xrudder_core::allocation::Method;
 use crate::error::{Error, Result};
 use crate::evaluate::metrics::{metrics, Metrics, METRIC_NAMES};
 use crate::report::plot::{Figure, Panel, Series, PALETTE};
-use crate::sim::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::sim::controllers::{
+    design_scenario, simulate_with, ControllerKind, L1_SIGMA_H, L1_SIGMA_V,
+};
 use crate::sim::log::write_file;
+use crate::sim::record::Series as LogSeries;
 use crate::sim::runner::Run;
 use crate::sim::scenario::Scenario;
 
@@ -154,8 +157,13 @@ impl Comparison {
         s
     }
 
-    fn col(&self, i: usize, name: &str) -> Vec<f64> {
-        self.runs[i].1.log.column(name).unwrap_or_default()
+    fn series(&self, i: usize) -> &LogSeries {
+        self.runs[i].1.log.series()
+    }
+
+    /// A controller's extra column of run `i` (empty if the controller has none).
+    fn extra(&self, i: usize, name: &str) -> Vec<f64> {
+        self.runs[i].1.log.extra(name).unwrap_or_default().to_vec()
     }
 
     /// The figures: responses (paper Figs. 6, 10, 12, 15), rudder commands (7, 11, 13, 17),
@@ -173,51 +181,52 @@ impl Comparison {
                     .unwrap_or_default()
             )
         };
-        let t = |i: usize| self.col(i, "time_s");
+        let t = |i: usize| self.series(i).time_s().to_vec();
         let mut figs = Vec::new();
-        let lines = |name: &str, scale: f64| -> Vec<Series> {
+        let lines = |column: fn(&LogSeries) -> &[f64], scale: f64| -> Vec<Series> {
             (0..self.runs.len())
                 .map(|i| {
                     Series::new(
                         self.runs[i].0.name.clone(),
                         t(i),
-                        self.col(i, name).iter().map(|v| v * scale).collect(),
+                        column(self.series(i)).iter().map(|v| v * scale).collect(),
                         i % PALETTE.len(),
                     )
                 })
                 .collect()
         };
-        let with_cmd = |mut p: Panel, cmd: &str| {
+        let with_cmd = |mut p: Panel, cmd: fn(&LogSeries) -> &[f64]| {
             if !self.runs.is_empty() {
-                p = p.series(Series::new("command", t(0), self.col(0, cmd), 6).dashed());
+                let c = cmd(self.series(0)).to_vec();
+                p = p.series(Series::new("command", t(0), c, 6).dashed());
             }
             p
         };
         let mut heading = Panel::new("Heading", "time (s)", "heading (deg)");
-        for s in lines("heading_deg", 1.0) {
+        for s in lines(LogSeries::heading_deg, 1.0) {
             heading = heading.series(s);
         }
         let mut depth = Panel::new("Depth", "time (s)", "depth (m, down)");
-        for s in lines("depth_m", 1.0) {
+        for s in lines(LogSeries::depth_m, 1.0) {
             depth = depth.series(s);
         }
         let mut pitch = Panel::new("Pitch", "time (s)", "pitch (deg, nose up)");
-        for s in lines("pitch_deg", 1.0) {
+        for s in lines(LogSeries::pitch_deg, 1.0) {
             pitch = pitch.series(s);
         }
         figs.push((
             "response".to_string(),
             Figure::new(title("heading, depth and pitch"))
-                .panel(with_cmd(heading, "heading_cmd_deg"))
-                .panel(with_cmd(depth, "depth_cmd_m"))
+                .panel(with_cmd(heading, LogSeries::heading_cmd_deg))
+                .panel(with_cmd(depth, LogSeries::depth_cmd_m))
                 .panel(pitch),
         ));
         let mut dr = Panel::new("Virtual rudder command", "time (s)", "delta_r (deg)");
-        for s in lines("delta_r_deg", 1.0) {
+        for s in lines(LogSeries::delta_r_deg, 1.0) {
             dr = dr.series(s);
         }
         let mut ds = Panel::new("Virtual stern-plane command", "time (s)", "delta_s (deg)");
-        for s in lines("delta_s_deg", 1.0) {
+        for s in lines(LogSeries::delta_s_deg, 1.0) {
             ds = ds.series(s);
         }
         let mut fig = Figure::new(title("rudder commands")).panel(dr).panel(ds);
@@ -227,13 +236,8 @@ impl Comparison {
                 "time (s)",
                 "fin angle (deg)",
             );
-            for f in 1..=4 {
-                p = p.series(Series::new(
-                    format!("fin {f}"),
-                    t(i),
-                    self.col(i, &format!("fin{f}_deg")),
-                    f - 1,
-                ));
+            for (f, fin) in self.series(i).fin_deg().into_iter().enumerate() {
+                p = p.series(Series::new(format!("fin {}", f + 1), t(i), fin.to_vec(), f));
             }
             fig = fig.panel(p);
         }
@@ -247,26 +251,16 @@ impl Comparison {
                 "time (s)",
                 "sigma_h (B_um basis)",
             );
-            for k in 1..=3 {
-                h = h.series(Series::new(
-                    format!("sigma_h{k}"),
-                    t(i),
-                    self.col(i, &format!("sigma_h{k}")),
-                    k - 1,
-                ));
+            for (k, name) in L1_SIGMA_H.into_iter().enumerate() {
+                h = h.series(Series::new(name, t(i), self.extra(i, name), k));
             }
             let mut v = Panel::new(
                 "Vertical-plane estimates",
                 "time (s)",
                 "sigma_v (B_um basis)",
             );
-            for k in 1..=4 {
-                v = v.series(Series::new(
-                    format!("sigma_v{k}"),
-                    t(i),
-                    self.col(i, &format!("sigma_v{k}")),
-                    k - 1,
-                ));
+            for (k, name) in L1_SIGMA_V.into_iter().enumerate() {
+                v = v.series(Series::new(name, t(i), self.extra(i, name), k));
             }
             let stem = format!("l1-estimates-{}", self.runs[i].0.name.replace('+', "-"));
             figs.push((
@@ -280,11 +274,11 @@ impl Comparison {
             ));
         }
         let mut surge = Panel::new("Surge speed", "time (s)", "u (m/s)");
-        for s in lines("surge_mps", 1.0) {
+        for s in lines(LogSeries::surge_mps, 1.0) {
             surge = surge.series(s);
         }
         let mut sway = Panel::new("Sway speed", "time (s)", "v (m/s)");
-        for s in lines("sway_mps", 1.0) {
+        for s in lines(LogSeries::sway_mps, 1.0) {
             sway = sway.series(s);
         }
         figs.push((

@@ -10,8 +10,9 @@ use xrudder_core::allocation::Method;
 use crate::error::Result;
 use crate::evaluate::compare::{compare, specs, Comparison};
 use crate::report::analyze::{analyze, VehicleAnalysis};
-use crate::sim::controllers::{design_scenario, ControllerKind};
+use crate::sim::controllers::{design_scenario, ControllerKind, L1_SIGMA_H};
 use crate::sim::log::write_file;
+use crate::sim::record::Series;
 use crate::sim::scenario::Scenario;
 
 /// The presets the reproduction runs on.
@@ -50,11 +51,15 @@ fn run_name(c: &Comparison, name: &str) -> usize {
         .unwrap_or(0)
 }
 
-fn col(c: &Comparison, run: &str, name: &str) -> Vec<f64> {
+fn series<'a>(c: &'a Comparison, run: &str) -> &'a Series {
+    c.runs[run_name(c, run)].1.log.series()
+}
+
+fn extra<'a>(c: &'a Comparison, run: &str, name: &str) -> &'a [f64] {
     c.runs[run_name(c, run)]
         .1
         .log
-        .column(name)
+        .extra(name)
         .unwrap_or_default()
 }
 
@@ -161,10 +166,10 @@ impl Reproduction {
             claim: "L1AC's depth response is slower than LQR's (C(s) delay)",
             paper: "Fig. 10, text: 1–2 s",
             cells: per(&|p| {
-                let t = col(&p.depth, "lqr", "time_s");
-                let (a, b) = (col(&p.depth, "lqr", "depth_m"), col(&p.depth, "l1ac", "depth_m"));
-                let l10 = crossing(&t, &b, 5.0, 5.1) - crossing(&t, &a, 5.0, 5.1);
-                let l90 = crossing(&t, &b, 5.0, 5.9) - crossing(&t, &a, 5.0, 5.9);
+                let t = series(&p.depth, "lqr").time_s();
+                let (a, b) = (series(&p.depth, "lqr").depth_m(), series(&p.depth, "l1ac").depth_m());
+                let l10 = crossing(t, b, 5.0, 5.1) - crossing(t, a, 5.0, 5.1);
+                let l90 = crossing(t, b, 5.0, 5.9) - crossing(t, a, 5.0, 5.9);
                 (format!("lag {l10:.1} s at 10 %, {l90:+.1} s at 90 %"), l10 > 0.0 && l90 > 0.0)
             }),
             note: "Counted as reproduced only if L1AC is later at 90 % too. On paper-corrected the lag is there at the start only (one control period): with the 25° limit both controllers saturate for about a second and L1AC, whose command stays larger afterwards, arrives at 90 % earlier than LQR. On the linear model without saturation L1AC lags by 0.7 s (tests/l1_behaviour.rs), as the paper says.",
@@ -173,9 +178,9 @@ impl Reproduction {
             claim: "L1AC's stern-plane command is a low-passed LQR command",
             paper: "Fig. 11",
             cells: per(&|p| {
-                let a = col(&p.depth, "lqr", "delta_s_deg");
-                let b = col(&p.depth, "l1ac", "delta_s_deg");
-                let k = col(&p.depth, "lqr", "time_s").iter().position(|t| *t > 5.0).unwrap_or(0);
+                let a = series(&p.depth, "lqr").delta_s_deg();
+                let b = series(&p.depth, "l1ac").delta_s_deg();
+                let k = series(&p.depth, "lqr").time_s().iter().position(|t| *t > 5.0).unwrap_or(0);
                 (format!("first command after the step {:.1}° vs LQR {:.1}°", b[k], a[k]), b[k].abs() < a[k].abs())
             }),
             note: "The reference enters through C(s) K_g (eq. 21), so the L1 command starts at 1 − e^{−ωT} = 18 % of the LQR's step.",
@@ -184,10 +189,10 @@ impl Reproduction {
             claim: "Disturbance estimates ≈ 0 in steady flight, non-zero while turning",
             paper: "Figs. 8, 9",
             cells: per(&|p| {
-                let t = col(&p.heading, "l1ac", "time_s");
-                let s = col(&p.heading, "l1ac", "sigma_h2");
-                let before = t.iter().zip(&s).filter(|(t, _)| **t < 4.95).map(|(_, s)| s.abs()).fold(0.0, f64::max);
-                let during = t.iter().zip(&s).filter(|(t, _)| **t > 5.0 && **t < 15.0).map(|(_, s)| s.abs()).fold(0.0, f64::max);
+                let t = series(&p.heading, "l1ac").time_s();
+                let s = extra(&p.heading, "l1ac", L1_SIGMA_H[1]);
+                let before = t.iter().zip(s).filter(|(t, _)| **t < 4.95).map(|(_, s)| s.abs()).fold(0.0, f64::max);
+                let during = t.iter().zip(s).filter(|(t, _)| **t > 5.0 && **t < 15.0).map(|(_, s)| s.abs()).fold(0.0, f64::max);
                 (format!("peak σ̂_h2 {before:.1e} before, {during:.3} during the turn"), during > 100.0 * before.max(1e-12))
             }),
             note: "Non-zero during the turn from the coupling and from the sampled-data difference between the predictor (continuous A_m) and the held LQR feedback (docs/l1ac.md).",

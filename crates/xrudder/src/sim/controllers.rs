@@ -195,36 +195,42 @@ impl ControllerColumns for Lqr3 {
     const EXTRA: &'static [ExtraColumn<Self>] = &[];
 }
 
+/// The L1 log columns of the vertical σ̂ (matched, then the 3 unmatched components).
+pub const L1_SIGMA_V: [&str; 4] = ["sigma_v1", "sigma_v2", "sigma_v3", "sigma_v4"];
+
+/// The L1 log columns of the horizontal σ̂ (matched, then the 2 unmatched components).
+pub const L1_SIGMA_H: [&str; 3] = ["sigma_h1", "sigma_h2", "sigma_h3"];
+
 /// σ̂ of the vertical plane (4) and of the horizontal plane (the first 3), SI; then the
 /// baseline u1 and adaptive u2 of the stern plane and of the rudder, deg.
 impl ControllerColumns for L1Ap {
     const EXTRA: &'static [ExtraColumn<Self>] = &[
         ExtraColumn {
-            name: "sigma_v1",
+            name: L1_SIGMA_V[0],
             value: |a| a.vertical.l1_status().sigma[0],
         },
         ExtraColumn {
-            name: "sigma_v2",
+            name: L1_SIGMA_V[1],
             value: |a| a.vertical.l1_status().sigma[1],
         },
         ExtraColumn {
-            name: "sigma_v3",
+            name: L1_SIGMA_V[2],
             value: |a| a.vertical.l1_status().sigma[2],
         },
         ExtraColumn {
-            name: "sigma_v4",
+            name: L1_SIGMA_V[3],
             value: |a| a.vertical.l1_status().sigma[3],
         },
         ExtraColumn {
-            name: "sigma_h1",
+            name: L1_SIGMA_H[0],
             value: |a| a.horizontal.l1_status().sigma[0],
         },
         ExtraColumn {
-            name: "sigma_h2",
+            name: L1_SIGMA_H[1],
             value: |a| a.horizontal.l1_status().sigma[1],
         },
         ExtraColumn {
-            name: "sigma_h3",
+            name: L1_SIGMA_H[2],
             value: |a| a.horizontal.l1_status().sigma[2],
         },
         ExtraColumn {
@@ -307,4 +313,79 @@ pub fn simulate_into(
 pub fn simulate(scn: &Scenario, kind: ControllerKind) -> Result<Run> {
     let d = design_scenario(scn)?;
     simulate_with(scn, &d, kind)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::log::CsvSink;
+    use crate::sim::record::COLUMNS;
+
+    const KINDS: [ControllerKind; 3] = [
+        ControllerKind::Lqr,
+        ControllerKind::L1ac,
+        ControllerKind::Mrac,
+    ];
+
+    fn scenario(name: &str, duration_s: f64) -> Scenario {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(name);
+        let mut scn = Scenario::from_file(&p, None).unwrap();
+        scn.duration_s = duration_s;
+        scn
+    }
+
+    #[test]
+    fn extra_columns_are_declared_once_and_after_the_base_columns() {
+        assert!(extra_columns(ControllerKind::Lqr).is_empty());
+        let l1 = L1Ap::extra_names();
+        assert_eq!(l1.len(), 11);
+        for n in L1_SIGMA_V.iter().chain(&L1_SIGMA_H) {
+            assert_eq!(l1.iter().filter(|c| *c == n).count(), 1, "{n}");
+        }
+        assert_eq!(MracAp::extra_names().len(), 4);
+        for k in KINDS {
+            let extra = extra_columns(k);
+            for (i, n) in extra.iter().enumerate() {
+                assert!(!COLUMNS.iter().any(|c| c.name == n), "{n} is a base column");
+                assert!(!extra[..i].contains(n), "{n} twice");
+            }
+        }
+    }
+
+    #[test]
+    fn the_csv_header_is_the_column_list_and_the_stream_sink_writes_the_same_bytes() {
+        // A fin fault, then current, waves and sensors: every column moves.
+        let dir = std::env::temp_dir().join(format!("xrudder-sinks-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (scn, k) in [
+            scenario("fin-failure.toml", 9.0),
+            scenario("lake-heading.toml", 6.0),
+        ]
+        .into_iter()
+        .flat_map(|s| KINDS.map(|k| (s.clone(), k)))
+        {
+            let d = design_scenario(&scn).unwrap();
+            let run = simulate_with(&scn, &d, k).unwrap();
+            let csv = run.log.to_csv();
+            let want: Vec<String> = COLUMNS
+                .iter()
+                .map(|c| c.name.to_string())
+                .chain(extra_columns(k))
+                .collect();
+            assert_eq!(csv.lines().next().unwrap(), want.join(","), "{}", k.name());
+            assert_eq!(run.log.names(), want, "{}", k.name());
+            assert_eq!(csv.lines().count(), run.log.len() + 1);
+            assert!(csv.lines().all(|l| l.split(',').count() == run.log.width()));
+
+            let path = dir.join(format!("{}.csv", k.name()));
+            let mut sink = CsvSink::create(&path).unwrap();
+            let summary = simulate_into(&scn, &d, k, &mut sink).unwrap();
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), csv, "{}", k.name());
+            assert!(!dir.join(format!("{}.csv.tmp", k.name())).exists());
+            assert_eq!(summary.max_fin_deg, run.summary.max_fin_deg);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
