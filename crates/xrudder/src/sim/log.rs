@@ -123,9 +123,13 @@ impl Log {
     pub fn to_csv(&self) -> String {
         let mut s = String::with_capacity(self.len() * self.width() * 12 + 64 * self.width());
         csv_header(&mut s, &self.extra_names);
+        let columns: Vec<&[f64]> = COLUMNS
+            .iter()
+            .map(|c| (c.series)(&self.series))
+            .chain(self.extra.iter().map(Vec::as_slice))
+            .collect();
         for i in 0..self.len() {
-            let base = COLUMNS.iter().map(|c| (c.series)(&self.series)[i]);
-            csv_line(&mut s, base.chain(self.extra.iter().map(|c| c[i])));
+            csv_line(&mut s, columns.iter().map(|c| c[i]));
         }
         s
     }
