@@ -12,7 +12,9 @@ use crate::design::l1::{design_l1_plane, L1Config, L1PlaneDesign};
 use crate::design::lqr::{design_lqr, LqrDesign};
 use crate::design::mrac::{design_mrac_plane, MracConfig, MracPlaneDesign};
 use crate::error::{Error, Result};
-use crate::sim::runner::{run, Run};
+use crate::sim::log::{Log, LogSink};
+use crate::sim::record::{ControllerColumns, ExtraColumn};
+use crate::sim::runner::{run_into, Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
@@ -113,20 +115,12 @@ pub fn design_scenario(scn: &Scenario) -> Result<Designs> {
     )
 }
 
-/// Names of the extra CSV columns of a controller.
+/// Names of the extra CSV columns of a controller (declared by its [`ControllerColumns`]).
 pub fn extra_columns(kind: ControllerKind) -> Vec<String> {
-    let v: &[&str] = match kind {
-        ControllerKind::Lqr => &[],
-        ControllerKind::L1ac => &[
-            "sigma_v1", "sigma_v2", "sigma_v3", "sigma_v4", "sigma_h1", "sigma_h2", "sigma_h3",
-            "u1_s_deg", "u2_s_deg", "u1_r_deg", "u2_r_deg",
-        ],
-        ControllerKind::Mrac => &[
-            "theta_norm_v",
-            "theta_norm_h",
-            "mrac_error_v",
-            "mrac_error_h",
-        ],
+    let v = match kind {
+        ControllerKind::Lqr => Lqr3::extra_names(),
+        ControllerKind::L1ac => L1Ap::extra_names(),
+        ControllerKind::Mrac => MracAp::extra_names(),
     };
     v.iter().map(|s| s.to_string()).collect()
 }
@@ -197,50 +191,120 @@ pub fn mrac_autopilot(d: &Designs, veh: &Vehicle) -> MracAp {
     )
 }
 
-fn l1_values(ap: &L1Ap, out: &mut Vec<f64>) {
-    let v = ap.vertical.l1_status();
-    let h = ap.horizontal.l1_status();
-    out.extend_from_slice(&v.sigma);
-    out.extend_from_slice(&h.sigma[..3]);
-    out.extend_from_slice(&[
-        v.u1.to_degrees(),
-        v.u2.to_degrees(),
-        h.u1.to_degrees(),
-        h.u2.to_degrees(),
-    ]);
+impl ControllerColumns for Lqr3 {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[];
 }
 
-fn mrac_values(ap: &MracAp, out: &mut Vec<f64>) {
-    let v = ap.vertical.mrac_status();
-    let h = ap.horizontal.mrac_status();
-    out.extend_from_slice(&[
-        v.theta_norm,
-        h.theta_norm,
-        v.tracking_error,
-        h.tracking_error,
-    ]);
+/// The L1 log columns of the vertical σ̂ (matched, then the 3 unmatched components).
+pub const L1_SIGMA_V: [&str; 4] = ["sigma_v1", "sigma_v2", "sigma_v3", "sigma_v4"];
+
+/// The L1 log columns of the horizontal σ̂ (matched, then the 2 unmatched components).
+pub const L1_SIGMA_H: [&str; 3] = ["sigma_h1", "sigma_h2", "sigma_h3"];
+
+/// σ̂ of the vertical plane (4) and of the horizontal plane (the first 3), SI; then the
+/// baseline u1 and adaptive u2 of the stern plane and of the rudder, deg.
+impl ControllerColumns for L1Ap {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[
+        ExtraColumn {
+            name: L1_SIGMA_V[0],
+            value: |a| a.vertical.l1_status().sigma[0],
+        },
+        ExtraColumn {
+            name: L1_SIGMA_V[1],
+            value: |a| a.vertical.l1_status().sigma[1],
+        },
+        ExtraColumn {
+            name: L1_SIGMA_V[2],
+            value: |a| a.vertical.l1_status().sigma[2],
+        },
+        ExtraColumn {
+            name: L1_SIGMA_V[3],
+            value: |a| a.vertical.l1_status().sigma[3],
+        },
+        ExtraColumn {
+            name: L1_SIGMA_H[0],
+            value: |a| a.horizontal.l1_status().sigma[0],
+        },
+        ExtraColumn {
+            name: L1_SIGMA_H[1],
+            value: |a| a.horizontal.l1_status().sigma[1],
+        },
+        ExtraColumn {
+            name: L1_SIGMA_H[2],
+            value: |a| a.horizontal.l1_status().sigma[2],
+        },
+        ExtraColumn {
+            name: "u1_s_deg",
+            value: |a| a.vertical.l1_status().u1.to_degrees(),
+        },
+        ExtraColumn {
+            name: "u2_s_deg",
+            value: |a| a.vertical.l1_status().u2.to_degrees(),
+        },
+        ExtraColumn {
+            name: "u1_r_deg",
+            value: |a| a.horizontal.l1_status().u1.to_degrees(),
+        },
+        ExtraColumn {
+            name: "u2_r_deg",
+            value: |a| a.horizontal.l1_status().u2.to_degrees(),
+        },
+    ];
 }
 
-/// Run one controller on a scenario with its designs.
+/// ‖θ̂‖ per plane, then ‖x − x_m‖ per plane (mixed units).
+impl ControllerColumns for MracAp {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[
+        ExtraColumn {
+            name: "theta_norm_v",
+            value: |a| a.vertical.mrac_status().theta_norm,
+        },
+        ExtraColumn {
+            name: "theta_norm_h",
+            value: |a| a.horizontal.mrac_status().theta_norm,
+        },
+        ExtraColumn {
+            name: "mrac_error_v",
+            value: |a| a.vertical.mrac_status().tracking_error,
+        },
+        ExtraColumn {
+            name: "mrac_error_h",
+            value: |a| a.horizontal.mrac_status().tracking_error,
+        },
+    ];
+}
+
+/// Run one controller on a scenario with its designs, into an in-memory log.
 pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Result<Run> {
-    let names = extra_columns(kind);
+    let mut log = Log::new();
+    let summary = simulate_into(scn, d, kind, &mut log)?;
+    Ok(Run { log, summary })
+}
+
+/// Run one controller on a scenario with its designs, the rows going to `sink`.
+pub fn simulate_into(
+    scn: &Scenario,
+    d: &Designs,
+    kind: ControllerKind,
+    sink: &mut dyn LogSink,
+) -> Result<Summary> {
     match kind {
-        ControllerKind::Lqr => run(
+        ControllerKind::Lqr => run_into(
             scn,
             &mut configure(lqr_autopilot(d, &scn.vehicle), scn, 1),
             1,
-            None,
+            sink,
         ),
         ControllerKind::L1ac => {
             let calls = d.l1.0.hold.max(1) as usize;
             let mut ap = configure(l1_autopilot(d, &scn.vehicle), scn, calls);
-            run(scn, &mut ap, calls, Some((&names, &l1_values)))
+            run_into(scn, &mut ap, calls, sink)
         }
-        ControllerKind::Mrac => run(
+        ControllerKind::Mrac => run_into(
             scn,
             &mut configure(mrac_autopilot(d, &scn.vehicle), scn, 1),
             1,
-            Some((&names, &mrac_values)),
+            sink,
         ),
     }
 }
@@ -249,4 +313,79 @@ pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Resul
 pub fn simulate(scn: &Scenario, kind: ControllerKind) -> Result<Run> {
     let d = design_scenario(scn)?;
     simulate_with(scn, &d, kind)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::log::CsvSink;
+    use crate::sim::record::COLUMNS;
+
+    const KINDS: [ControllerKind; 3] = [
+        ControllerKind::Lqr,
+        ControllerKind::L1ac,
+        ControllerKind::Mrac,
+    ];
+
+    fn scenario(name: &str, duration_s: f64) -> Scenario {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(name);
+        let mut scn = Scenario::from_file(&p, None).unwrap();
+        scn.duration_s = duration_s;
+        scn
+    }
+
+    #[test]
+    fn extra_columns_are_declared_once_and_after_the_base_columns() {
+        assert!(extra_columns(ControllerKind::Lqr).is_empty());
+        let l1 = L1Ap::extra_names();
+        assert_eq!(l1.len(), 11);
+        for n in L1_SIGMA_V.iter().chain(&L1_SIGMA_H) {
+            assert_eq!(l1.iter().filter(|c| *c == n).count(), 1, "{n}");
+        }
+        assert_eq!(MracAp::extra_names().len(), 4);
+        for k in KINDS {
+            let extra = extra_columns(k);
+            for (i, n) in extra.iter().enumerate() {
+                assert!(!COLUMNS.iter().any(|c| c.name == n), "{n} is a base column");
+                assert!(!extra[..i].contains(n), "{n} twice");
+            }
+        }
+    }
+
+    #[test]
+    fn the_csv_header_is_the_column_list_and_the_stream_sink_writes_the_same_bytes() {
+        // A fin fault, then current, waves and sensors: every column moves.
+        let dir = std::env::temp_dir().join(format!("xrudder-sinks-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (scn, k) in [
+            scenario("fin-failure.toml", 9.0),
+            scenario("lake-heading.toml", 6.0),
+        ]
+        .into_iter()
+        .flat_map(|s| KINDS.map(|k| (s.clone(), k)))
+        {
+            let d = design_scenario(&scn).unwrap();
+            let run = simulate_with(&scn, &d, k).unwrap();
+            let csv = run.log.to_csv();
+            let want: Vec<String> = COLUMNS
+                .iter()
+                .map(|c| c.name.to_string())
+                .chain(extra_columns(k))
+                .collect();
+            assert_eq!(csv.lines().next().unwrap(), want.join(","), "{}", k.name());
+            assert_eq!(run.log.names(), want, "{}", k.name());
+            assert_eq!(csv.lines().count(), run.log.len() + 1);
+            assert!(csv.lines().all(|l| l.split(',').count() == run.log.width()));
+
+            let path = dir.join(format!("{}.csv", k.name()));
+            let mut sink = CsvSink::create(&path).unwrap();
+            let summary = simulate_into(&scn, &d, k, &mut sink).unwrap();
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), csv, "{}", k.name());
+            assert!(!dir.join(format!("{}.csv.tmp", k.name())).exists());
+            assert_eq!(summary.max_fin_deg, run.summary.max_fin_deg);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
