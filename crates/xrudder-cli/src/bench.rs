@@ -61,9 +61,9 @@ fn run_one(quick: bool, scenario: &Path, steps: bool) -> Result<()> {
     println!(
         "scenario: {} ({:.0} s simulated, plant step {} s, control {} s{})",
         scn.name,
-        scn.duration_s,
-        scn.plant_dt_s,
-        scn.control_dt_s,
+        scn.timing.duration_s,
+        scn.timing.plant_dt_s,
+        scn.timing.control_dt_s,
         if loaded {
             ", with current, waves, sensors and Kalman filters"
         } else {

@@ -4,10 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::{Args, Parser, Subcommand, ValueEnum};
-use xrudder::design::l1::L1Config;
+use clap::{Args, Parser, Subcommand};
+use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
 use xrudder::sim::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
+use xrudder_core::allocation::Method;
 
 mod bench;
 mod report;
@@ -34,14 +35,14 @@ struct Tuning {
     #[arg(long)]
     l1_order: Option<u8>,
     /// L1 unmatched input matrix: orthogonal or paper.
-    #[arg(long)]
-    l1_bum: Option<String>,
+    #[arg(long, value_parser = file_name::<BumChoice>)]
+    l1_bum: Option<BumChoice>,
     /// L1 non-minimum-phase handling: static or mirror.
-    #[arg(long)]
-    l1_nmp: Option<String>,
+    #[arg(long, value_parser = file_name::<NmpPolicy>)]
+    l1_nmp: Option<NmpPolicy>,
     /// L1 predictor: continuous (the paper's eq. 18) or sampled (exact sampled-data loop).
-    #[arg(long)]
-    l1_predictor: Option<String>,
+    #[arg(long, value_parser = file_name::<Predictor>)]
+    l1_predictor: Option<Predictor>,
     /// MRAC adaptation gain Γ.
     #[arg(long)]
     mrac_gamma: Option<f64>,
@@ -50,41 +51,28 @@ struct Tuning {
     mrac_theta_max: Option<f64>,
     /// Allocation method: pseudo-inverse, weighted, redistributed or failure-aware
     /// (overrides the scenario's `[allocation]` method).
-    #[arg(long)]
-    allocation: Option<String>,
+    #[arg(long, value_parser = file_name::<Method>)]
+    allocation: Option<Method>,
 }
 
 impl Tuning {
+    /// Apply the L1 and MRAC flags (not `--l1-ts`: the adaptation period belongs to the
+    /// timing, see [`adaptation_period`]).
     fn apply(&self, l1: &mut L1Config, mrac: &mut MracConfig) -> Result<()> {
-        if let Some(v) = self.l1_ts {
-            l1.ts_s = v;
-        }
         if let Some(v) = self.l1_bandwidth {
             l1.bandwidth_radps = v;
         }
         if let Some(v) = self.l1_order {
             l1.filter_order = v;
         }
-        if let Some(v) = &self.l1_bum {
-            l1.bum = xrudder::sim::scenario::parse_bum(v).ok_or_else(|| {
-                Usage(format!(
-                    "--l1-bum: unknown value \"{v}\": expected orthogonal or paper"
-                ))
-            })?;
+        if let Some(v) = self.l1_bum {
+            l1.bum = v;
         }
-        if let Some(v) = &self.l1_nmp {
-            l1.nmp = xrudder::sim::scenario::parse_nmp(v).ok_or_else(|| {
-                Usage(format!(
-                    "--l1-nmp: unknown value \"{v}\": expected static or mirror"
-                ))
-            })?;
+        if let Some(v) = self.l1_nmp {
+            l1.nmp = v;
         }
-        if let Some(v) = &self.l1_predictor {
-            l1.predictor = xrudder::sim::scenario::parse_predictor(v).ok_or_else(|| {
-                Usage(format!(
-                    "--l1-predictor: unknown value \"{v}\": expected continuous or sampled"
-                ))
-            })?;
+        if let Some(v) = self.l1_predictor {
+            l1.predictor = v;
         }
         if let Some(v) = self.mrac_gamma {
             usage(v.is_finite() && v >= 0.0, || {
@@ -125,9 +113,9 @@ enum Command {
     Simulate {
         /// Scenario file (TOML), e.g. scenarios/paper-heading.toml.
         scenario: PathBuf,
-        /// Controller.
-        #[arg(long, value_enum, default_value_t = Controller::Lqr)]
-        controller: Controller,
+        /// Controller: lqr, l1ac (or l1), mrac.
+        #[arg(long, default_value = "lqr", value_parser = file_name::<ControllerKind>)]
+        controller: ControllerKind,
         /// Linear-model preset, overriding the scenario's.
         #[arg(long)]
         preset: Option<String>,
@@ -142,12 +130,13 @@ enum Command {
     Compare {
         /// Scenario file (TOML).
         scenario: PathBuf,
-        /// Controllers, comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac")]
-        controllers: Vec<String>,
-        /// Allocation methods to compare, comma-separated (default: the scenario's).
-        #[arg(long, value_delimiter = ',')]
-        allocations: Vec<String>,
+        /// Controllers, comma-separated: lqr, l1ac (or l1), mrac.
+        #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac", value_parser = file_name::<ControllerKind>)]
+        controllers: Vec<ControllerKind>,
+        /// Allocation methods to compare, comma-separated (default: the scenario's):
+        /// pseudo-inverse, weighted, redistributed, failure-aware.
+        #[arg(long, value_delimiter = ',', value_parser = file_name::<Method>)]
+        allocations: Vec<Method>,
         /// Linear-model preset, overriding the scenario's.
         #[arg(long)]
         preset: Option<String>,
@@ -205,9 +194,9 @@ enum Command {
         /// First seed (the others follow it).
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Controllers, comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac")]
-        controllers: Vec<String>,
+        /// Controllers, comma-separated: lqr, l1ac (or l1), mrac.
+        #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac", value_parser = file_name::<ControllerKind>)]
+        controllers: Vec<ControllerKind>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -235,25 +224,11 @@ enum Command {
     },
 }
 
-/// Controllers that `simulate` can run.
-#[derive(Clone, Copy, ValueEnum)]
-enum Controller {
-    /// LQR state feedback per plane (paper eqs. 11, 13).
-    Lqr,
-    /// L1 adaptive control on top of the LQR (paper eqs. 14–21).
-    L1ac,
-    /// Model-reference adaptive control (the paper's third comparison).
-    Mrac,
-}
-
-impl Controller {
-    fn kind(self) -> ControllerKind {
-        match self {
-            Controller::Lqr => ControllerKind::Lqr,
-            Controller::L1ac => ControllerKind::L1ac,
-            Controller::Mrac => ControllerKind::Mrac,
-        }
-    }
+/// Parse a command-line value by the name it has in the files (serde's kebab-case names), so
+/// the flags accept exactly what the files do and an unknown value lists the valid ones.
+fn file_name<T: serde::de::DeserializeOwned>(s: &str) -> std::result::Result<T, String> {
+    use serde::de::IntoDeserializer;
+    T::deserialize(s.trim().into_deserializer()).map_err(|e: serde::de::value::Error| e.to_string())
 }
 
 fn main() -> ExitCode {
@@ -354,7 +329,7 @@ fn run(cli: Cli) -> Result<()> {
             tuning,
         } => {
             let scn = load_scenario(&scenario, preset.as_deref(), &tuning)?;
-            let kinds = parse_kinds(&controllers)?;
+            let kinds = check_kinds(&controllers)?;
             usage(runs > 0, || "--runs must be at least 1".to_string())?;
             let threads = threads.unwrap_or_else(|| {
                 std::thread::available_parallelism()
@@ -427,13 +402,12 @@ fn design(
 
 fn simulate(
     path: &Path,
-    controller: Controller,
+    kind: ControllerKind,
     preset: Option<&str>,
     out: &Path,
     tuning: &Tuning,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
-    let kind = controller.kind();
     let d = design_scenario(&scn)?;
     if kind == ControllerKind::Mrac {
         for m in [&d.mrac.0, &d.mrac.1] {
@@ -461,39 +435,31 @@ fn load_scenario(
 ) -> Result<xrudder::sim::scenario::Scenario> {
     let mut scn = xrudder::sim::scenario::Scenario::from_file(path, preset)?;
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
-    let k = scn.control_dt_s / scn.l1.ts_s;
-    usage(
-        scn.l1.ts_s > 0.0 && k >= 1.0 - 1e-9 && (k - k.round()).abs() <= 1e-9 * k,
-        || {
-            format!("--l1-ts: the control period control_dt_s = {} s must be a whole multiple of Ts, got {} s", scn.control_dt_s, scn.l1.ts_s)
-        },
-    )?;
-    if let Some(m) = &tuning.allocation {
-        scn.allocation.method = xrudder::sim::scenario::parse_method(m)
-            .ok_or_else(|| Usage(format!("--allocation: unknown value \"{m}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?;
+    if let Some(ts) = tuning.l1_ts {
+        scn.timing = scn
+            .timing
+            .with_adaptation(ts)
+            .map_err(|e| Usage(format!("--l1-ts: {e}")))?;
+        scn.l1.ts_s = scn.timing.adapt_dt_s;
+    }
+    if let Some(m) = tuning.allocation {
+        scn.allocation.method = m;
     }
     Ok(scn)
 }
 
 fn compare(
     path: &Path,
-    controllers: &[String],
-    allocations: &[String],
+    controllers: &[ControllerKind],
+    allocations: &[Method],
     preset: Option<&str>,
     out: &Path,
     report: bool,
     tuning: &Tuning,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
-    let kinds = parse_kinds(controllers)?;
-    let mut methods = Vec::new();
-    for a in allocations {
-        methods.push(
-            xrudder::sim::scenario::parse_method(a.trim())
-                .ok_or_else(|| Usage(format!("--allocations: unknown value \"{a}\": expected pseudo-inverse, weighted, redistributed or failure-aware")))?,
-        );
-    }
-    let specs = xrudder::evaluate::compare::specs(&kinds, &methods);
+    let kinds = check_kinds(controllers)?;
+    let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
     let t0 = std::time::Instant::now();
     let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
     let files = cmp.write(&scn, out, report)?;
@@ -548,22 +514,24 @@ fn design_vehicle(
     let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)?;
     let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
     tuning.apply(&mut l1, &mut mrac)?;
+    l1.ts_s = adaptation_period(control_dt, tuning.l1_ts)?;
     let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
     Ok((veh, d))
 }
 
-/// `lqr,l1ac,mrac` → controller kinds.
-fn parse_kinds(names: &[String]) -> Result<Vec<ControllerKind>> {
-    let mut kinds = Vec::new();
-    for c in names {
-        kinds.push(ControllerKind::parse(c.trim()).ok_or_else(|| {
-            Usage(format!(
-                "--controllers: unknown controller \"{c}\": expected lqr, l1ac or mrac"
-            ))
-        })?);
-    }
+/// The L1 adaptation period Ts for a controller period T without a scenario: `--l1-ts`, or T
+/// when not given, checked by the timing's rule.
+fn adaptation_period(control_dt: f64, l1_ts: Option<f64>) -> Result<f64> {
+    let ts = l1_ts.unwrap_or(control_dt);
+    xrudder::timing::check_adaptation(control_dt, ts)
+        .map_err(|e| Usage(format!("--l1-ts: {e}")))?;
+    Ok(ts)
+}
+
+/// The `--controllers` list: at least one.
+fn check_kinds(kinds: &[ControllerKind]) -> Result<Vec<ControllerKind>> {
     usage(!kinds.is_empty(), || {
         "--controllers: name at least one controller".to_string()
     })?;
-    Ok(kinds)
+    Ok(kinds.to_vec())
 }

@@ -228,7 +228,7 @@ fn bad_tuning_values_are_refused() {
                 "--controllers",
                 "pid",
             ][..],
-            "unknown controller",
+            "unknown variant `pid`, expected one of `lqr`, `l1`, `l1ac`, `mrac`",
         ),
         (
             &[

@@ -122,7 +122,13 @@ fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
             .find(|l| l.trim_start().starts_with('['))
             .map(header)
     };
-    let field = if let Some(i) = message.find('`') {
+    // Only a missing field is named in the message (its span is the table); other messages
+    // quote the value (`unknown variant `x``), and the key is the one on the error's line.
+    let field = if let Some(i) = message
+        .starts_with("missing field")
+        .then(|| message.find('`'))
+        .flatten()
+    {
         let rest = &message[i + 1..];
         rest.find('`').map(|j| rest[..j].to_string())
     } else {

@@ -5,7 +5,8 @@
 //! the plant step; `1e-4 s ≤ Ts ≤ T` and T a whole multiple of Ts, with T/Ts dividing the
 //! plant steps of a period (the runner calls the autopilot every Ts, and every call must fall
 //! on a plant step); `1e-3 s ≤ duration ≤ 1e6 s`, a whole multiple of T. A period is "a
-//! whole multiple" of a step when the ratio is within 1e-9 (relative) of an integer.
+//! whole multiple" of a step when the ratio is within 1e-9 (relative) of an integer (1e-6 for
+//! the duration, a count of periods). Ts defaults to T.
 //!
 //! Design uses [`check_adaptation`] for the L1 discretisation, the scenario reader
 //! [`Timing::new`], the command line [`Timing::with_adaptation`]; each maps a
@@ -163,7 +164,8 @@ impl Timing {
                 ),
             });
         }
-        if !whole(duration_s / control_dt_s) {
+        let periods = duration_s / control_dt_s;
+        if (periods - periods.round()).abs() > 1e-6 * periods.max(1.0) {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::Duration,
                 what: format!(
@@ -242,13 +244,28 @@ mod tests {
     fn each_rule_names_its_quantity() {
         let q = |r: Result<Timing, TimingError>| r.unwrap_err().quantity();
         assert_eq!(q(Timing::new(0.2, 0.4, None, 10.0)), Quantity::PlantStep);
-        assert_eq!(q(Timing::new(0.01, 0.015, None, 10.0)), Quantity::ControlPeriod);
+        assert_eq!(
+            q(Timing::new(0.01, 0.015, None, 10.0)),
+            Quantity::ControlPeriod
+        );
         assert_eq!(q(Timing::new(0.01, 0.1, None, 10.05)), Quantity::Duration);
-        assert_eq!(q(Timing::new(0.01, 0.1, Some(0.2), 10.0)), Quantity::AdaptationPeriod);
-        assert_eq!(q(Timing::new(0.01, 0.1, Some(0.03), 10.0)), Quantity::AdaptationPeriod);
+        assert_eq!(
+            q(Timing::new(0.01, 0.1, Some(0.2), 10.0)),
+            Quantity::AdaptationPeriod
+        );
+        assert_eq!(
+            q(Timing::new(0.01, 0.1, Some(0.03), 10.0)),
+            Quantity::AdaptationPeriod
+        );
         // 0.1 / 0.025 = 4 calls do not divide 5 plant steps of 0.02 s.
-        assert_eq!(q(Timing::new(0.02, 0.1, Some(0.025), 10.0)), Quantity::AdaptationPeriod);
-        assert_eq!(q(Timing::new(f64::NAN, 0.1, None, 10.0)), Quantity::PlantStep);
+        assert_eq!(
+            q(Timing::new(0.02, 0.1, Some(0.025), 10.0)),
+            Quantity::AdaptationPeriod
+        );
+        assert_eq!(
+            q(Timing::new(f64::NAN, 0.1, None, 10.0)),
+            Quantity::PlantStep
+        );
         assert!(check_adaptation(0.1, 0.0).is_err());
         assert_eq!(check_adaptation(0.1, 0.025).unwrap(), 4);
     }

@@ -147,7 +147,7 @@ fn l1_depth_command_is_a_low_passed_lqr_command() {
 fn monte_carlo_is_bit_identical_for_any_thread_count() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/lake-heading.toml");
     let mut scn = Scenario::from_file(&p, None).unwrap();
-    scn.duration_s = 20.0;
+    scn.timing.duration_s = 20.0;
     let kinds = [ControllerKind::Lqr, ControllerKind::L1ac];
     let one = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1).unwrap();
     let two = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 2).unwrap();

@@ -72,7 +72,7 @@ fn cross_current_offsets_lqr_heading_as_predicted_and_l1_removes_it() {
         &scn.weights,
         &scn.l1,
         &scn.mrac,
-        scn.control_dt_s,
+        scn.timing.control_dt_s,
     )
     .unwrap();
     let (kv, kpsi) = (

@@ -180,6 +180,8 @@ pub enum FinHealth {
 
 /// How the demand is distributed over the fins (`docs/allocation.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Method {
     /// The paper's eq. 23, `δ = T⁺ d`, blind to fin failures; saturation by [`SaturationMode`].
     #[default]

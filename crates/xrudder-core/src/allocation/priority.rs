@@ -12,10 +12,14 @@ use super::{fabs, Allocator, N_FINS};
 
 /// One of the three virtual axes (rows of `T`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Axis {
     /// Virtual rudder `δr` (heading), row 0 of `T`.
+    #[cfg_attr(feature = "serde", serde(alias = "heading"))]
     Rudder,
     /// Virtual stern plane `δs` (depth), row 1 of `T`.
+    #[cfg_attr(feature = "serde", serde(alias = "depth"))]
     Stern,
     /// Roll `δp`, row 2 of `T`.
     Roll,

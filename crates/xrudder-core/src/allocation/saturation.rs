@@ -12,6 +12,8 @@ use super::{fabs, Allocator, N_FINS};
 
 /// How fin saturation is handled when `max_i |(T⁺ d)_i| > δ_max`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum SaturationMode {
     /// Direction-preserving uniform scaling:
     /// `δ = T⁺ d · δ_max / max_i |(T⁺ d)_i|`, so the delivered command is

@@ -243,19 +243,8 @@ pub fn design_l1_plane(
     let a = &lqr.model.a;
     let b = &lqr.model.b;
     let n = a.nrows();
-    if !(cfg.ts_s > 0.0 && cfg.ts_s.is_finite()) {
-        return Err(L1DesignError::Parameter(format!(
-            "Ts must be positive, got {}",
-            cfg.ts_s
-        )));
-    }
-    let ratio = control_dt_s / cfg.ts_s;
-    if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
-        return Err(L1DesignError::Parameter(format!(
-            "the controller period T = {control_dt_s} s must be a whole multiple of Ts = {} s",
-            cfg.ts_s
-        )));
-    }
+    let calls = crate::timing::check_adaptation(control_dt_s, cfg.ts_s)
+        .map_err(|e| L1DesignError::Parameter(e.to_string()))?;
     if !(cfg.bandwidth_radps > 0.0 && cfg.bandwidth_radps.is_finite()) {
         return Err(L1DesignError::Parameter(format!(
             "filter bandwidth must be positive, got {}",
@@ -294,7 +283,7 @@ pub fn design_l1_plane(
             -(&b_full_inv * phi_inv * &exp_am),
         ),
         Predictor::Sampled => {
-            if ratio.round() != 1.0 {
+            if calls != 1 {
                 return Err(L1DesignError::Parameter(format!(
                     "the sampled-data predictor needs Ts = T (got Ts = {} s, T = {control_dt_s} s)",
                     cfg.ts_s
@@ -456,7 +445,7 @@ pub fn design_l1_plane(
         filter_ad: fad,
         filter_bd: fbd,
         state_per_unit_reference: ss,
-        hold: ratio.round() as u32,
+        hold: calls as u32,
         config: *cfg,
         pred_a,
         pred_b,

@@ -350,9 +350,9 @@ impl Comparison {
             esc(&scn.vehicle.name),
             esc(&scn.vehicle.source.display().to_string()),
             esc(scn.vehicle.preset.as_deref().unwrap_or("none")),
-            scn.duration_s,
-            scn.plant_dt_s,
-            scn.control_dt_s,
+            scn.timing.duration_s,
+            scn.timing.plant_dt_s,
+            scn.timing.control_dt_s,
             method_name(scn.allocation.method),
             scn.faults.len()
         );

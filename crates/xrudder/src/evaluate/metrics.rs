@@ -596,7 +596,7 @@ mod tests {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
         for (file, duration) in [("fin-failure.toml", 12.0), ("lake-heading.toml", 8.0)] {
             let mut scn = crate::sim::scenario::Scenario::from_file(&p.join(file), None).unwrap();
-            scn.duration_s = duration;
+            scn.timing.duration_s = duration;
             let fault = scn.faults.first().map(|f| f.time_s);
             let d = design_scenario(&scn).unwrap();
             for k in [ControllerKind::Lqr, ControllerKind::L1ac] {

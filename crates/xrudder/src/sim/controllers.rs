@@ -18,12 +18,14 @@ use crate::sim::runner::{run_into, Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
-/// Which controller.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which controller; in files and on the command line `lqr`, `l1ac` (or `l1`), `mrac`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// LQR state feedback (paper eqs. 11, 13).
     Lqr,
     /// L1 adaptive augmentation of the LQR (paper eqs. 14–21).
+    #[serde(alias = "l1")]
     L1ac,
     /// Model-reference adaptive control (math.md 5).
     Mrac,
@@ -36,16 +38,6 @@ impl ControllerKind {
             ControllerKind::Lqr => "lqr",
             ControllerKind::L1ac => "l1ac",
             ControllerKind::Mrac => "mrac",
-        }
-    }
-
-    /// Parse `lqr`, `l1ac` (or `l1`), `mrac`.
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "lqr" => Some(ControllerKind::Lqr),
-            "l1ac" | "l1" => Some(ControllerKind::L1ac),
-            "mrac" => Some(ControllerKind::Mrac),
-            _ => None,
         }
     }
 }
@@ -111,7 +103,7 @@ pub fn design_scenario(scn: &Scenario) -> Result<Designs> {
         &scn.weights,
         &scn.l1,
         &scn.mrac,
-        scn.control_dt_s,
+        scn.timing.control_dt_s,
     )
 }
 
@@ -154,7 +146,7 @@ where
     H: xrudder_core::plane::PlaneController<3>,
     R: xrudder_core::plane::PlaneController<2>,
 {
-    let call_dt = scn.control_dt_s / calls.max(1) as f64;
+    let call_dt = scn.timing.control_dt_s / calls.max(1) as f64;
     ap.allocator = allocator(scn);
     if scn.allocation.rate_limited {
         ap = ap.with_rate_limit(scn.vehicle.fins.rate_max_radps * call_dt);
@@ -332,7 +324,7 @@ mod tests {
             .join("../../scenarios")
             .join(name);
         let mut scn = Scenario::from_file(&p, None).unwrap();
-        scn.duration_s = duration_s;
+        scn.timing.duration_s = duration_s;
         scn
     }
 

@@ -200,7 +200,7 @@ where
                 &t,
                 cfg,
                 &scn.estimator,
-                scn.control_dt_s / calls.max(1) as f64,
+                scn.timing.control_dt_s / calls.max(1) as f64,
                 &x,
             )
             .map_err(|e| Error::Numerical(e.to_string()))?;
@@ -215,8 +215,8 @@ where
         }
         None => WaveField::calm(),
     };
-    let dt = scn.plant_dt_s;
-    let n_sub = (scn.control_dt_s / dt).round() as usize;
+    let dt = scn.timing.plant_dt_s;
+    let n_sub = scn.timing.plant_steps_per_period();
     let calls = calls.max(1);
     if !n_sub.is_multiple_of(calls) {
         return Err(Error::Numerical(format!(
@@ -225,7 +225,7 @@ where
         )));
     }
     let n_inner = n_sub / calls;
-    let n_ctrl = (scn.duration_s / scn.control_dt_s).round() as usize;
+    let n_ctrl = scn.timing.periods();
     sink.start(&<Autopilot<V, H, R>>::extra_names(), n_ctrl + 1)?;
     let mut extra: Vec<f64> = Vec::with_capacity(<Autopilot<V, H, R>>::EXTRA.len());
     ap.reset();
@@ -233,7 +233,7 @@ where
     let (mut max_fin, mut max_pitch, mut max_roll) = (0.0f64, 0.0f64, 0.0f64);
     let deg = f64::to_degrees;
     for k in 0..=n_ctrl {
-        let t = k as f64 * scn.control_dt_s;
+        let t = k as f64 * scn.timing.control_dt_s;
         let (depth_c, heading_c) = scn.reference_at(t);
         let reference = Reference {
             depth_m: depth_c,
@@ -349,19 +349,19 @@ where
                 x = rk4_step(|s| model::derivative(&plant, s, &fins, &water), &x, dt);
             }
         }
-        current.step(scn.control_dt_s);
+        current.step(scn.timing.control_dt_s);
         if !x.iter().all(|v| v.is_finite()) {
             return Err(Error::Numerical(format!(
                 "{}: the simulation diverged (non-finite state) at t = {:.2} s",
                 scn.source.display(),
-                t + scn.control_dt_s
+                t + scn.timing.control_dt_s
             )));
         }
     }
     let wall = start.elapsed().as_secs_f64();
     sink.finish()?;
-    let (depth_c, heading_c) = scn.reference_at(scn.duration_s);
-    let simulated = n_ctrl as f64 * scn.control_dt_s;
+    let (depth_c, heading_c) = scn.reference_at(scn.timing.duration_s);
+    let simulated = n_ctrl as f64 * scn.timing.control_dt_s;
     let summary = Summary {
         final_depth_error_m: x[IZ] - depth_c,
         final_heading_error_deg: deg(wrap_pi(x[IPSI] - heading_c)),

@@ -1,0 +1,135 @@
+//! The scenario's `[environment]`: current (steady, Gauss–Markov variation, depth shear) and
+//! waves, checked against their models' own rules without building them (the runner builds
+//! them once per run, with the run's seed).
+
+use std::path::Path;
+
+use super::file::{EnvironmentFile, SpectrumName};
+use super::Environment;
+use crate::environment::current::{Current, CurrentConfig, GaussMarkov};
+use crate::environment::waves::{SeaState, Spectrum, WaveField};
+use crate::error::{InputError, Result};
+use crate::input::Checker;
+
+/// Check `[environment]`; `seed` is the scenario's, `g_mps2` the vehicle's gravity.
+pub(super) fn parse(
+    c: &Checker,
+    path: &Path,
+    e: &EnvironmentFile,
+    seed: u64,
+    g_mps2: f64,
+) -> Result<Environment> {
+    let speed = c.range(
+        "environment.current_speed_mps",
+        e.current_speed_mps,
+        0.0,
+        5.0,
+    )?;
+    let dir_rad = c
+        .finite("environment.current_direction_deg", e.current_direction_deg)?
+        .to_radians();
+    let mut current = CurrentConfig::steady(speed, dir_rad);
+    if let Some(v) = &e.current_variation {
+        let k = |n: &str| format!("environment.current_variation.{n}");
+        for (tau, sigma, name) in [
+            (v.speed_tau_s, v.speed_sigma_mps, "speed_tau_s"),
+            (v.direction_tau_s, v.direction_sigma_deg, "direction_tau_s"),
+        ] {
+            if tau.is_some() && sigma.is_none() {
+                return Err(InputError::invalid(path, k(name), "given without its sigma (speed_sigma_mps / direction_sigma_deg): no variation would be applied").into());
+            }
+        }
+        if let Some(sig) = v.speed_sigma_mps {
+            let tau = v.speed_tau_s.ok_or_else(|| {
+                InputError::invalid(
+                    path,
+                    k("speed_tau_s"),
+                    "missing: required with speed_sigma_mps",
+                )
+            })?;
+            current.speed_variation = Some(GaussMarkov {
+                sigma: c.range(&k("speed_sigma_mps"), sig, 0.0, 5.0)?,
+                tau_s: c.positive(&k("speed_tau_s"), tau)?,
+            });
+        }
+        if let Some(sig) = v.direction_sigma_deg {
+            let tau = v.direction_tau_s.ok_or_else(|| {
+                InputError::invalid(
+                    path,
+                    k("direction_tau_s"),
+                    "missing: required with direction_sigma_deg",
+                )
+            })?;
+            current.direction_variation = Some(GaussMarkov {
+                sigma: c
+                    .range(&k("direction_sigma_deg"), sig, 0.0, 180.0)?
+                    .to_radians(),
+                tau_s: c.positive(&k("direction_tau_s"), tau)?,
+            });
+        }
+        let lo = c.range(
+            &k("speed_min_mps"),
+            v.speed_min_mps.unwrap_or(0.0),
+            0.0,
+            5.0,
+        )?;
+        let hi = match v.speed_max_mps {
+            Some(h) => c.range(&k("speed_max_mps"), h, lo, 10.0)?,
+            None => f64::INFINITY,
+        };
+        current.speed_bounds_mps = (lo, hi);
+        current.shear_per_m =
+            c.range(&k("shear_per_m"), v.shear_per_m.unwrap_or(0.0), -10.0, 10.0)?;
+        current.reference_depth_m = c.range(
+            &k("reference_depth_m"),
+            v.reference_depth_m.unwrap_or(0.0),
+            -10.0,
+            11000.0,
+        )?;
+    }
+    if speed < current.speed_bounds_mps.0 || speed > current.speed_bounds_mps.1 {
+        return Err(InputError::invalid(
+            path,
+            "environment.current_speed_mps",
+            format!(
+                "{speed} m/s is outside environment.current_variation's bounds [speed_min_mps, speed_max_mps] = [{}, {}]",
+                current.speed_bounds_mps.0, current.speed_bounds_mps.1
+            ),
+        )
+        .into());
+    }
+    // Check it now, so a bad combination is an input error naming the file.
+    if let Err(err) = Current::new(&current, seed) {
+        return Err(
+            InputError::invalid(path, "environment.current_variation", err.to_string()).into(),
+        );
+    }
+    let waves = match &e.waves {
+        None => None,
+        Some(w) => {
+            let spectrum = match w.spectrum {
+                SpectrumName::PiersonMoskowitz => Spectrum::PiersonMoskowitz,
+                SpectrumName::Jonswap => Spectrum::Jonswap {
+                    gamma: w.gamma.unwrap_or(3.3),
+                },
+            };
+            let sea = SeaState {
+                hs_m: w.hs_m,
+                tp_s: w.tp_s,
+                spectrum,
+                direction_rad: c
+                    .finite("environment.waves.direction_deg", w.direction_deg)?
+                    .to_radians(),
+                components: w
+                    .components
+                    .unwrap_or(crate::environment::waves::DEFAULT_COMPONENTS),
+                seed,
+            };
+            if let Err(err) = WaveField::new(&sea, g_mps2) {
+                return Err(InputError::invalid(path, "environment.waves", err.to_string()).into());
+            }
+            Some(sea)
+        }
+    };
+    Ok(Environment { current, waves })
+}

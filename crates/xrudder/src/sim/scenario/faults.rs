@@ -1,0 +1,184 @@
+//! The scenario's fin faults (timeline), `[allocation]` and `[fault_detection]`.
+
+use std::path::Path;
+
+use super::file::{AllocationFile, DetectionFile, FaultFile, FaultModeName};
+use super::{AllocationConfig, DetectionConfig, FaultEvent, FaultMode};
+use crate::error::{InputError, Result};
+use crate::input::Checker;
+use xrudder_core::allocation::Axis;
+
+/// `[[faults]]`, in time order; `fin_max_rad` bounds a stuck angle.
+pub(super) fn faults(
+    c: &Checker,
+    path: &Path,
+    files: &[FaultFile],
+    fin_max_rad: f64,
+) -> Result<Vec<FaultEvent>> {
+    let mut faults = Vec::with_capacity(files.len());
+    for (k, fl) in files.iter().enumerate() {
+        let key = |n: &str| format!("faults[{k}].{n}");
+        let time_s = c.range(&key("time_s"), fl.time_s, 0.0, 1e6)?;
+        if !(1..=4).contains(&fl.fin) {
+            return Err(InputError::invalid(
+                path,
+                key("fin"),
+                format!("must be 1, 2, 3 or 4, got {}", fl.fin),
+            )
+            .into());
+        }
+        let need = |n: &str, v: Option<f64>| -> Result<f64> {
+            v.ok_or_else(|| {
+                InputError::invalid(
+                    path,
+                    key(n),
+                    format!("missing: required for mode = \"{}\"", fl.mode.name()),
+                )
+                .into()
+            })
+        };
+        // Keys of another mode are a mistake, not something to ignore.
+        let used: &[&str] = match fl.mode {
+            FaultModeName::Stuck => &["angle_deg"],
+            FaultModeName::Effectiveness => &["factor"],
+            FaultModeName::Slow => &["rate_factor", "lag_factor"],
+            FaultModeName::Floating => &[],
+        };
+        for (name, v) in [
+            ("angle_deg", fl.angle_deg),
+            ("factor", fl.factor),
+            ("rate_factor", fl.rate_factor),
+            ("lag_factor", fl.lag_factor),
+        ] {
+            if v.is_some() && !used.contains(&name) {
+                return Err(InputError::invalid(
+                    path,
+                    key(name),
+                    format!("is not used by mode = \"{}\"", fl.mode.name()),
+                )
+                .into());
+            }
+        }
+        let mode = match fl.mode {
+            FaultModeName::Stuck => {
+                let a = need("angle_deg", fl.angle_deg)?;
+                FaultMode::Stuck(
+                    c.range(
+                        &key("angle_deg"),
+                        a,
+                        -fin_max_rad.to_degrees(),
+                        fin_max_rad.to_degrees(),
+                    )?
+                    .to_radians(),
+                )
+            }
+            FaultModeName::Floating => FaultMode::Floating,
+            FaultModeName::Effectiveness => FaultMode::Effectiveness(c.range(
+                &key("factor"),
+                need("factor", fl.factor)?,
+                0.0,
+                1.0,
+            )?),
+            FaultModeName::Slow => FaultMode::Slow {
+                rate_factor: c.range(
+                    &key("rate_factor"),
+                    fl.rate_factor.unwrap_or(1.0),
+                    1e-3,
+                    1.0,
+                )?,
+                lag_factor: c.range(&key("lag_factor"), fl.lag_factor.unwrap_or(1.0), 1.0, 1e3)?,
+            },
+        };
+        let known_at_s = match fl.known_at_s {
+            Some(t) => Some(c.range(&key("known_at_s"), t, time_s, 1e6)?),
+            None => None,
+        };
+        faults.push(FaultEvent {
+            time_s,
+            fin: fl.fin - 1,
+            mode,
+            known_at_s,
+        });
+    }
+    faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    Ok(faults)
+}
+
+/// `[allocation]` over the defaults of [`AllocationConfig`].
+pub(super) fn allocation(
+    c: &Checker,
+    path: &Path,
+    file: Option<&AllocationFile>,
+) -> Result<AllocationConfig> {
+    let mut allocation = AllocationConfig::default();
+    if let Some(a) = file {
+        if let Some(m) = a.method {
+            allocation.method = m;
+        }
+        if let Some(m) = a.saturation {
+            allocation.saturation = m;
+        }
+        if let Some(p) = &a.priority {
+            let order = p;
+            let ok = order.len() == 3
+                && [Axis::Stern, Axis::Rudder, Axis::Roll]
+                    .iter()
+                    .all(|a| order.contains(a));
+            if !ok {
+                return Err(InputError::invalid(
+                    path,
+                    "allocation.priority",
+                    "must name each of \"stern\", \"rudder\" and \"roll\" once",
+                )
+                .into());
+            }
+            allocation.priority = [order[0], order[1], order[2]];
+        }
+        if let Some(w) = a.weights {
+            for (k, v) in w.iter().enumerate() {
+                c.positive(&format!("allocation.weights[{k}]"), *v)?;
+            }
+            allocation.weights = w;
+        }
+        if let Some(r) = a.rate_limited {
+            allocation.rate_limited = r;
+        }
+    }
+    Ok(allocation)
+}
+
+/// `[fault_detection]`; the persistence is at least one controller period `control_dt_s`.
+pub(super) fn detection(
+    c: &Checker,
+    file: Option<&DetectionFile>,
+    control_dt_s: f64,
+) -> Result<Option<DetectionConfig>> {
+    let detection = match file {
+        Some(d) if d.enabled => Some(DetectionConfig {
+            threshold_rad: c
+                .range(
+                    "fault_detection.threshold_deg",
+                    d.threshold_deg.unwrap_or(3.0),
+                    0.01,
+                    45.0,
+                )?
+                .to_radians(),
+            still_rad: c
+                .range(
+                    "fault_detection.still_deg",
+                    d.still_deg.unwrap_or(0.2),
+                    0.0,
+                    10.0,
+                )?
+                .to_radians(),
+            persistence_s: c.range(
+                "fault_detection.persistence_s",
+                d.persistence_s.unwrap_or(1.0),
+                control_dt_s,
+                100.0,
+            )?,
+        }),
+        _ => None,
+    };
+    Ok(detection)
+}

@@ -1,0 +1,353 @@
+//! Scenario files: vehicle, preset, initial state, a timeline of depth and heading commands,
+//! periods, environment, faults, allocation, sensing and controller settings (documented in
+//! `docs/scenarios.md`).
+//!
+//! Reading a scenario only parses and checks ([`Scenario::parse`] → [`ParsedScenario`]);
+//! building its vehicle (calibration, trim) is the explicit step [`ParsedScenario::build`].
+//! Sections are checked by the submodules: [`file`] (schema), `environment`, `tuning` (weights,
+//! L1, MRAC), `faults` (faults, allocation, detection), `sensing` (sensors, estimator).
+
+use std::path::{Path, PathBuf};
+
+use crate::design::l1::L1Config;
+use crate::design::mrac::MracConfig;
+use crate::environment::current::CurrentConfig;
+use crate::environment::waves::SeaState;
+use crate::error::{InputError, Result};
+use crate::input::{read_toml, Checker};
+use crate::navigation::estimation::EstimatorConfig;
+use crate::navigation::sensors::SensorConfig;
+use crate::timing::{Quantity, Timing};
+use crate::vehicle::file::ParsedVehicle;
+use crate::vehicle::params::{ControllerWeights, Vehicle};
+
+mod environment;
+mod faults;
+pub mod file;
+mod sensing;
+mod tuning;
+
+use file::{CommandFile, InitialFile, ScenarioFile};
+
+/// What happens to a fin at a fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultMode {
+    /// Stuck at this angle, rad.
+    Stuck(f64),
+    /// Disconnected: weathervanes, no lift.
+    Floating,
+    /// Lift times this factor (0–1).
+    Effectiveness(f64),
+    /// Slow servo: rate limit times `rate_factor`, time constant times `lag_factor`.
+    Slow {
+        /// Multiplier of the rate limit (0–1].
+        rate_factor: f64,
+        /// Multiplier of the time constant (≥ 1).
+        lag_factor: f64,
+    },
+}
+
+/// A fin fault on the scenario's timeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultEvent {
+    /// When it happens in the plant, s.
+    pub time_s: f64,
+    /// Which fin, 0-based (the file counts from 1).
+    pub fin: usize,
+    /// What happens.
+    pub mode: FaultMode,
+    /// When the controller is told of it, s (`None`: never; only a detector can find it).
+    pub known_at_s: Option<f64>,
+}
+
+/// Allocation settings of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AllocationConfig {
+    /// Distribution method.
+    pub method: xrudder_core::allocation::Method,
+    /// Saturation handling.
+    pub saturation: xrudder_core::allocation::SaturationMode,
+    /// Priority order under saturation.
+    pub priority: [xrudder_core::allocation::Axis; 3],
+    /// Fin weights.
+    pub weights: [f64; 4],
+    /// Whether commands are limited to what the fins can move in one control period.
+    pub rate_limited: bool,
+}
+
+impl Default for AllocationConfig {
+    fn default() -> Self {
+        use xrudder_core::allocation::{Axis, Method, SaturationMode};
+        AllocationConfig {
+            method: Method::PseudoInverse,
+            saturation: SaturationMode::Priority,
+            priority: [Axis::Stern, Axis::Roll, Axis::Rudder],
+            weights: [1.0; 4],
+            rate_limited: false,
+        }
+    }
+}
+
+/// Fin-failure detection settings (`docs/allocation.md`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionConfig {
+    /// Mismatch between command and measured fin angle, rad.
+    pub threshold_rad: f64,
+    /// The fin counts as not moving below this change per control step, rad.
+    pub still_rad: f64,
+    /// How long the mismatch must last, s.
+    pub persistence_s: f64,
+}
+
+/// Initial condition (the rest of the state is the trim point).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Initial {
+    /// Depth, m.
+    pub depth_m: f64,
+    /// Heading, rad.
+    pub heading_rad: f64,
+    /// Surge speed, m/s (`None`: the trim speed).
+    pub speed_mps: Option<f64>,
+    /// North position, m.
+    pub north_m: f64,
+    /// East position, m.
+    pub east_m: f64,
+}
+
+/// A step in the commands at `time_s`; `None` keeps the previous value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandPoint {
+    /// When it takes effect, s.
+    pub time_s: f64,
+    /// New depth command, m.
+    pub depth_m: Option<f64>,
+    /// New heading command, rad.
+    pub heading_rad: Option<f64>,
+}
+
+/// Environment of the run: current and waves (`docs/scenarios.md`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Environment {
+    /// The current: constant speed and direction (where it flows to), optional Gauss–Markov
+    /// variation and depth profile.
+    pub current: CurrentConfig,
+    /// Waves, if any.
+    pub waves: Option<SeaState>,
+}
+
+/// A checked scenario with its vehicle loaded.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// The file.
+    pub source: PathBuf,
+    /// The vehicle (preset applied).
+    pub vehicle: Vehicle,
+    /// The run's periods: plant step, controller period T, L1 adaptation period Ts, duration
+    /// (checked together; `l1.ts_s` is the design's copy of `timing.adapt_dt_s`).
+    pub timing: Timing,
+    /// Initial condition.
+    pub initial: Initial,
+    /// Command timeline, sorted by time.
+    pub commands: Vec<CommandPoint>,
+    /// Environment.
+    pub environment: Environment,
+    /// Seed of everything random in the run (waves, current variation, sensor noise).
+    pub seed: u64,
+    /// Controller weights (vehicle file, with the scenario's overrides).
+    pub weights: ControllerWeights,
+    /// L1 parameters (defaults of `L1Config` with the scenario's `[l1]` keys).
+    pub l1: L1Config,
+    /// MRAC parameters.
+    pub mrac: MracConfig,
+    /// Fin faults, in time order.
+    pub faults: Vec<FaultEvent>,
+    /// Allocation settings.
+    pub allocation: AllocationConfig,
+    /// Fin-failure detection, if enabled.
+    pub detection: Option<DetectionConfig>,
+    /// Sensors (SI). `None`: perfect sensing, the controllers read the true state.
+    pub sensors: Option<SensorConfig>,
+    /// Kalman-filter settings, used with `sensors`.
+    pub estimator: EstimatorConfig,
+}
+
+/// A scenario file read and checked, its vehicle parsed but not yet built (calibration and
+/// trim are model steps: [`ParsedScenario::build`]).
+#[derive(Debug, Clone)]
+pub struct ParsedScenario {
+    vehicle: ParsedVehicle,
+    scenario: Scenario,
+}
+
+impl ParsedScenario {
+    /// The checked scenario; its `vehicle` is the vehicle as read, before calibration and trim.
+    pub fn as_read(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Build the vehicle (calibration, thrust trim): the scenario the simulator runs.
+    pub fn build(self) -> Result<Scenario> {
+        let mut scenario = self.scenario;
+        scenario.vehicle = self.vehicle.build()?;
+        Ok(scenario)
+    }
+}
+
+impl Scenario {
+    /// Read, check and build a scenario and its vehicle: [`Scenario::parse`] then
+    /// [`ParsedScenario::build`]. `preset` overrides the scenario's and the vehicle's.
+    pub fn from_file(path: &Path, preset: Option<&str>) -> Result<Scenario> {
+        Scenario::parse(path, preset)?.build()
+    }
+
+    /// Read and check a scenario and its vehicle file without building the vehicle.
+    /// `preset` overrides the scenario's and the vehicle's.
+    pub fn parse(path: &Path, preset: Option<&str>) -> Result<ParsedScenario> {
+        let f: ScenarioFile = read_toml(path)?;
+        let c = Checker::new(path);
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let vpath = dir.join(&f.vehicle);
+        if !vpath.is_file() {
+            return Err(InputError::invalid(
+                path,
+                "vehicle",
+                format!(
+                    "vehicle file {} does not exist (paths are relative to the scenario file)",
+                    vpath.display()
+                ),
+            )
+            .into());
+        }
+        let preset = preset.or(f.preset.as_deref());
+        let parsed_vehicle = ParsedVehicle::from_file(&vpath, preset)?;
+        let vehicle = parsed_vehicle.as_read().clone();
+        let timing = Timing::new(
+            f.plant_dt_s,
+            f.control_dt_s,
+            f.l1.as_ref().and_then(|l| l.ts_s),
+            f.duration_s,
+        )
+        .map_err(|e| {
+            let key = match e.quantity() {
+                Quantity::ControlPeriod
+                    if matches!(e, crate::timing::TimingError::NotMultiple { .. }) =>
+                {
+                    "control_dt_s"
+                }
+                q => q.key(),
+            };
+            InputError::invalid(path, key, e.to_string())
+        })?;
+        let (initial, commands) = timeline(&c, path, &f.initial, &f.commands)?;
+        let seed = f.seed.unwrap_or(1);
+        let environment = environment::parse(&c, path, &f.environment, seed, vehicle.g_mps2)?;
+        let weights = tuning::weights(&c, &f.controller, vehicle.controller)?;
+        let mut l1 = tuning::l1(&c, path, f.l1.as_ref())?;
+        l1.ts_s = timing.adapt_dt_s;
+        let mrac = tuning::mrac(&c, f.mrac.as_ref())?;
+        let faults = faults::faults(&c, path, &f.faults, vehicle.fins.max_rad)?;
+        let allocation = faults::allocation(&c, path, f.allocation.as_ref())?;
+        let detection = faults::detection(&c, f.fault_detection.as_ref(), timing.control_dt_s)?;
+        let sensors = sensing::sensors(&c, path, f.sensors.as_ref())?;
+        let estimator = sensing::estimator(&c, f.estimator.as_ref())?;
+        let scenario = Scenario {
+            sensors,
+            estimator,
+            faults,
+            allocation,
+            detection,
+            l1,
+            mrac,
+            name: f.name,
+            description: f.description,
+            source: path.to_path_buf(),
+            vehicle,
+            timing,
+            initial,
+            commands,
+            environment,
+            seed,
+            weights,
+        };
+        Ok(ParsedScenario {
+            vehicle: parsed_vehicle,
+            scenario,
+        })
+    }
+
+    /// The commanded (depth m, heading rad) at time `t`: the latest command at or before `t`
+    /// for each channel, the initial state before any.
+    pub fn reference_at(&self, t: f64) -> (f64, f64) {
+        let mut depth = self.initial.depth_m;
+        let mut heading = self.initial.heading_rad;
+        for c in &self.commands {
+            if c.time_s > t + 1e-9 {
+                break;
+            }
+            if let Some(d) = c.depth_m {
+                depth = d;
+            }
+            if let Some(h) = c.heading_rad {
+                heading = h;
+            }
+        }
+        (depth, heading)
+    }
+}
+
+/// `[initial]` and `[[commands]]` (in time order, each giving a depth, a heading or both).
+fn timeline(
+    c: &Checker,
+    path: &Path,
+    i: &InitialFile,
+    command_files: &[CommandFile],
+) -> Result<(Initial, Vec<CommandPoint>)> {
+    let initial = Initial {
+        depth_m: c.range("initial.depth_m", i.depth_m, -10.0, 11000.0)?,
+        heading_rad: c.finite("initial.heading_deg", i.heading_deg)?.to_radians(),
+        speed_mps: match i.speed_mps {
+            Some(s) => Some(c.range("initial.speed_mps", s, 0.0, 20.0)?),
+            None => None,
+        },
+        north_m: c.finite("initial.north_m", i.north_m)?,
+        east_m: c.finite("initial.east_m", i.east_m)?,
+    };
+    let mut commands = Vec::with_capacity(command_files.len());
+    let mut last_t = f64::NEG_INFINITY;
+    for (k, cmd) in command_files.iter().enumerate() {
+        let key = |n: &str| format!("commands[{k}].{n}");
+        let t = c.range(&key("time_s"), cmd.time_s, 0.0, 1e6)?;
+        if t < last_t {
+            return Err(
+                InputError::invalid(path, key("time_s"), "commands must be in time order").into(),
+            );
+        }
+        last_t = t;
+        let depth = match cmd.depth_m {
+            Some(d) => Some(c.range(&key("depth_m"), d, -10.0, 11000.0)?),
+            None => None,
+        };
+        let heading = match cmd.heading_deg {
+            Some(h) => Some(c.finite(&key("heading_deg"), h)?.to_radians()),
+            None => None,
+        };
+        if depth.is_none() && heading.is_none() {
+            return Err(InputError::invalid(
+                path,
+                format!("commands[{k}]"),
+                "gives neither depth_m nor heading_deg",
+            )
+            .into());
+        }
+        commands.push(CommandPoint {
+            time_s: t,
+            depth_m: depth,
+            heading_rad: heading,
+        });
+    }
+    Ok((initial, commands))
+}
