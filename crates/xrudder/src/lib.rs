@@ -15,6 +15,7 @@
 
 pub mod error;
 pub mod input;
+pub mod output;
 pub mod timing;
 
 pub mod linalg;

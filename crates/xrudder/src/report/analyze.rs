@@ -173,12 +173,12 @@ impl VehicleAnalysis {
                     .unwrap_or_default(),
                 p.filter
             );
-            let (png, svg) = self
+            let saved = self
                 .figure(i, &title)
                 .save(dir, &format!("bode-{}", p.plane))
-                .map_err(|e| Error::Numerical(e.to_string()))?;
-            files.push(png);
-            files.push(svg);
+                .map_err(crate::report::compare::figure_error)?;
+            files.push(saved.png_path);
+            files.push(saved.svg_path);
         }
         Ok(files)
     }

@@ -1,5 +1,6 @@
 //! Results for people: figures, the frequency-analysis outputs, the paper reproduction.
 
 pub mod analyze;
+pub mod compare;
 pub mod plot;
 pub mod reproduce;

@@ -7,10 +7,10 @@
 //! the target, renamed on success, so a failed write leaves any previous file intact.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+pub use crate::output::{write_file, AtomicFile};
 use crate::sim::record::{Record, Series, COLUMNS, N_COLUMNS};
 
 /// Where the runner's rows go.
@@ -164,82 +164,6 @@ impl LogSink for Log {
     fn finish(&mut self) -> Result<()> {
         Ok(())
     }
-}
-
-/// A file written through a temporary file next to it (`<path>.tmp`), renamed onto `path`
-/// by [`AtomicFile::commit`]. Dropped without a commit (a failed run or write), the
-/// temporary file is removed and `path` is left as it was.
-#[derive(Debug)]
-pub struct AtomicFile {
-    path: PathBuf,
-    tmp: PathBuf,
-    file: Option<std::io::BufWriter<std::fs::File>>,
-}
-
-impl AtomicFile {
-    /// Create the temporary file for `path`.
-    pub fn create(path: &Path) -> Result<Self> {
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = PathBuf::from(tmp);
-        let file = std::fs::File::create(&tmp).map_err(|error| Error::Output {
-            file: path.to_path_buf(),
-            error,
-        })?;
-        Ok(AtomicFile {
-            path: path.to_path_buf(),
-            tmp,
-            file: Some(std::io::BufWriter::new(file)),
-        })
-    }
-
-    /// The final path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    fn err(&self, error: std::io::Error) -> Error {
-        Error::Output {
-            file: self.path.clone(),
-            error,
-        }
-    }
-
-    /// Append `bytes`.
-    pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
-        let r = match &mut self.file {
-            Some(f) => f.write_all(bytes),
-            None => Err(std::io::Error::other("already committed")),
-        };
-        r.map_err(|e| self.err(e))
-    }
-
-    /// Flush, close and rename onto the final path. Returns the path.
-    pub fn commit(&mut self) -> Result<PathBuf> {
-        let Some(f) = self.file.take() else {
-            return Err(self.err(std::io::Error::other("already committed")));
-        };
-        let f = f.into_inner().map_err(|e| self.err(e.into_error()))?;
-        drop(f);
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| self.err(e))?;
-        Ok(self.path.clone())
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.file.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
-}
-
-/// Write `bytes` to `path` through a temporary file next to it, so a failed write leaves
-/// any previous file intact. Returns the path.
-pub fn write_file(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
-    let mut f = AtomicFile::create(path)?;
-    f.write_all(bytes)?;
-    f.commit()
 }
 
 /// A sink that writes the CSV to disk row by row as the run goes (same bytes as

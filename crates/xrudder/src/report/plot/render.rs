@@ -3,7 +3,6 @@
 //! never leaves a half-written figure behind). The bitmap backend encodes PNG only into a
 //! file, so PNG bytes go through a uniquely named temporary file.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -22,13 +21,25 @@ const MIN_PANEL_HEIGHT_PX: u32 = 150;
 /// Largest accepted image area in pixels (guards against absurd allocations).
 const MAX_PIXELS: u64 = 64_000_000;
 
+/// A figure written by [`Figure::save`]: its two files and the PNG it rendered (so a report
+/// can embed it without rendering it again).
+#[derive(Debug, Clone)]
+pub struct Saved {
+    /// `<stem>.png`.
+    pub png_path: PathBuf,
+    /// `<stem>.svg`.
+    pub svg_path: PathBuf,
+    /// The PNG's bytes.
+    pub png: Vec<u8>,
+}
+
 impl Figure {
     /// Write PNG and SVG next to each other: `<stem>.png` and `<stem>.svg` in
-    /// `dir` (created if missing). Returns both paths `(png, svg)`.
+    /// `dir` (created if missing). Returns both paths and the PNG bytes.
     ///
     /// Each file is written to `<name>.tmp` first and then renamed, so a
     /// failure never leaves a half-written figure behind.
-    pub fn save(&self, dir: &Path, stem: &str) -> Result<(PathBuf, PathBuf), PlotError> {
+    pub fn save(&self, dir: &Path, stem: &str) -> Result<Saved, PlotError> {
         let png_path = dir.join(format!("{stem}.png"));
         let svg_path = dir.join(format!("{stem}.svg"));
         if stem.is_empty() || stem.contains(['/', '\\']) {
@@ -41,7 +52,11 @@ impl Figure {
         let png = self.to_png_bytes().map_err(|e| retarget(e, &png_path))?;
         write_atomically(&svg_path, svg.as_bytes())?;
         write_atomically(&png_path, &png)?;
-        Ok((png_path, svg_path))
+        Ok(Saved {
+            png_path,
+            svg_path,
+            png,
+        })
     }
 
     /// SVG as a string (for embedding in an HTML report).
@@ -156,26 +171,11 @@ fn retarget(e: PlotError, file: &Path) -> PlotError {
     }
 }
 
-/// Write `bytes` to `<path>.tmp`, then rename it over `path`.
+/// Write `bytes` through the crate's atomic writer ([`crate::output::write_file`]).
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), PlotError> {
-    let mut tmp_name = path.as_os_str().to_os_string();
-    tmp_name.push(".tmp");
-    let tmp = PathBuf::from(tmp_name);
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.sync_all()
-    });
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(draw_err(
-            path,
-            format!("cannot write {}: {e}", tmp.display()),
-        ));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        draw_err(path, format!("cannot rename {}: {e}", tmp.display()))
-    })
+    crate::output::write_file(path, bytes)
+        .map(|_| ())
+        .map_err(|e| draw_err(path, e.to_string()))
 }
 
 /// A fresh temp-file path ending in `.png` (the encoder picks the format by extension).
@@ -231,8 +231,11 @@ mod tests {
     #[test]
     fn saves_png_and_svg() {
         let dir = test_dir("save");
-        let (png, svg) = sample_figure().save(&dir, "step").unwrap();
+        let saved = sample_figure().save(&dir, "step").unwrap();
+        let (png, svg) = (saved.png_path, saved.svg_path);
         let bytes = std::fs::read(&png).unwrap();
+        // The returned PNG (what a report embeds) is the file's, rendered once.
+        assert_eq!(bytes, saved.png);
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
         assert!(bytes.len() > 5_000, "png only {} bytes", bytes.len());
         let text = std::fs::read_to_string(&svg).unwrap();
@@ -259,7 +262,8 @@ mod tests {
         let fig = Figure::new("NaN").panel(Panel::new("nothing", "time [s]", "value [-]").series(
             Series::new("bad", vec![0.0, 1.0, 2.0], vec![f64::NAN; 3], 0),
         ));
-        let (png, svg) = fig.save(&dir, "nan").unwrap();
+        let saved = fig.save(&dir, "nan").unwrap();
+        let (png, svg) = (saved.png_path, saved.svg_path);
         assert!(png.exists() && svg.exists());
         assert!(std::fs::read_to_string(&svg).unwrap().contains("(no data)"));
         let empty = Figure::new("").panel(Panel::new("", "", ""));
@@ -283,7 +287,8 @@ mod tests {
                 .series(Series::new("plant", w, mag, 0))
                 .log_x(),
         );
-        let (png, svg) = fig.save(&dir, "bode").unwrap();
+        let saved = fig.save(&dir, "bode").unwrap();
+        let (png, svg) = (saved.png_path, saved.svg_path);
         assert!(std::fs::metadata(&png).unwrap().len() > 5_000);
         let text = std::fs::read_to_string(&svg).unwrap();
         assert!(text.contains("0.001") && text.contains("100"));
