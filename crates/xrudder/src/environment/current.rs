@@ -227,52 +227,8 @@ impl Current {
     /// `speed_bounds_mps`, a `sigma < 0`, a `tau_s <= 0`, `speed_bounds_mps.min < 0` or
     /// `min > max`, or any value is NaN or infinite (except `speed_bounds_mps.max = +∞`).
     pub fn new(cfg: &CurrentConfig, seed: u64) -> Result<Self, CurrentError> {
-        check_finite("speed_mps", cfg.speed_mps)?;
-        if cfg.speed_mps < 0.0 {
-            return Err(CurrentError::OutOfRange {
-                parameter: "speed_mps",
-                requirement: ">= 0",
-                value: cfg.speed_mps,
-            });
-        }
-        check_finite("direction_rad", cfg.direction_rad)?;
-        let speed = check_gauss_markov(
-            cfg.speed_variation,
-            "speed_variation.sigma",
-            "speed_variation.tau_s",
-        )?;
-        let direction = check_gauss_markov(
-            cfg.direction_variation,
-            "direction_variation.sigma",
-            "direction_variation.tau_s",
-        )?;
+        let (speed, direction) = cfg.checked()?;
         let (min, max) = cfg.speed_bounds_mps;
-        check_finite("speed_bounds_mps.min", min)?;
-        if min < 0.0 {
-            return Err(CurrentError::OutOfRange {
-                parameter: "speed_bounds_mps.min",
-                requirement: ">= 0",
-                value: min,
-            });
-        }
-        if max.is_nan() || max == f64::NEG_INFINITY {
-            return Err(CurrentError::NotFinite {
-                parameter: "speed_bounds_mps.max",
-                value: max,
-            });
-        }
-        if min > max {
-            return Err(CurrentError::InvertedBounds { min, max });
-        }
-        if cfg.speed_mps < min || cfg.speed_mps > max {
-            return Err(CurrentError::SpeedOutsideBounds {
-                speed: cfg.speed_mps,
-                min,
-                max,
-            });
-        }
-        check_finite("shear_per_m", cfg.shear_per_m)?;
-        check_finite("reference_depth_m", cfg.reference_depth_m)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(RNG_STREAM);
         Ok(Current {
@@ -348,6 +304,70 @@ impl Current {
         let v = self.speed_mps() * factor;
         let (s, c) = self.direction_rad().sin_cos();
         [v * c, v * s, 0.0]
+    }
+}
+
+impl CurrentConfig {
+    /// Check the configuration as [`Current::new`] would, without building the model: the
+    /// scenario reader's check; the runner builds the current once per run, with its seed.
+    ///
+    /// # Errors
+    ///
+    /// As [`Current::new`].
+    pub fn validate(&self) -> Result<(), CurrentError> {
+        self.checked().map(|_| ())
+    }
+
+    /// The checks, returning the Gauss–Markov processes of the variations (speed, direction).
+    fn checked(&self) -> Result<(Option<Process>, Option<Process>), CurrentError> {
+        let cfg = self;
+        check_finite("speed_mps", cfg.speed_mps)?;
+        if cfg.speed_mps < 0.0 {
+            return Err(CurrentError::OutOfRange {
+                parameter: "speed_mps",
+                requirement: ">= 0",
+                value: cfg.speed_mps,
+            });
+        }
+        check_finite("direction_rad", cfg.direction_rad)?;
+        let speed = check_gauss_markov(
+            cfg.speed_variation,
+            "speed_variation.sigma",
+            "speed_variation.tau_s",
+        )?;
+        let direction = check_gauss_markov(
+            cfg.direction_variation,
+            "direction_variation.sigma",
+            "direction_variation.tau_s",
+        )?;
+        let (min, max) = cfg.speed_bounds_mps;
+        check_finite("speed_bounds_mps.min", min)?;
+        if min < 0.0 {
+            return Err(CurrentError::OutOfRange {
+                parameter: "speed_bounds_mps.min",
+                requirement: ">= 0",
+                value: min,
+            });
+        }
+        if max.is_nan() || max == f64::NEG_INFINITY {
+            return Err(CurrentError::NotFinite {
+                parameter: "speed_bounds_mps.max",
+                value: max,
+            });
+        }
+        if min > max {
+            return Err(CurrentError::InvertedBounds { min, max });
+        }
+        if cfg.speed_mps < min || cfg.speed_mps > max {
+            return Err(CurrentError::SpeedOutsideBounds {
+                speed: cfg.speed_mps,
+                min,
+                max,
+            });
+        }
+        check_finite("shear_per_m", cfg.shear_per_m)?;
+        check_finite("reference_depth_m", cfg.reference_depth_m)?;
+        Ok((speed, direction))
     }
 }
 

@@ -46,51 +46,7 @@ impl WaveField {
     /// `gamma > GAMMA_MAX`, `g <= 0`, `components == 0`, or any of them (or
     /// `direction_rad`) is not finite.
     pub fn new(sea: &SeaState, g: f64) -> Result<Self, WaveError> {
-        check_finite("hs_m", sea.hs_m)?;
-        if sea.hs_m < 0.0 {
-            return Err(WaveError::OutOfRange {
-                parameter: "hs_m",
-                requirement: ">= 0",
-                value: sea.hs_m,
-            });
-        }
-        check_finite("tp_s", sea.tp_s)?;
-        if sea.tp_s <= 0.0 {
-            return Err(WaveError::OutOfRange {
-                parameter: "tp_s",
-                requirement: "> 0",
-                value: sea.tp_s,
-            });
-        }
-        if let Spectrum::Jonswap { gamma } = sea.spectrum {
-            check_finite("gamma", gamma)?;
-            if gamma < 1.0 {
-                return Err(WaveError::OutOfRange {
-                    parameter: "gamma",
-                    requirement: ">= 1",
-                    value: gamma,
-                });
-            }
-            if gamma > GAMMA_MAX {
-                return Err(WaveError::OutOfRange {
-                    parameter: "gamma",
-                    requirement: "<= 7 (range of the JONSWAP normalisation)",
-                    value: gamma,
-                });
-            }
-        }
-        check_finite("direction_rad", sea.direction_rad)?;
-        check_finite("g", g)?;
-        if g <= 0.0 {
-            return Err(WaveError::OutOfRange {
-                parameter: "g",
-                requirement: "> 0",
-                value: g,
-            });
-        }
-        if sea.components == 0 {
-            return Err(WaveError::NoComponents(sea.components));
-        }
+        sea.validate(g)?;
         if sea.hs_m == 0.0 {
             return Ok(WaveField::calm());
         }
@@ -191,6 +147,64 @@ impl WaveField {
     /// Number of regular components (0 for a calm sea).
     pub fn components(&self) -> usize {
         self.components.len()
+    }
+}
+
+impl SeaState {
+    /// Check the sea state as [`WaveField::new`] would, without building the field (no
+    /// allocation): the scenario reader's check; the runner builds the field once.
+    ///
+    /// # Errors
+    ///
+    /// As [`WaveField::new`].
+    pub fn validate(&self, g: f64) -> Result<(), WaveError> {
+        let sea = self;
+        check_finite("hs_m", sea.hs_m)?;
+        if sea.hs_m < 0.0 {
+            return Err(WaveError::OutOfRange {
+                parameter: "hs_m",
+                requirement: ">= 0",
+                value: sea.hs_m,
+            });
+        }
+        check_finite("tp_s", sea.tp_s)?;
+        if sea.tp_s <= 0.0 {
+            return Err(WaveError::OutOfRange {
+                parameter: "tp_s",
+                requirement: "> 0",
+                value: sea.tp_s,
+            });
+        }
+        if let Spectrum::Jonswap { gamma } = sea.spectrum {
+            check_finite("gamma", gamma)?;
+            if gamma < 1.0 {
+                return Err(WaveError::OutOfRange {
+                    parameter: "gamma",
+                    requirement: ">= 1",
+                    value: gamma,
+                });
+            }
+            if gamma > GAMMA_MAX {
+                return Err(WaveError::OutOfRange {
+                    parameter: "gamma",
+                    requirement: "<= 7 (range of the JONSWAP normalisation)",
+                    value: gamma,
+                });
+            }
+        }
+        check_finite("direction_rad", sea.direction_rad)?;
+        check_finite("g", g)?;
+        if g <= 0.0 {
+            return Err(WaveError::OutOfRange {
+                parameter: "g",
+                requirement: "> 0",
+                value: g,
+            });
+        }
+        if sea.components == 0 {
+            return Err(WaveError::NoComponents(sea.components));
+        }
+        Ok(())
     }
 }
 

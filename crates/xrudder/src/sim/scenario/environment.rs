@@ -6,8 +6,8 @@ use std::path::Path;
 
 use super::file::{EnvironmentFile, SpectrumName};
 use super::Environment;
-use crate::environment::current::{Current, CurrentConfig, GaussMarkov};
-use crate::environment::waves::{SeaState, Spectrum, WaveField};
+use crate::environment::current::{CurrentConfig, GaussMarkov};
+use crate::environment::waves::{SeaState, Spectrum};
 use crate::error::{InputError, Result};
 use crate::input::Checker;
 
@@ -99,7 +99,7 @@ pub(super) fn parse(
         .into());
     }
     // Check it now, so a bad combination is an input error naming the file.
-    if let Err(err) = Current::new(&current, seed) {
+    if let Err(err) = current.validate() {
         return Err(
             InputError::invalid(path, "environment.current_variation", err.to_string()).into(),
         );
@@ -125,7 +125,7 @@ pub(super) fn parse(
                     .unwrap_or(crate::environment::waves::DEFAULT_COMPONENTS),
                 seed,
             };
-            if let Err(err) = WaveField::new(&sea, g_mps2) {
+            if let Err(err) = sea.validate(g_mps2) {
                 return Err(InputError::invalid(path, "environment.waves", err.to_string()).into());
             }
             Some(sea)
