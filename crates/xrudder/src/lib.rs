@@ -16,6 +16,7 @@
 pub mod error;
 pub mod input;
 pub mod output;
+pub mod random;
 pub mod timing;
 
 pub mod linalg;

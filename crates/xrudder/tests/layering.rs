@@ -4,7 +4,7 @@
 //! Every `.rs` file under `src/` is parsed with `syn`; every `crate::…` and `super::…` path
 //! (in `use` items, expressions, types and patterns; doc comments are not paths) is resolved to
 //! the module it names. A stage is a top-level module; the common modules (`error`, `input`,
-//! `output`, `timing`) may be used by every stage and use no stage themselves.
+//! `output`, `random`, `timing`) may be used by every stage and use no stage themselves.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -25,7 +25,7 @@ const STAGES: &[&str] = &[
 
 /// Modules every stage may use; they use nothing but each other (and `error` the stages' own
 /// error types, which it wraps).
-const COMMON: &[&str] = &["error", "input", "output", "timing"];
+const COMMON: &[&str] = &["error", "input", "output", "random", "timing"];
 
 /// Items re-exported at the crate root and the module they come from.
 const ROOT_ITEMS: &[(&str, &str)] = &[

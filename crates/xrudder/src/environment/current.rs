@@ -34,8 +34,9 @@
 //! bit-identical on every machine; the states are bit-identical wherever the platform's
 //! `exp`/`ln`/`cos`/`sqrt` give identical results.
 
-use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+use crate::random::uniform_01;
 use std::f64::consts::PI;
 
 /// ChaCha stream used for the current, so that a current and another seeded model (e.g.
@@ -170,11 +171,6 @@ pub struct Current {
     rng: ChaCha8Rng,
 }
 
-/// Uniform number in [0, 1) from the top 53 bits of one 64-bit output.
-fn uniform_01(rng: &mut ChaCha8Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
 /// Standard normal number by Box–Muller: `√(−2 ln u₁) cos(2π u₂)`, u₁ ∈ (0, 1], u₂ ∈ [0, 1).
 fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1 = 1.0 - uniform_01(rng);
@@ -229,8 +225,7 @@ impl Current {
     pub fn new(cfg: &CurrentConfig, seed: u64) -> Result<Self, CurrentError> {
         let (speed, direction) = cfg.checked()?;
         let (min, max) = cfg.speed_bounds_mps;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(RNG_STREAM);
+        let rng = crate::random::stream(seed, RNG_STREAM);
         Ok(Current {
             speed_nominal: cfg.speed_mps,
             direction_nominal: cfg.direction_rad,
@@ -246,8 +241,7 @@ impl Current {
     /// A constant uniform current, no randomness and no shear. The values are used as
     /// given (not validated; a negative speed flows towards `direction_rad + π`).
     pub fn constant(speed_mps: f64, direction_rad: f64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
-        rng.set_stream(RNG_STREAM);
+        let rng = crate::random::stream(0, RNG_STREAM);
         Current {
             speed_nominal: speed_mps,
             direction_nominal: direction_rad,

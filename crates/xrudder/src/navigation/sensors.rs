@@ -24,7 +24,6 @@
 //! and `sqrt`, all correctly rounded) instead of the platform's `libm`, whose last bit may
 //! differ between systems: the same seed gives bit-identical readings on any machine.
 
-use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use xrudder_core::autopilot::wrap_pi;
 
@@ -291,9 +290,10 @@ pub struct Gaussian {
 impl Gaussian {
     /// The stream for `seed` on ChaCha stream `stream`.
     pub fn new(seed: u64, stream: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(stream);
-        Gaussian { rng, spare: None }
+        Gaussian {
+            rng: crate::random::stream(seed, stream),
+            spare: None,
+        }
     }
 
     /// The next standard normal sample.
@@ -301,10 +301,9 @@ impl Gaussian {
         if let Some(z) = self.spare.take() {
             return z;
         }
-        const EPS53: f64 = 1.0 / 9_007_199_254_740_992.0; // 2⁻⁵³
-                                                          // u1 ∈ (0, 1] (so that ln u1 is finite), u2 ∈ [0, 1).
-        let u1 = ((self.rng.next_u64() >> 11) + 1) as f64 * EPS53;
-        let u2 = (self.rng.next_u64() >> 11) as f64 * EPS53;
+        // u1 ∈ (0, 1] (so that ln u1 is finite), u2 ∈ [0, 1).
+        let u1 = crate::random::uniform_0_1(&mut self.rng);
+        let u2 = crate::random::uniform_01(&mut self.rng);
         let r = (-2.0 * portable_ln(u1)).sqrt();
         let (s, c) = portable_sin_cos_turns(u2);
         self.spare = Some(r * s);
@@ -497,7 +496,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         let mut g = Gaussian::new(7, 9);
         for i in 0..20_000 {
-            let u = ((g.rng.next_u64() >> 11) + 1) as f64 / 9_007_199_254_740_992.0;
+            let u = crate::random::uniform_0_1(&mut g.rng);
             let x = if i % 2 == 0 { u } else { u * 1e6 + 1e-300 };
             let d = (portable_ln(x) - x.ln()).abs() / x.ln().abs().max(1.0);
             worst = worst.max(d);

@@ -4,8 +4,7 @@
 //! dispersion kᵢ = ωᵢ²/g and uniform phases; see the module documentation of
 //! [`waves`](super) for the discretisation and the reproducibility guarantees.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use crate::random::uniform_01;
 use std::f64::consts::PI;
 
 use super::{spectral_density, Component, SeaState, Spectrum, WaveError, WaveField};
@@ -17,11 +16,6 @@ const OMEGA_MIN_FACTOR: f64 = 0.5;
 const OMEGA_MAX_FACTOR: f64 = 5.0;
 /// Intervals of the trapezoidal table of the cumulative energy over the band.
 const CDF_INTERVALS: usize = 8192;
-
-/// Uniform number in [0, 1) from the top 53 bits of one 64-bit output.
-fn uniform_01(rng: &mut ChaCha8Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
 
 fn check_finite(parameter: &'static str, value: f64) -> Result<(), WaveError> {
     if value.is_finite() {
@@ -79,8 +73,7 @@ impl WaveField {
             omega_at(j - 1) + frac.clamp(0.0, 1.0) * h
         };
 
-        let mut rng = ChaCha8Rng::seed_from_u64(sea.seed);
-        rng.set_stream(RNG_STREAM);
+        let mut rng = crate::random::stream(sea.seed, RNG_STREAM);
         let components = (0..n)
             .map(|i| {
                 let jitter = uniform_01(&mut rng);
@@ -331,8 +324,7 @@ mod tests {
         // of rand_chacha's output would show here.
         let f = WaveField::new(&sea(1.0, 6.0, Spectrum::PiersonMoskowitz, 0), G).unwrap();
         assert_eq!(f.components[0].phase.to_bits(), 0x4003_cff7_0251_d4b3);
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
-        rng.set_stream(RNG_STREAM);
+        let mut rng = crate::random::stream(0, RNG_STREAM);
         let _jitter = uniform_01(&mut rng);
         assert_eq!(f.components[0].phase, 2.0 * PI * uniform_01(&mut rng));
     }
