@@ -324,13 +324,6 @@ impl Estimator {
             [d(r, 3, 0), d(r, 3, 1)],
         )
     }
-
-    /// The vertical, horizontal and roll filters (deviation states; the horizontal filter's
-    /// fourth state is the cross-current sway, m/s, the roll filter's third the
-    /// roll-acceleration disturbance, rad/s²).
-    pub fn filters(&self) -> (&PlaneFilter<4>, &PlaneFilter<4>, &PlaneFilter<3>) {
-        (&self.vertical, &self.horizontal, &self.roll)
-    }
 }
 
 /// One scalar update of `f` (deviation reading `z` of state `i`), or with `perfect` the
@@ -354,7 +347,3 @@ fn update<const N: usize>(
         nis.push(v);
     }
 }
-
-/// The full-state indices of the estimated plane states, in [`Measurement`] order.
-pub const ESTIMATED_INDICES: ([usize; 4], [usize; 3], [usize; 2]) =
-    ([IW, IQ, ITHETA, IZ], [IV, IR, IPSI], [IP, IPHI]);

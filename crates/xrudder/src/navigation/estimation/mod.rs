@@ -117,7 +117,7 @@ mod kalman;
 mod nis;
 mod planes;
 
-pub use estimator::{Estimator, ESTIMATED_INDICES};
+pub use estimator::Estimator;
 pub use kalman::PlaneFilter;
 pub use nis::{NisChannel, NisStats};
 
