@@ -4,7 +4,7 @@
 //!
 //! Reading a scenario only parses and checks ([`Scenario::parse`] → [`ParsedScenario`]);
 //! building its vehicle (calibration, trim) is the explicit step [`ParsedScenario::build`].
-//! Sections are checked by the submodules: [`file`] (schema), `environment`, `tuning` (weights,
+//! Sections are checked by the submodules: [`mod@file`] (schema), `environment`, `tuning` (weights,
 //! L1, MRAC), `faults` (faults, allocation, detection), `sensing` (sensors, estimator).
 
 use std::path::{Path, PathBuf};
