@@ -1,30 +1,15 @@
 //! Frequency-domain and L1-norm analysis (math.md 4, paper Fig. 5): Bode and L1 norms of
 //! known systems, the filter attenuation figures, and the plane analyses of both presets.
 
-use std::path::PathBuf;
+mod common;
 
+use common::{designs, designs_with};
 use nalgebra::{Complex, DMatrix};
 use xrudder::design::l1::{L1Config, L1PlaneDesign};
-use xrudder::design::mrac::MracConfig;
 use xrudder::evaluate::analysis::{
     analyze_plane, attenuation_db, bode, logspace, plane_maps, stability_check, PlaneAnalysis,
     StateSpace,
 };
-use xrudder::sim::controllers::{design_all, Designs};
-use xrudder::vehicle::params::Vehicle;
-
-fn designs(preset: &str) -> Designs {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
-    let v = Vehicle::from_file(&p, Some(preset)).unwrap();
-    design_all(
-        &v,
-        &v.controller,
-        &L1Config::default(),
-        &MracConfig::default(),
-        0.1,
-    )
-    .unwrap()
-}
 
 fn planes(preset: &str) -> [(&'static str, L1PlaneDesign); 2] {
     let d = designs(preset);
@@ -262,7 +247,6 @@ fn check_analysis(a: &PlaneAnalysis, preset: &str) {
     // The reference path has unit DC gain, so its L1 norm is at least 1.
     assert!(a.l1_norm_gd_output >= 1.0 - 1e-6);
     assert!((a.gd_dc_gain - 1.0).abs() < 1e-9);
-    println!("{preset} {}: {a:#?}", a.plane);
 }
 
 #[test]
@@ -362,16 +346,13 @@ fn second_order_filter_and_mirrored_variant() {
     }
     // Second order filter: 40 dB/decade at low frequency.
     assert!((attenuation_db(&cfg, 0.001) - attenuation_db(&cfg, 0.01) + 20.0).abs() < 0.1);
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
-    let v = Vehicle::from_file(&p, Some("paper-corrected")).unwrap();
-    let d = design_all(&v, &v.controller, &cfg, &MracConfig::default(), 0.1).unwrap();
+    let d = designs_with("paper-corrected", &cfg);
     let (av, _) = analyze_plane(&d.l1.0, "vertical", (0.0, 0.0)).unwrap();
     let (ah, _) = analyze_plane(&d.l1.1, "horizontal", (0.0, 0.0)).unwrap();
     assert!(av.l1_norm_g_um.is_none() && av.g_um_note.contains("mirrored"));
     assert!(av.l1_norm_g_um_implemented.is_finite() && av.l1_norm_g_um_implemented > 0.0);
     assert!(ah.l1_norm_g_um.is_some());
     assert!(av.l1_norm_gd_output >= 1.0 - 1e-6 && ah.l1_norm_gd_output >= 1.0 - 1e-6);
-    println!("second-order filter, corrected: {av:#?} {ah:#?}");
 }
 
 /// Brute force: trapezoid on |c e^{At} B_j| with step `dt` up to `t_end`, plus |D|

@@ -1,8 +1,9 @@
 //! The LQR autopilot on the nonlinear paper vehicle: the acceptance figures, the
 //! signs of math.md section 6, symmetry and reproducibility.
 
-use std::path::PathBuf;
+mod common;
 
+use common::{col, settling_time};
 use nalgebra::{DMatrix, Vector3};
 use xrudder::design::lqr::{design_lqr, lqr_autopilot};
 use xrudder::linalg::eigenvalues;
@@ -11,40 +12,18 @@ use xrudder::sim::scenario::Scenario;
 use xrudder::vehicle::model::{self, State, IP, IPHI, IQ, IR, ITHETA, IU};
 use xrudder::vehicle::params::Vehicle;
 
-fn repo(p: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(p)
-}
-
-fn simulate(scenario: &str, preset: Option<&str>) -> (Scenario, Run) {
-    let scn = Scenario::from_file(&repo(scenario), preset).unwrap();
+/// The plain LQR autopilot (no scenario allocation options) on a shipped scenario.
+fn simulate(file: &str, preset: Option<&str>) -> (Scenario, Run) {
+    let scn = common::scenario(file, preset);
     let d = design_lqr(&scn.vehicle, &scn.weights).unwrap();
     let mut ap = lqr_autopilot(&d, &scn.vehicle);
     let r = run(&scn, &mut ap, 1, None).unwrap();
     (scn, r)
 }
 
-fn col(r: &Run, name: &str) -> Vec<f64> {
-    r.log
-        .column(name)
-        .unwrap_or_else(|| panic!("no column {name}"))
-}
-
-/// Time after which `y` stays within ±`band` of `target` (last entry into the band).
-fn settling_time(t: &[f64], y: &[f64], target: f64, band: f64) -> f64 {
-    let mut ts = t[0];
-    for i in 0..t.len() {
-        if (y[i] - target).abs() > band {
-            ts = t[(i + 1).min(t.len() - 1)];
-        }
-    }
-    ts
-}
-
 #[test]
 fn heading_change_reaches_60_deg_and_holds_depth() {
-    let (_, r) = simulate("scenarios/paper-heading.toml", Some("paper-corrected"));
+    let (_, r) = simulate("paper-heading.toml", Some("paper-corrected"));
     let heading = col(&r, "heading_deg");
     let depth = col(&r, "depth_m");
     let last = *heading.last().unwrap();
@@ -69,7 +48,7 @@ fn heading_change_reaches_60_deg_and_holds_depth() {
 
 #[test]
 fn depth_change_reaches_6_m_in_about_ten_seconds_on_corrected_preset() {
-    let (_, r) = simulate("scenarios/paper-depth.toml", Some("paper-corrected"));
+    let (_, r) = simulate("paper-depth.toml", Some("paper-corrected"));
     let t = col(&r, "time_s");
     let depth = col(&r, "depth_m");
     let last = *depth.last().unwrap();
@@ -81,8 +60,8 @@ fn depth_change_reaches_6_m_in_about_ten_seconds_on_corrected_preset() {
 
 #[test]
 fn literal_preset_is_about_three_times_slower_in_depth() {
-    let (_, lit) = simulate("scenarios/paper-depth.toml", Some("paper-literal"));
-    let (_, cor) = simulate("scenarios/paper-depth.toml", Some("paper-corrected"));
+    let (_, lit) = simulate("paper-depth.toml", Some("paper-literal"));
+    let (_, cor) = simulate("paper-depth.toml", Some("paper-corrected"));
     let t = col(&lit, "time_s");
     // Time to cover 90 % of the 1 m step.
     let t90 = |r: &Run| {
@@ -102,7 +81,7 @@ fn literal_preset_is_about_three_times_slower_in_depth() {
 #[test]
 fn command_signs_follow_math_md() {
     // Deeper command on paper-corrected: the first stern-plane command is positive (nose down, dive).
-    let (_, r) = simulate("scenarios/paper-depth.toml", Some("paper-corrected"));
+    let (_, r) = simulate("paper-depth.toml", Some("paper-corrected"));
     let t = col(&r, "time_s");
     let ds = col(&r, "delta_s_deg");
     let pitch = col(&r, "pitch_deg");
@@ -118,7 +97,7 @@ fn command_signs_follow_math_md() {
     let f2 = col(&r, "fin2_deg");
     assert!(f1[k] > 0.0 && f2[k] < 0.0);
     // Starboard turn (ψc = 60°): the rudder command is negative (positive δr turns to port).
-    let (_, h) = simulate("scenarios/paper-heading.toml", Some("paper-corrected"));
+    let (_, h) = simulate("paper-heading.toml", Some("paper-corrected"));
     let t = col(&h, "time_s");
     let dr = col(&h, "delta_r_deg");
     let k = t.iter().position(|t| *t >= 5.0).unwrap();
@@ -128,7 +107,7 @@ fn command_signs_follow_math_md() {
 
 #[test]
 fn port_and_starboard_turns_are_mirror_images() {
-    let scn = Scenario::from_file(&repo("scenarios/paper-heading.toml"), None).unwrap();
+    let scn = common::scenario("paper-heading.toml", None);
     let mut mirrored = scn.clone();
     for c in &mut mirrored.commands {
         c.heading_rad = c.heading_rad.map(|h| -h);
@@ -162,8 +141,8 @@ fn port_and_starboard_turns_are_mirror_images() {
 
 #[test]
 fn same_scenario_gives_identical_csv_bytes() {
-    let (_, a) = simulate("scenarios/paper-heading.toml", None);
-    let (_, b) = simulate("scenarios/paper-heading.toml", None);
+    let (_, a) = simulate("paper-heading.toml", None);
+    let (_, b) = simulate("paper-heading.toml", None);
     assert_eq!(a.log.to_csv(), b.log.to_csv());
 }
 
@@ -171,7 +150,7 @@ fn same_scenario_gives_identical_csv_bytes() {
 fn zero_order_hold_at_controller_period_keeps_loops_stable() {
     // math.md 2: the continuous K stays stable applied through a ZOH at T = 0.1 s.
     for preset in ["paper-literal", "paper-corrected"] {
-        let v = Vehicle::from_file(&repo("vehicles/paper-xrudder.toml"), Some(preset)).unwrap();
+        let v = common::paper_vehicle(Some(preset));
         let d = design_lqr(&v, &v.controller).unwrap();
         for p in [&d.vertical, &d.horizontal, &d.roll] {
             let n = p.model.a.nrows();
@@ -205,10 +184,10 @@ fn accel(v: &Vehicle, setup: impl Fn(&mut State), fins: [f64; 4]) -> State {
 #[test]
 fn restoring_and_fin_signs_of_the_nonlinear_model() {
     for (file, preset) in [
-        ("vehicles/paper-xrudder.toml", Some("paper-corrected")),
-        ("vehicles/remus100.toml", None),
+        ("paper-xrudder.toml", Some("paper-corrected")),
+        ("remus100.toml", None),
     ] {
-        let v = Vehicle::from_file(&repo(file), preset).unwrap();
+        let v = common::vehicle(file, preset);
         let base = accel(&v, |_| {}, [0.0; 4]);
         // Pitched nose up, the restoring moment pitches it back down.
         let up = accel(&v, |x| x[ITHETA] = 0.1, [0.0; 4]);

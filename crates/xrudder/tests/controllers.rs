@@ -1,26 +1,14 @@
 //! LQR, L1AC and MRAC on the nonlinear paper vehicle (paper sections 4.2, 4.3).
 
-use std::path::PathBuf;
+mod common;
 
+use common::{col, max_dev};
 use xrudder::sim::controllers::{simulate, ControllerKind};
 use xrudder::sim::runner::Run;
 use xrudder::sim::scenario::Scenario;
 
 fn scenario(name: &str) -> Scenario {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios")
-        .join(name);
-    Scenario::from_file(&p, None).unwrap()
-}
-
-fn col(r: &Run, name: &str) -> Vec<f64> {
-    r.log
-        .column(name)
-        .unwrap_or_else(|| panic!("no column {name}"))
-}
-
-fn max_dev(v: &[f64], target: f64) -> f64 {
-    v.iter().map(|x| (x - target).abs()).fold(0.0, f64::max)
+    common::scenario(name, None)
 }
 
 #[test]
@@ -145,8 +133,7 @@ fn l1_depth_command_is_a_low_passed_lqr_command() {
 
 #[test]
 fn monte_carlo_is_bit_identical_for_any_thread_count() {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/lake-heading.toml");
-    let mut scn = Scenario::from_file(&p, None).unwrap();
+    let mut scn = scenario("lake-heading.toml");
     scn.duration_s = 20.0;
     let kinds = [ControllerKind::Lqr, ControllerKind::L1ac];
     let one = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1).unwrap();

@@ -1,14 +1,14 @@
 //! Currents and waves in the simulator (issue 4): the LQR heading offset in a cross current
 //! against the linear prediction, L1AC removing it, seeds and bad parameters.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
-use xrudder::sim::controllers::{design_all, simulate_with, ControllerKind};
+use common::{max_dev, repo, tail_mean};
+use xrudder::sim::controllers::{design_scenario, simulate, simulate_with, ControllerKind};
+use xrudder::sim::runner::Run;
 use xrudder::sim::scenario::Scenario;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// A scenario file in a temp dir, from the paper-heading scenario with `extra` appended and
 /// the heading command replaced by `heading_deg`.
@@ -52,11 +52,6 @@ fn bad(tag: &str, extra: &str) -> String {
     }
 }
 
-fn tail_mean(v: &[f64]) -> f64 {
-    let n = v.len() / 5;
-    v[v.len() - n..].iter().sum::<f64>() / n as f64
-}
-
 #[test]
 fn cross_current_offsets_lqr_heading_as_predicted_and_l1_removes_it() {
     // Heading north, 0.2 m/s current flowing east. In steady flight the vehicle drifts with the
@@ -67,14 +62,7 @@ fn cross_current_offsets_lqr_heading_as_predicted_and_l1_removes_it() {
         0.0,
         "[environment]\ncurrent_speed_mps = 0.2\ncurrent_direction_deg = 90.0\n",
     );
-    let d = design_all(
-        &scn.vehicle,
-        &scn.weights,
-        &scn.l1,
-        &scn.mrac,
-        scn.control_dt_s,
-    )
-    .unwrap();
+    let d = design_scenario(&scn).unwrap();
     let (kv, kpsi) = (
         d.lqr.horizontal.lqr.k[(0, 0)],
         d.lqr.horizontal.lqr.k[(0, 2)],
@@ -86,8 +74,8 @@ fn cross_current_offsets_lqr_heading_as_predicted_and_l1_removes_it() {
     let predicted = e.to_degrees();
     let lqr = simulate_with(&scn, &d, ControllerKind::Lqr).unwrap();
     let l1 = simulate_with(&scn, &d, ControllerKind::L1ac).unwrap();
-    let h_lqr = tail_mean(&lqr.log.column("heading_deg").unwrap());
-    let h_l1 = tail_mean(&l1.log.column("heading_deg").unwrap());
+    let h_lqr = tail_mean(&common::col(&lqr, "heading_deg"), 5);
+    let h_l1 = tail_mean(&common::col(&l1, "heading_deg"), 5);
     assert!(predicted.abs() > 1.0, "prediction {predicted}");
     assert!(
         (h_lqr - predicted).abs() < 0.1 * predicted.abs(),
@@ -98,7 +86,7 @@ fn cross_current_offsets_lqr_heading_as_predicted_and_l1_removes_it() {
         "L1 offset {h_l1}° vs LQR {h_lqr}°"
     );
     // The log carries the current at the vehicle.
-    let ce = lqr.log.column("current_e_mps").unwrap();
+    let ce = common::col(&lqr, "current_e_mps");
     assert!(ce.iter().all(|v| (v - 0.2).abs() < 1e-12));
 }
 
@@ -113,11 +101,11 @@ fn waves_reach_the_vehicle_and_decay_with_depth() {
     std::fs::write(&q, shallow).unwrap();
     let run = |path: &Path| {
         let s = Scenario::from_file(path, None).unwrap();
-        xrudder::sim::controllers::simulate(&s, ControllerKind::Lqr).unwrap()
+        simulate(&s, ControllerKind::Lqr).unwrap()
     };
     let (deep, shal) = (run(&p), run(&q));
-    let rms = |r: &xrudder::sim::runner::Run| {
-        let v = r.log.column("wave_n_mps").unwrap();
+    let rms = |r: &Run| {
+        let v = common::col(r, "wave_n_mps");
         (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
     };
     let (a5, a2) = (rms(&deep), rms(&shal));
@@ -125,14 +113,7 @@ fn waves_reach_the_vehicle_and_decay_with_depth() {
     // Deep-water decay e^{−k d} with k ≈ ω_p²/g = (2π/5)²/9.81 = 0.161/m: at least e^{−k·3} ≈ 0.62.
     assert!(a5 < 0.75 * a2, "5 m {a5} vs 2 m {a2}");
     // Waves disturb depth more near the surface.
-    let dev = |r: &xrudder::sim::runner::Run, target: f64| {
-        r.log
-            .column("depth_m")
-            .unwrap()
-            .iter()
-            .map(|d| (d - target).abs())
-            .fold(0.0, f64::max)
-    };
+    let dev = |r: &Run, target: f64| max_dev(&common::col(r, "depth_m"), target);
     assert!(dev(&shal, 2.0) > dev(&deep, 5.0));
 }
 
@@ -143,10 +124,7 @@ fn same_seed_same_bytes_different_seed_different_sea() {
     let (_, b) = scenario_with("seed2", 60.0, &format!("seed = 7\n{extra}"));
     let (_, c) = scenario_with("seed3", 60.0, &format!("seed = 8\n{extra}"));
     let csv = |s: &Scenario| {
-        xrudder::sim::controllers::simulate(s, ControllerKind::L1ac)
-            .unwrap()
-            .log
-            .to_csv()
+        simulate(s, ControllerKind::L1ac).unwrap().log.to_csv()
     };
     let (ca, cb, cc) = (csv(&a), csv(&b), csv(&c));
     assert_eq!(ca, cb);

@@ -6,7 +6,7 @@
 //! depend on the estimator) that follows small command sines: the vehicle's yaw plane is
 //! nearly neutral (det A_h ≈ 0.013), so an open-loop rudder sine would send it in circles.
 
-use std::path::PathBuf;
+mod common;
 
 use nalgebra::Vector3;
 use xrudder::navigation::estimation::{EstimationError, Estimator, EstimatorConfig};
@@ -33,10 +33,7 @@ struct Setup {
 }
 
 fn setup(file: &str) -> Setup {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../vehicles")
-        .join(file);
-    let veh = Vehicle::from_file(&path, None).unwrap();
+    let veh = common::vehicle(file, None);
     let trim = trim(&veh).unwrap();
     let models = plane_models(&veh, &trim);
     Setup { veh, trim, models }

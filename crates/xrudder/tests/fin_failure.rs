@@ -1,20 +1,16 @@
 //! `scenarios/fin-failure.toml` on the nonlinear vehicle: fin 1 sticks at +10° during a
 //! turn; the paper's pseudo-inverse against the failure-aware allocator, LQR and L1AC.
 
-use std::path::PathBuf;
+mod common;
 
+use common::col;
 use xrudder::sim::controllers::{simulate, ControllerKind};
 use xrudder::sim::runner::Run;
 use xrudder::sim::scenario::{FaultMode, Scenario};
 use xrudder_core::allocation::Method;
 
 fn scenario() -> Scenario {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fin-failure.toml");
-    Scenario::from_file(&p, None).unwrap()
-}
-
-fn col(r: &Run, name: &str) -> Vec<f64> {
-    r.log.column(name).unwrap()
+    common::scenario("fin-failure.toml", None)
 }
 
 /// (max |depth − 5 m| after the failure, max |heading − 60°| after 30 s).

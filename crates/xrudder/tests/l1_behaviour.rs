@@ -2,22 +2,16 @@
 //! vehicle: disturbance rejection, nominal closeness to LQR, the one-step property of the
 //! adaptive law, saturation and non-finite inputs.
 
-use std::path::PathBuf;
+mod common;
 
+use common::{designs, designs_with};
 use nalgebra::{DMatrix, SMatrix, SVector};
 use xrudder::design::l1::L1Config;
 use xrudder::design::mrac::MracConfig;
-use xrudder::sim::controllers::{design_all, Designs};
-use xrudder::vehicle::params::Vehicle;
+use xrudder::sim::controllers::design_all;
 use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
 use xrudder_core::plane::{LqrPlane, PlaneController};
-
-fn designs(preset: &str, l1: L1Config) -> Designs {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
-    let v = Vehicle::from_file(&p, Some(preset)).unwrap();
-    design_all(&v, &v.controller, &l1, &MracConfig::default(), 0.1).unwrap()
-}
 
 /// Controller period of the linear runs, s.
 const TS: f64 = 0.1;
@@ -54,15 +48,15 @@ fn linear_run<const N: usize>(
     (t, y, us)
 }
 
+/// Mean of the last tenth of a trace.
 fn mean_tail(v: &[f64]) -> f64 {
-    let n = v.len() / 10;
-    v[v.len() - n..].iter().sum::<f64>() / n as f64
+    common::tail_mean(v, 10)
 }
 
 #[test]
 fn l1_removes_constant_yaw_disturbance() {
     // math.md 3.5: ṙ disturbance 0.05 rad/s²: steady heading error 0.0099 rad (LQR) vs 1.8e−4 (L1).
-    let d = designs("paper-literal", L1Config::default());
+    let d = designs("paper-literal");
     let p = &d.lqr.horizontal;
     let dist = SVector::<f64, 3>::new(0.0, 0.05, 0.0);
     let mut lqr = LqrPlane::new(d.lqr.horizontal_gains());
@@ -86,7 +80,7 @@ fn l1_removes_constant_yaw_disturbance() {
 #[test]
 fn l1_removes_constant_pitch_moment_and_heave_force() {
     // math.md 3.5: vertical, constant pitch-moment disturbance: 0.108 m (LQR) vs 3e−5 m (L1).
-    let d = designs("paper-literal", L1Config::default());
+    let d = designs("paper-literal");
     let p = &d.lqr.vertical;
     for dist in [
         SVector::<f64, 4>::new(0.0, 0.05, 0.0, 0.0),
@@ -112,7 +106,7 @@ fn l1_removes_constant_pitch_moment_and_heave_force() {
 fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
     // math.md 3.5: horizontal 60° step, L1 lags LQR by ≈ 0.6 s (t90 8.61 vs 8.00 s); L1's peak
     // rudder ≈ 9° against LQR's saturated 25°.
-    let d = designs("paper-literal", L1Config::default());
+    let d = designs("paper-literal");
     let p = &d.lqr.horizontal;
     let zero = SVector::<f64, 3>::zeros();
     let r = 60f64.to_radians();
@@ -159,7 +153,7 @@ fn adaptive_law_zeroes_the_prediction_error_in_one_step() {
     // Disturbance-free plant that obeys the predictor's model: after a measurement that
     // disagrees with the predictor, the σ̂ of that step makes the next prediction exact
     // (math.md 3.3: the law's defining property).
-    let d = designs("paper-corrected", L1Config::default());
+    let d = designs("paper-corrected");
     let g = d.l1.1.gains::<3>(&d.lqr.horizontal);
     let mut l1 = L1Plane::new(g);
     let mut x = SVector::<f64, 3>::new(0.01, -0.02, 0.1);
@@ -185,7 +179,7 @@ fn saturation_is_not_learned_as_a_disturbance() {
     // A large heading step saturates the rudder. The predictor is fed the applied command, so
     // on a plant that obeys the predictor's model the prediction error stays at rounding level
     // although the command sits on its limit (fed the unsaturated u2 it would grow).
-    let d = designs("paper-literal", L1Config::default());
+    let d = designs("paper-literal");
     let mut g = d.l1.1.gains::<3>(&d.lqr.horizontal);
     g.u_max = 3f64.to_radians();
     let mut l1 = L1Plane::new(g);
@@ -209,7 +203,7 @@ fn saturation_is_not_learned_as_a_disturbance() {
 
 #[test]
 fn non_finite_measurements_hold_a_bounded_command_and_flag_it() {
-    let d = designs("paper-corrected", L1Config::default());
+    let d = designs("paper-corrected");
     let mut l1 = L1Plane::new(d.l1.1.gains::<3>(&d.lqr.horizontal));
     let mut mrac = MracPlane::new(d.mrac.1.gains::<3>(&d.lqr.horizontal));
     let good = SVector::<f64, 3>::new(0.0, 0.01, 0.2);
@@ -238,7 +232,7 @@ fn non_finite_measurements_hold_a_bounded_command_and_flag_it() {
 
 #[test]
 fn mrac_compensates_matched_disturbance_within_its_bound() {
-    let d = designs("paper-literal", L1Config::default());
+    let d = designs("paper-literal");
     let p = &d.lqr.horizontal;
     // Matched: d = B σ with σ = 2°.
     let sigma = 2f64.to_radians();
@@ -277,9 +271,9 @@ fn sampled_data_predictor_keeps_estimates_at_zero_on_the_nominal_plant() {
     let r = 60f64.to_radians();
     let zero = SVector::<f64, 3>::zeros();
     let peak_sigma = |pred: Predictor| {
-        let d = designs(
+        let d = designs_with(
             "paper-literal",
-            L1Config {
+            &L1Config {
                 predictor: pred,
                 ..L1Config::default()
             },
@@ -315,9 +309,9 @@ fn sampled_data_predictor_keeps_estimates_at_zero_on_the_nominal_plant() {
 #[test]
 fn sampled_data_predictor_still_rejects_a_constant_disturbance() {
     use xrudder::design::l1::Predictor;
-    let d = designs(
+    let d = designs_with(
         "paper-literal",
-        L1Config {
+        &L1Config {
             predictor: Predictor::Sampled,
             ..L1Config::default()
         },
@@ -331,11 +325,7 @@ fn sampled_data_predictor_still_rejects_a_constant_disturbance() {
     let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
     assert!(e_l1 < e_lqr / 20.0, "L1 {e_l1} vs LQR {e_lqr}");
     // And it needs Ts = T.
-    let v = Vehicle::from_file(
-        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml"),
-        None,
-    )
-    .unwrap();
+    let v = common::paper_vehicle(None);
     let cfg = L1Config {
         predictor: Predictor::Sampled,
         ts_s: 0.05,
@@ -346,7 +336,7 @@ fn sampled_data_predictor_still_rejects_a_constant_disturbance() {
 
 #[test]
 fn mrac_with_a_degenerate_bound_stays_finite() {
-    let d = designs("paper-corrected", L1Config::default());
+    let d = designs("paper-corrected");
     for (theta_max, eps) in [(0.0, 0.1), (1.0, 0.0), (f64::NAN, 0.1)] {
         let mut g = d.mrac.1.gains::<3>(&d.lqr.horizontal);
         g.theta_max = theta_max;
@@ -369,12 +359,8 @@ fn absurd_but_finite_measurements_are_rejected_by_the_autopilot() {
     // holds its last command, says so, and carries on when the data is good again.
     use nalgebra::{Vector2, Vector3, Vector4};
     use xrudder_core::autopilot::{Measurement, Reference};
-    let d = designs("paper-corrected", L1Config::default());
-    let v = Vehicle::from_file(
-        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml"),
-        None,
-    )
-    .unwrap();
+    let d = designs("paper-corrected");
+    let v = common::paper_vehicle(None);
     let mut ap = xrudder::sim::controllers::l1_autopilot(&d, &v);
     let good = Measurement {
         vertical: Vector4::new(0.0, 0.0, 0.0, 5.0),

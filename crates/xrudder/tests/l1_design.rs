@@ -1,23 +1,18 @@
 //! L1 and MRAC design against the test vectors of math.md 3.4 (literal Table 1, Bryson LQR,
 //! Ts = 0.1 s) and design invariants.
 
-use std::path::PathBuf;
+mod common;
 
+use common::assert_close as close;
 use nalgebra::DMatrix;
 use xrudder::design::l1::{design_l1_plane, BumChoice, FilterVariant, L1Config, NmpPolicy};
 use xrudder::design::lqr::{design_lqr, LqrDesign};
 use xrudder::design::mrac::{design_mrac_plane, MracConfig};
 use xrudder::linalg::poly;
-use xrudder::vehicle::params::Vehicle;
 
 fn lqr(preset: &str) -> LqrDesign {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../vehicles/paper-xrudder.toml");
-    let v = Vehicle::from_file(&p, Some(preset)).unwrap();
+    let v = common::paper_vehicle(Some(preset));
     design_lqr(&v, &v.controller).unwrap()
-}
-
-fn close(got: f64, want: f64, tol: f64, what: &str) {
-    assert!((got - want).abs() <= tol, "{what}: got {got}, want {want}");
 }
 
 fn paper_cfg() -> L1Config {

@@ -1,23 +1,17 @@
 //! The nonlinear paper vehicle, linearised at 3 kn, gives Table 1 back (each preset), and
 //! REMUS 100 linearises to a sensible model.
 
-use std::path::PathBuf;
+mod common;
 
+use common::{paper_vehicle, vehicle};
 use xrudder::vehicle::calibrate::max_diff;
 use xrudder::vehicle::linearise::{plane_models, table1_matrices};
-use xrudder::vehicle::params::Vehicle;
 use xrudder::vehicle::trim::trim;
-
-fn vehicle_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../vehicles")
-        .join(name)
-}
 
 #[test]
 fn paper_vehicle_linearises_to_table1_for_each_preset() {
     for preset in ["paper-literal", "paper-corrected"] {
-        let v = Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some(preset)).unwrap();
+        let v = paper_vehicle(Some(preset));
         let t = trim(&v).unwrap();
         let pm = plane_models(&v, &t);
         let (av, bv, ah, bh) = table1_matrices(&v.linear.unwrap(), v.design_speed_mps);
@@ -51,10 +45,8 @@ fn paper_vehicle_linearises_to_table1_for_each_preset() {
 
 #[test]
 fn presets_differ_only_where_math_md_says() {
-    let lit =
-        Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-literal")).unwrap();
-    let cor =
-        Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-corrected")).unwrap();
+    let lit = paper_vehicle(Some("paper-literal"));
+    let cor = paper_vehicle(Some("paper-corrected"));
     let (l, c) = (lit.linear.unwrap(), cor.linear.unwrap());
     assert_eq!(c.bv2, -1.143);
     assert_eq!(c.ah21, -l.ah21);
@@ -67,7 +59,7 @@ fn presets_differ_only_where_math_md_says() {
 
 #[test]
 fn remus_trims_and_has_physical_signs() {
-    let v = Vehicle::from_file(&vehicle_path("remus100.toml"), None).unwrap();
+    let v = vehicle("remus100.toml", None);
     let t = trim(&v).unwrap();
     // 7 N positively buoyant: it needs a little nose-down pitch or down-force to stay level.
     assert!(t.nu[0] > 1.5 && t.nu[0] < 1.6, "trim speed {}", t.nu[0]);

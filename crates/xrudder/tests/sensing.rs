@@ -1,24 +1,17 @@
 //! Sensors and the Kalman filter in the loop, heading wrap-around, and the speed cost of fin
 //! activity (issue 4).
 
-use std::path::PathBuf;
+mod common;
 
+use common::col;
 use nalgebra::Vector3;
 use xrudder::sim::controllers::{simulate, ControllerKind};
+use xrudder::sim::runner::Run;
 use xrudder::sim::scenario::Scenario;
 use xrudder::vehicle::model::{self, State, IFIN, IU};
-use xrudder::vehicle::params::Vehicle;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 fn lake() -> Scenario {
-    Scenario::from_file(&repo().join("scenarios/lake-heading.toml"), None).unwrap()
-}
-
-fn col(r: &xrudder::sim::runner::Run, n: &str) -> Vec<f64> {
-    r.log.column(n).unwrap()
+    common::scenario("lake-heading.toml", None)
 }
 
 #[test]
@@ -98,7 +91,7 @@ fn heading_through_plus_minus_180_takes_the_short_way() {
 fn fin_drag_costs_speed() {
     // The X-rudder's "squeeze" δ1 − δ2 − δ3 + δ4 makes no force or moment, only drag
     // (math.md 6): held at 10°, it lowers the steady speed; the surge equation trims at u0.
-    let v = Vehicle::from_file(&repo().join("vehicles/paper-xrudder.toml"), None).unwrap();
+    let v = common::paper_vehicle(None);
     let steady = |sq: f64| {
         let fins = [sq, -sq, -sq, sq];
         let mut x = State::zeros();
@@ -136,7 +129,7 @@ fn in_the_lake_l1_moves_the_rudder_more_and_loses_more_speed() {
     let scn = lake();
     let lqr = simulate(&scn, ControllerKind::Lqr).unwrap();
     let l1 = simulate(&scn, ControllerKind::L1ac).unwrap();
-    let m = |r: &xrudder::sim::runner::Run| xrudder::evaluate::metrics::metrics(&r.log, None);
+    let m = |r: &Run| xrudder::evaluate::metrics::metrics(&r.log, None);
     let (a, b) = (m(&lqr), m(&l1));
     assert!(
         b.rudder_total_variation_deg > 1.2 * a.rudder_total_variation_deg,
