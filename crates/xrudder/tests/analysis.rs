@@ -1,5 +1,8 @@
 //! Frequency-domain and L1-norm analysis (math.md 4, paper Fig. 5): Bode and L1 norms of
 //! known systems, the filter attenuation figures, and the plane analyses of both presets.
+//!
+//! The numerical L1 norm is measured 5e-9 to 9e-9 (relative) below the exact values here;
+//! the norm tolerances are 3e-8.
 
 mod common;
 
@@ -47,22 +50,27 @@ fn bode_of_a_first_order_system() {
     let g = first_order(k, a);
     let w = [1e-3, 0.1, 0.5, 2.0, 7.0, 100.0];
     let b = bode(&g, 0, 0, &w);
+    // Measured errors at most 1.8e-15 dB, 4.4e-16°, 2.2e-16 in magnitude.
     for (i, &wi) in w.iter().enumerate() {
         let mag = k / (wi * wi + a * a).sqrt();
         let ph = -(wi / a).atan().to_degrees();
         assert!(
-            (b.magnitude_db[i] - 20.0 * mag.log10()).abs() < 1e-9,
+            (b.magnitude_db[i] - 20.0 * mag.log10()).abs() < 1e-14,
             "ω = {wi}: {} dB vs {}",
             b.magnitude_db[i],
             20.0 * mag.log10()
         );
         assert!(
-            (b.phase_deg[i] - ph).abs() < 1e-9,
+            (b.phase_deg[i] - ph).abs() < 2e-15,
             "ω = {wi}: {}° vs {ph}°",
             b.phase_deg[i]
         );
         let h = g.freq_response(wi)[(0, 0)];
-        assert!((h.norm() - mag).abs() < 1e-12);
+        assert!(
+            (h.norm() - mag).abs() < 1e-15,
+            "ω = {wi}: |G| {} vs {mag}",
+            h.norm()
+        );
     }
 }
 
@@ -70,12 +78,12 @@ fn bode_of_a_first_order_system() {
 fn l1_norm_of_a_first_order_system_is_its_dc_gain() {
     let (k, a) = (3.0, 2.0);
     let v = first_order(k, a).l1_norm().unwrap();
-    assert!(((v - k / a) / (k / a)).abs() < 1e-6, "{v} vs {}", k / a);
+    assert!(((v - k / a) / (k / a)).abs() < 3e-8, "{v} vs {}", k / a);
     // Fast and slow poles, negative gain.
     let v = first_order(-0.7, 40.0).l1_norm().unwrap();
-    assert!(((v - 0.7 / 40.0) / (0.7 / 40.0)).abs() < 1e-6, "{v}");
+    assert!(((v - 0.7 / 40.0) / (0.7 / 40.0)).abs() < 3e-8, "{v}");
     let v = first_order(1.0, 0.01).l1_norm().unwrap();
-    assert!(((v - 100.0) / 100.0).abs() < 1e-6, "{v}");
+    assert!(((v - 100.0) / 100.0).abs() < 3e-8, "{v}");
 }
 
 /// ∫₀^∞ |k ωn²/ωd e^{−ζωn t} sin(ωd t)| dt, the closed-form impulse response integrated
@@ -116,10 +124,11 @@ fn l1_norm_of_an_underdamped_second_order_system() {
     for (k, wn, z) in [(1.0, 2.0, 0.1), (2.5, 0.7, 0.3), (1.0, 5.0, 0.05)] {
         let want = reference_l1_second_order(k, wn, z);
         let exact = closed_form_l1_second_order(k, wn, z);
-        assert!(((want - exact) / exact).abs() < 1e-10, "{want} vs {exact}");
+        // Simpson against the closed form: measured 8e-15 at most.
+        assert!(((want - exact) / exact).abs() < 4e-14, "{want} vs {exact}");
         let got = second_order(k, wn, z, 0.0).l1_norm().unwrap();
         assert!(
-            ((got - want) / want).abs() < 1e-6,
+            ((got - want) / want).abs() < 3e-8,
             "k {k} ωn {wn} ζ {z}: {got} vs {want}"
         );
         // The L1 norm exceeds the DC gain (the impulse response changes sign).
@@ -127,7 +136,7 @@ fn l1_norm_of_an_underdamped_second_order_system() {
         // A feedthrough adds |D|.
         let with_d = second_order(k, wn, z, -0.4).l1_norm().unwrap();
         assert!(
-            ((with_d - (want + 0.4)) / (want + 0.4)).abs() < 1e-6,
+            ((with_d - (want + 0.4)) / (want + 0.4)).abs() < 3e-8,
             "with D: {with_d} vs {}",
             want + 0.4
         );
@@ -144,21 +153,23 @@ fn l1_norm_of_an_underdamped_second_order_system() {
     let r0 = two.l1_norm_output(0).unwrap();
     let r1 = two.l1_norm_output(1).unwrap();
     let want = reference_l1_second_order(1.0, 2.0, 0.1);
-    assert!(((r0 - want) / want).abs() < 1e-6);
-    assert!(((r1 - (2.0 * want + 0.5)) / r1).abs() < 1e-6);
+    assert!(((r0 - want) / want).abs() < 3e-8, "{r0} vs {want}");
+    assert!(((r1 - (2.0 * want + 0.5)) / r1).abs() < 3e-8, "{r1}");
     assert!((two.l1_norm().unwrap() - r1).abs() < 1e-12);
     assert!(two.l1_norm_output(2).is_err());
 }
 
 #[test]
 fn matched_attenuation_of_the_default_filter() {
-    // math.md 4: |1 − C(jω)| = ω/√(ω² + 4).
+    // math.md 4: |1 − C(jω)| = ω/√(ω² + 4). The quoted figures are rounded to 0.1 dB (0.5 dB
+    // for −36.5).
     let cfg = L1Config::default();
     for (w, want) in [(0.01, -46.0), (0.03, -36.5), (0.1, -26.0), (1.0, -7.0)] {
         let got = attenuation_db(&cfg, w);
         assert!((got - want).abs() < 0.05, "ω = {w}: {got} dB vs {want}");
         let exact = 20.0 * (w / (w * w + 4.0f64).sqrt()).log10();
-        assert!((got - exact).abs() < 1e-12);
+        // Measured 8.9e-16 at most.
+        assert!((got - exact).abs() < 4e-15, "ω = {w}: {got} vs {exact}");
     }
     // The ratio G1/H_xm at the output is 1 − C: G1's output Bode minus H_m's.
     let d = designs("paper-literal");
@@ -166,7 +177,9 @@ fn matched_attenuation_of_the_default_filter() {
     for w in [0.01, 0.1, 1.0] {
         let g1 = maps.g1.freq_response(w)[(2, 0)].norm();
         let hm = maps.h_xm.freq_response(w)[(2, 0)].norm();
-        assert!((20.0 * (g1 / hm).log10() - attenuation_db(&cfg, w)).abs() < 1e-9);
+        // Measured 3.6e-15 dB at most.
+        let d = 20.0 * (g1 / hm).log10() - attenuation_db(&cfg, w);
+        assert!(d.abs() < 1.5e-14, "ω = {w}: {d:e} dB");
     }
 }
 
@@ -176,13 +189,17 @@ fn reference_path_gain_on_both_planes() {
         for (name, d) in planes(preset) {
             let maps = plane_maps(&d).unwrap();
             let out = d.output;
+            // Measured |Gd(0) − 1| ≤ 7.8e-16 (and a real Gd(0)); |Gd(j1e-6)| − 1 ≤ 5.7e-11.
             let dc = maps.gd.freq_response(0.0)[(out, 0)];
             assert!(
-                (dc.re - 1.0).abs() < 1e-9 && dc.im.abs() < 1e-12,
+                (dc.re - 1.0).abs() < 4e-15 && dc.im == 0.0,
                 "{preset} {name}: Gd(0) = {dc}"
             );
             let dc_small = maps.gd.freq_response(1e-6)[(out, 0)].norm();
-            assert!((dc_small - 1.0).abs() < 1e-4, "{preset} {name}: {dc_small}");
+            assert!(
+                (dc_small - 1.0).abs() < 2e-10,
+                "{preset} {name}: {dc_small}"
+            );
             if preset == "paper-literal" {
                 let g = maps.gd.freq_response(0.01)[(out, 0)].norm();
                 // Independent value from math.md's rounded test vectors: c Gd = C(s) H_m(s) K_g
@@ -211,17 +228,20 @@ fn reference_path_gain_on_both_planes() {
                 for p in &poles {
                     want /= c(1.0, 0.0) - s / p;
                 }
+                // Measured 4.8e-6 (vertical) and 5.6e-8 (horizontal) from the rounded vectors.
                 assert!(
-                    (g - want.norm()).abs() < 2e-4,
+                    (g - want.norm()).abs() < 2e-5,
                     "{name}: |Gd(j0.01)| = {g}, from the test vectors {}",
                     want.norm()
                 );
                 // math.md 4 quotes |Gd(j0.01)| ≈ 0.994 for both planes: it is so for the
-                // vertical plane (slowest closed-loop pole −0.0966); the horizontal plane's
-                // slowest pole is −0.2994, which gives 0.9995 (0.0055 above the quoted figure).
+                // vertical plane (slowest closed-loop pole −0.0966; measured 0.99434); the
+                // horizontal plane's slowest pole is −0.2994, which gives 0.9995 (measured
+                // 0.999502, 0.0055 above the quoted figure). Tolerances: the rounding of the
+                // figures.
                 match name {
-                    "vertical" => assert!((g - 0.994).abs() < 0.005, "{name}: {g}"),
-                    _ => assert!((g - 0.9995).abs() < 5e-4 && g < 1.0, "{name}: {g}"),
+                    "vertical" => assert!((g - 0.994).abs() < 5e-4, "{name}: {g}"),
+                    _ => assert!((g - 0.9995).abs() < 5e-5 && g < 1.0, "{name}: {g}"),
                 }
             }
         }
@@ -244,9 +264,11 @@ fn check_analysis(a: &PlaneAnalysis, preset: &str) {
     // The output rows are part of the state-level norms.
     assert!(a.l1_norm_hm_1_minus_c <= a.l1_norm_g_m + 1e-12);
     assert!(a.l1_norm_hum_1_minus_c <= a.l1_norm_g2 + 1e-12);
-    // The reference path has unit DC gain, so its L1 norm is at least 1.
-    assert!(a.l1_norm_gd_output >= 1.0 - 1e-6);
-    assert!((a.gd_dc_gain - 1.0).abs() < 1e-9);
+    // The reference path has unit DC gain, so its L1 norm is at least 1 (less the numerical
+    // norm's 9e-9 deficit; measured 1 − 6.3e-10 where Gd is monotone).
+    assert!(a.l1_norm_gd_output >= 1.0 - 3e-8, "{}", a.l1_norm_gd_output);
+    // Measured 7.8e-16 at most.
+    assert!((a.gd_dc_gain - 1.0).abs() < 4e-15, "{}", a.gd_dc_gain);
 }
 
 #[test]
@@ -281,11 +303,13 @@ fn plane_analyses_on_both_presets() {
             assert!(!big.stability.satisfied && big.stability.lhs > 1.0);
             let g_u = big.l1_norm_g_um.unwrap_or(big.l1_norm_g2);
             let lhs = big.l1_norm_g_m * 1e6 + g_u * 1e6;
-            assert!((big.stability.lhs - lhs).abs() <= 1e-12 * lhs);
+            // Measured exact.
+            assert!((big.stability.lhs - lhs).abs() <= 4.0 * f64::EPSILON * lhs);
             // Small L: L_m < 1/(2‖G_m‖) and L_um < 1/(2‖G_u‖) satisfy it.
             let small = (0.49 / a.l1_norm_g_m, 0.49 / g_u);
             let ok = stability_check(a.l1_norm_g_m, g_u, small, String::new());
-            assert!(ok.satisfied && (ok.lhs - 0.98).abs() < 1e-9);
+            // Measured 1.1e-16 from 0.98.
+            assert!(ok.satisfied && (ok.lhs - 0.98).abs() < 4.0 * f64::EPSILON);
 
             // The Bode table.
             let n_un = d.b_um.ncols();
@@ -311,14 +335,15 @@ fn plane_analyses_on_both_presets() {
                 assert_eq!(c.len(), 200, "{cname}");
                 assert!(c.iter().all(|v| v.is_finite()), "{preset} {name} {cname}");
             }
-            // Gd's magnitude at the lowest frequency is ≈ 0 dB.
+            // Gd's magnitude at the lowest frequency is ≈ 0 dB (measured −5.0e-4 dB at most).
             let gd = &cols.iter().find(|c| c.0 == "gd_mag_db").unwrap().1;
             assert!(gd[0].abs() < 1e-3, "{preset} {name}: {}", gd[0]);
-            // G1 at the output rolls up at +20 dB/decade at low frequency (1 − C ≈ s/ω).
+            // G1 at the output rolls up at +20 dB/decade at low frequency (1 − C ≈ s/ω):
+            // measured 19.950 (literal vertical) to 19.998 dB/decade.
             let g1 = &cols.iter().find(|c| c.0 == "g1_mag_db").unwrap().1;
             let slope = (g1[40] - g1[0]) / (w[40] / w[0]).log10();
             assert!(
-                (slope - 20.0).abs() < 0.5,
+                (slope - 20.0).abs() < 0.1,
                 "{preset} {name}: {slope} dB/dec"
             );
             // Serialisable.
@@ -337,15 +362,30 @@ fn second_order_filter_and_mirrored_variant() {
         nmp: NmpPolicy::Mirror,
         ..L1Config::default()
     };
-    // 1 − C(s) = (s² + 2ζωs)/(s² + 2ζωs + ω²) and C + (1 − C) = 1.
+    // C(s) = ω²/(s² + 2ζωs + ω²) and 1 − C(s) = (s² + 2ζωs)/(s² + 2ζωs + ω²), evaluated
+    // here from the formulas (ω = 2, ζ = 1/√2); measured 1.1e-16 apart at most.
     let (cf, omc) = (filter_ss(&cfg).unwrap(), one_minus_filter_ss(&cfg).unwrap());
+    let (wc, z) = (cfg.bandwidth_radps, cfg.filter_damping);
     for w in [0.01, 0.5, 2.0, 30.0] {
+        let s = c(0.0, w);
+        let den = s * s + s * (2.0 * z * wc) + wc * wc;
+        let c_want = c(wc * wc, 0.0) / den;
+        let omc_want = (s * s + s * (2.0 * z * wc)) / den;
         let g = omc.freq_response(w)[(0, 0)];
-        assert!((20.0 * g.norm().log10() - attenuation_db(&cfg, w)).abs() < 1e-9);
-        assert!((g + cf.freq_response(w)[(0, 0)] - c(1.0, 0.0)).norm() < 1e-14);
+        assert!(
+            (g - omc_want).norm() < 5e-16,
+            "ω = {w}: 1 − C {g} vs {omc_want}"
+        );
+        assert!(
+            (cf.freq_response(w)[(0, 0)] - c_want).norm() < 5e-16,
+            "ω = {w}: C vs {c_want}"
+        );
+        assert!((20.0 * g.norm().log10() - attenuation_db(&cfg, w)).abs() < 1e-14);
     }
-    // Second order filter: 40 dB/decade at low frequency.
-    assert!((attenuation_db(&cfg, 0.001) - attenuation_db(&cfg, 0.01) + 20.0).abs() < 0.1);
+    // Still 20 dB/decade at low frequency: 1 − C(s) ≈ 2ζ s/ω (one zero at the origin);
+    // measured 5.4e-5 dB/decade off.
+    let slope = attenuation_db(&cfg, 0.01) - attenuation_db(&cfg, 0.001);
+    assert!((slope - 20.0).abs() < 2e-4, "{slope} dB/decade");
     let d = designs_with("paper-corrected", &cfg);
     let (av, _) = analyze_plane(&d.l1.0, "vertical", (0.0, 0.0)).unwrap();
     let (ah, _) = analyze_plane(&d.l1.1, "horizontal", (0.0, 0.0)).unwrap();

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{col, settling_time};
+use common::{col, first_time_at_or_above, max_dev, settling_time};
 use nalgebra::{DMatrix, Vector3};
 use xrudder::design::lqr::{design_lqr, lqr_autopilot};
 use xrudder::linalg::eigenvalues;
@@ -27,9 +27,11 @@ fn heading_change_reaches_60_deg_and_holds_depth() {
     let heading = col(&r, "heading_deg");
     let depth = col(&r, "depth_m");
     let last = *heading.last().unwrap();
-    assert!((last - 60.0).abs() < 2.0, "final heading {last}");
-    let worst = depth.iter().map(|d| (d - 5.0).abs()).fold(0.0, f64::max);
-    assert!(worst < 0.3, "depth deviation {worst} m");
+    // Measured 59.9989°: within 0.0011° of the command after 55 s.
+    assert!((last - 60.0).abs() < 0.005, "final heading {last}");
+    // README: the turn moves the LQR's depth by 16 mm (measured 16.4 mm).
+    let worst = max_dev(&depth, 5.0);
+    assert!((0.015..0.018).contains(&worst), "depth deviation {worst} m");
     // Fins never past their limit.
     for f in [
         "fin1_deg",
@@ -47,35 +49,33 @@ fn heading_change_reaches_60_deg_and_holds_depth() {
 }
 
 #[test]
-fn depth_change_reaches_6_m_in_about_ten_seconds_on_corrected_preset() {
+fn depth_change_settles_in_8_s_on_corrected_preset() {
     let (_, r) = simulate("paper-depth.toml", Some("paper-corrected"));
     let t = col(&r, "time_s");
     let depth = col(&r, "depth_m");
     let last = *depth.last().unwrap();
-    assert!((last - 6.0).abs() < 0.05, "final depth {last}");
-    // math.md section 8: ≈ 10–11 s for 1 m on paper-corrected (command at t = 5 s).
+    // Measured 6.9e-6 m from the command 55 s after the step.
+    assert!((last - 6.0).abs() < 2e-5, "final depth {last}");
+    // README: the 1 m depth change settles (±5 cm) in 8.0 s on paper-corrected (command at
+    // t = 5 s); the log is sampled every 0.1 s.
     let ts = settling_time(&t, &depth, 6.0, 0.05) - 5.0;
-    assert!(ts > 6.0 && ts < 16.0, "settling time {ts} s");
+    assert!((ts - 8.0).abs() < 0.15, "settling time {ts} s");
 }
 
 #[test]
-fn literal_preset_is_about_three_times_slower_in_depth() {
+fn literal_preset_is_five_times_slower_in_depth() {
     let (_, lit) = simulate("paper-depth.toml", Some("paper-literal"));
     let (_, cor) = simulate("paper-depth.toml", Some("paper-corrected"));
     let t = col(&lit, "time_s");
-    // Time to cover 90 % of the 1 m step.
-    let t90 = |r: &Run| {
-        let d = col(r, "depth_m");
-        t.iter()
-            .zip(d.iter())
-            .find(|(_, d)| **d >= 5.9)
-            .map(|(t, _)| *t - 5.0)
-            .unwrap_or(f64::INFINITY)
-    };
+    // Time to cover 90 % of the 1 m step (command at t = 5 s).
+    let t90 = |r: &Run| first_time_at_or_above(&t, &col(r, "depth_m"), 5.9).unwrap() - 5.0;
     let (tl, tc) = (t90(&lit), t90(&cor));
-    // math.md: literal ≈ 30 s for the full step, corrected ≈ 10 s.
-    assert!(tl > 2.0 * tc, "literal t90 {tl} s vs corrected {tc} s");
-    assert!(tl > 15.0 && tl < 50.0, "literal t90 {tl}");
+    // Measured t90: 34.4 s literal, 6.5 s corrected.
+    assert!(tl > 5.0 * tc, "literal t90 {tl} s vs corrected {tc} s");
+    assert!((tl - 34.4).abs() < 0.15, "literal t90 {tl}");
+    // README: on paper-literal the depth change takes 41 s (±5 cm settling).
+    let ts = settling_time(&t, &col(&lit, "depth_m"), 6.0, 0.05) - 5.0;
+    assert!((ts - 41.0).abs() < 0.25, "literal settling time {ts} s");
 }
 
 #[test]
@@ -122,21 +122,22 @@ fn port_and_starboard_turns_are_mirror_images() {
             .map(|(x, y)| (x - sign * y).abs())
             .fold(0.0, f64::max)
     };
-    assert!(
-        diff("depth_m", 1.0) < 1e-9,
-        "depth differs by {}",
-        diff("depth_m", 1.0)
-    );
-    assert!(diff("pitch_deg", 1.0) < 1e-7);
-    assert!(diff("heading_deg", -1.0) < 1e-7);
-    assert!(diff("roll_deg", -1.0) < 1e-7);
-    assert!(diff("delta_r_deg", -1.0) < 1e-7);
-    // The turn does disturb depth (coupling), so the test is not trivially about zeros.
-    let dev = col(&a, "depth_m")
-        .iter()
-        .map(|d| (d - 5.0).abs())
-        .fold(0.0, f64::max);
-    assert!(dev > 1e-4, "no coupling at all? {dev}");
+    // Mirror images to rounding: measured differences 0 (depth), 1.2e-15 (pitch),
+    // 1.4e-14 (heading), 1.1e-15 (roll), 2.5e-14 (rudder), in m and degrees.
+    for (name, sign, tol) in [
+        ("depth_m", 1.0, 1e-14),
+        ("pitch_deg", 1.0, 5e-15),
+        ("heading_deg", -1.0, 6e-14),
+        ("roll_deg", -1.0, 5e-15),
+        ("delta_r_deg", -1.0, 1e-13),
+    ] {
+        let d = diff(name, sign);
+        assert!(d <= tol, "{name} differs by {d:e}");
+    }
+    // The turn does disturb depth (coupling, the README's 16 mm), so the test is not
+    // trivially about zeros.
+    let dev = max_dev(&col(&a, "depth_m"), 5.0);
+    assert!(dev > 0.015, "no coupling at all? {dev}");
 }
 
 #[test]
@@ -166,7 +167,12 @@ fn zero_order_hold_at_controller_period_keeps_loops_stable() {
                 .map(|z| z.norm())
                 .fold(0.0, f64::max);
             assert!(rho < 1.0, "{preset}: spectral radius {rho}");
-            assert!(p.lqr.residual < 1e-9);
+            // Riccati residuals measured 8e-17 to 2.7e-15.
+            assert!(
+                p.lqr.residual < 1e-14,
+                "{preset}: residual {}",
+                p.lqr.residual
+            );
         }
     }
 }
@@ -183,9 +189,11 @@ fn accel(v: &Vehicle, setup: impl Fn(&mut State), fins: [f64; 4]) -> State {
 
 #[test]
 fn restoring_and_fin_signs_of_the_nonlinear_model() {
-    for (file, preset) in [
-        ("paper-xrudder.toml", Some("paper-corrected")),
-        ("remus100.toml", None),
+    // `yaw_tol`: the stern plane's yaw acceleration is rounding only, measured 7.3e-19 rad/s²
+    // (paper) and 1.0e-17 rad/s² (REMUS).
+    for (file, preset, yaw_tol) in [
+        ("paper-xrudder.toml", Some("paper-corrected"), 4e-18),
+        ("remus100.toml", None, 5e-17),
     ] {
         let v = common::vehicle(file, preset);
         let base = accel(&v, |_| {}, [0.0; 4]);
@@ -206,16 +214,15 @@ fn restoring_and_fin_signs_of_the_nonlinear_model() {
         let port = accel(&v, |_| {}, fins([0.1, 0.0, 0.0]));
         assert!(port[IR] < base[IR], "{file}: +delta_r must give N < 0");
         // A pure rudder gives (almost) no pitch acceleration and a pure stern plane no yaw:
-        // what is left is fin drag acting through the surge-pitch mass coupling m z_g.
+        // what is left is fin drag acting through the surge-pitch mass coupling m z_g
+        // (measured 0.36 % of the stern plane's pitch on the paper vehicle, 0.22 % on REMUS).
         let (q_dive, q_port) = ((dive[IQ] - base[IQ]).abs(), (port[IQ] - base[IQ]).abs());
         let (r_port, r_dive) = ((port[IR] - base[IR]).abs(), (dive[IR] - base[IR]).abs());
         assert!(
-            q_port < 0.02 * q_dive,
+            q_port < 0.01 * q_dive,
             "{file}: rudder pitches {q_port} vs {q_dive}"
         );
-        assert!(
-            r_dive < 1e-9 * r_port.max(1.0),
-            "{file}: stern plane yaws {r_dive}"
-        );
+        assert!(r_port > 0.1, "{file}: rudder yaw acceleration {r_port}");
+        assert!(r_dive < yaw_tol, "{file}: stern plane yaws {r_dive:e}");
     }
 }

@@ -76,13 +76,14 @@ fn cross_current_offsets_lqr_heading_as_predicted_and_l1_removes_it() {
     let l1 = simulate_with(&scn, &d, ControllerKind::L1ac).unwrap();
     let h_lqr = tail_mean(&common::col(&lqr, "heading_deg"), 5);
     let h_l1 = tail_mean(&common::col(&l1, "heading_deg"), 5);
+    // Measured: prediction 8.1866°, LQR within 4e-8° of it, L1AC 0.026°.
     assert!(predicted.abs() > 1.0, "prediction {predicted}");
     assert!(
-        (h_lqr - predicted).abs() < 0.1 * predicted.abs(),
+        (h_lqr - predicted).abs() < 2e-7,
         "LQR offset {h_lqr}° vs predicted {predicted}°"
     );
     assert!(
-        h_l1.abs() < 0.1 * h_lqr.abs(),
+        h_l1.abs() < 0.01 * h_lqr.abs(),
         "L1 offset {h_l1}° vs LQR {h_lqr}°"
     );
     // The log carries the current at the vehicle.
@@ -109,12 +110,21 @@ fn waves_reach_the_vehicle_and_decay_with_depth() {
         (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
     };
     let (a5, a2) = (rms(&deep), rms(&shal));
-    assert!(a2 > 0.02, "orbital velocity at 2 m: {a2}");
-    // Deep-water decay e^{−k d} with k ≈ ω_p²/g = (2π/5)²/9.81 = 0.161/m: at least e^{−k·3} ≈ 0.62.
-    assert!(a5 < 0.75 * a2, "5 m {a5} vs 2 m {a2}");
+    // Narrow-band estimate of the rms orbital velocity along the waves' travel (north) at
+    // depth d: ω_p (Hs/4) e^{−k_p d} with ω_p = 2π/5 s, k_p = ω_p²/g = 0.161/m, i.e.
+    // 0.157 e^{−0.322} = 0.114 m/s at 2 m (measured 0.120).
+    assert!((0.09..0.14).contains(&a2), "orbital velocity at 2 m: {a2}");
+    // Deep-water decay e^{−k d}: 3 m deeper is e^{−3 k_p} = 0.62 at the peak, less for the
+    // shorter waves of the spectrum (measured ratio 0.583).
+    assert!(a5 < 0.65 * a2, "5 m {a5} vs 2 m {a2}");
     // Waves disturb depth more near the surface.
     let dev = |r: &Run, target: f64| max_dev(&common::col(r, "depth_m"), target);
-    assert!(dev(&shal, 2.0) > dev(&deep, 5.0));
+    // Measured 0.295 m at 2 m against 0.148 m at 5 m.
+    let (d2, d5) = (dev(&shal, 2.0), dev(&deep, 5.0));
+    assert!(
+        d2 > 1.5 * d5,
+        "depth deviation {d2} m at 2 m vs {d5} m at 5 m"
+    );
 }
 
 #[test]
@@ -123,9 +133,7 @@ fn same_seed_same_bytes_different_seed_different_sea() {
     let (_, a) = scenario_with("seed1", 60.0, &format!("seed = 7\n{extra}"));
     let (_, b) = scenario_with("seed2", 60.0, &format!("seed = 7\n{extra}"));
     let (_, c) = scenario_with("seed3", 60.0, &format!("seed = 8\n{extra}"));
-    let csv = |s: &Scenario| {
-        simulate(s, ControllerKind::L1ac).unwrap().log.to_csv()
-    };
+    let csv = |s: &Scenario| simulate(s, ControllerKind::L1ac).unwrap().log.to_csv();
     let (ca, cb, cc) = (csv(&a), csv(&b), csv(&c));
     assert_eq!(ca, cb);
     assert_ne!(ca, cc);

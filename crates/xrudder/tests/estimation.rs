@@ -258,14 +258,12 @@ fn straight_run_estimate_beats_the_raw_sensors() {
     for i in 0..9 {
         report += &format!("{}: {:.4}  ", NAMES[i], mse[i] / nv[i]);
     }
-    println!("error variance / sensor noise variance: {report}");
+    // Limits on error variance / sensor noise variance, about 2.5 times the measured ratios
+    // (w 0.120, q 0.192, θ 0.078, depth 0.050, v 0.209, r 0.231, ψ 0.040, p 0.130, φ 0.031).
+    let limits = [0.3, 0.5, 0.2, 0.13, 0.5, 0.6, 0.1, 0.33, 0.08];
     for (i, name) in NAMES.iter().enumerate() {
-        let limit = match *name {
-            "depth" | "theta" | "psi" | "w" => 0.5,
-            _ => 1.0,
-        };
         assert!(
-            mse[i] < limit * nv[i],
+            mse[i] < limits[i] * nv[i],
             "{name}: error variance {:.3e} vs noise variance {:.3e} ({report})",
             mse[i],
             nv[i]
@@ -296,12 +294,12 @@ fn filter_is_consistent_on_the_nonlinear_vehicle() {
         for (name, c) in r.estimator.nis().channels() {
             report += &format!("{name}: {:.3} ({})  ", c.mean, c.count);
         }
-        println!("seed {seed}: time-average NIS (updates): {report}");
         let mut nees_report = String::new();
         for i in 0..9 {
             nees_report += &format!("{}: {:.3}  ", NAMES[i], nees[i]);
         }
-        println!("seed {seed}: mean of e²/P: {nees_report}");
+        // Consistency: a consistent filter has NIS and e²/P averaging 1. Measured NIS 0.80 to
+        // 1.02 and e²/P 0.56 to 1.52 over both seeds.
         for (name, c) in r.estimator.nis().channels() {
             assert!(c.count > 1000, "{name}: only {} updates", c.count);
             assert!(
@@ -360,21 +358,19 @@ fn heading_through_180_degrees_stays_continuous() {
             }
         }
     }
-    println!(
-        "heading crossings of 180°: {crossings}, readings below 0: {wrapped_readings}, \
-         max |estimate − truth| {:.3}°, max step {:.3}°",
-        max_err.to_degrees(),
-        max_jump.to_degrees()
-    );
-    assert!(crossings >= 4, "only {crossings} crossings of 180°");
-    assert!(wrapped_readings > 100);
+    // Measured: 10 crossings, 1293 readings below 0, max error 0.33°, max step 0.18°.
+    assert!(crossings >= 8, "only {crossings} crossings of 180°");
     assert!(
-        max_err < 5f64.to_radians(),
+        wrapped_readings > 1000,
+        "{wrapped_readings} readings below 0"
+    );
+    assert!(
+        max_err < 1f64.to_radians(),
         "error {:.2}°",
         max_err.to_degrees()
     );
     assert!(
-        max_jump < 1f64.to_radians(),
+        max_jump < 0.5f64.to_radians(),
         "jump {:.2}°",
         max_jump.to_degrees()
     );
@@ -428,7 +424,7 @@ fn readings_are_reproducible_from_the_seed() {
         .filter(|(x, y)| x.is_some() && x != y)
         .count();
     let present = a.iter().flatten().filter(|v| v.is_some()).count();
-    println!("different seeds: {differing} of {present} readings differ");
+    assert!(present > 5000, "only {present} readings");
     assert_eq!(differing, present);
     // The estimates of two identical runs are bit-identical too.
     let est = |seed: u64| {
@@ -465,10 +461,12 @@ fn perfect_sensing_returns_the_true_plane_states() {
         ..EstimatorConfig::default()
     };
     // The paper vehicle (trim at zero) and REMUS 100 (7 N buoyant: non-zero w, θ and δs
-    // trim), manoeuvring in turbulence, heading through ±180° on the paper vehicle.
-    for (file, psi0) in [
-        ("paper-xrudder.toml", 178f64.to_radians()),
-        ("remus100.toml", 0.3),
+    // trim), manoeuvring in turbulence, heading through ±180° on the paper vehicle. `tol`:
+    // the pass-through differs from the truth by rounding only, measured 4.4e-16 (paper)
+    // and 1.8e-15 (REMUS, whose trim is subtracted and added back).
+    for (file, psi0, tol) in [
+        ("paper-xrudder.toml", 178f64.to_radians(), 2e-15),
+        ("remus100.toml", 0.3, 8e-15),
     ] {
         let s = setup(file);
         let x0 = initial_state(&s, psi0, 2f64.to_radians(), 0.01);
@@ -482,16 +480,10 @@ fn perfect_sensing_returns_the_true_plane_states() {
             &hold(psi0, 10.0, 0.5),
             TURBULENCE,
         );
-        assert_close_states(&r, 1e-12, file);
+        assert_close_states(&r, tol, file);
         let (v, h, rl) = r.estimator.covariance_diagonals();
         assert!(v.iter().chain(&h).chain(&rl).all(|p| *p == 0.0));
         assert_eq!(r.estimator.nis().depth.count, 0);
-        println!(
-            "{file}: trim θ {:.3}°, w {:.4} m/s, δs {:.3}°: perfect estimate within 1e-12",
-            s.trim.eta[4].to_degrees(),
-            s.trim.nu[2],
-            s.trim.virtual_deflection[1].to_degrees()
-        );
     }
 }
 
@@ -510,7 +502,8 @@ fn perfect_sensors_with_the_filter_track_the_truth() {
         &hold(0.3, 10.0, 0.5),
         TURBULENCE,
     );
-    assert_close_states(&r, 1e-9, "filter with R = 0");
+    // Measured 1.8e-15.
+    assert_close_states(&r, 8e-15, "filter with R = 0");
 }
 
 #[test]
@@ -538,12 +531,15 @@ fn heading_bias_passes_into_the_estimate() {
             .map(|k| errors(&r.est[k], &r.truth[k])[6])
             .sum::<f64>()
             / n as f64;
-        println!(
-            "seed {seed}: heading bias {:.3}°, mean heading error {:.3}°",
-            bias.to_degrees(),
-            mean.to_degrees()
+        // Biases of −0.65°, 0.07°, −0.05°; the mean error matches to 0.017° at worst.
+        assert!(
+            bias.abs() > 0.04f64.to_radians(),
+            "seed {seed}: bias {bias}"
         );
-        assert!((mean - bias).abs() < 0.05f64.to_radians());
+        assert!(
+            (mean - bias).abs() < 0.05f64.to_radians(),
+            "seed {seed}: heading bias {bias} rad, mean heading error {mean} rad"
+        );
     }
 }
 

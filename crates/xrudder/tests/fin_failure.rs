@@ -46,27 +46,32 @@ fn run(kind: ControllerKind, method: Method, known: bool) -> Run {
 
 #[test]
 fn failure_aware_allocation_keeps_depth_and_heading_with_a_stuck_fin() {
-    // Measured: LQR baseline 0.101 m / 6.1°, failure-aware 0.016 m / 0.24°;
-    // L1AC baseline 0.019 m / 0.12°, failure-aware 0.004 m / 0.03°.
-    for kind in [ControllerKind::Lqr, ControllerKind::L1ac] {
+    // Measured: LQR baseline 0.101 m / 6.14°, failure-aware 0.0164 m / 0.235° (README:
+    // 0.10 m → 0.016 m, 6.0° → 0.0° steady); L1AC baseline 0.0192 m / 0.118°, failure-aware
+    // 0.0035 m / 0.031°. The limits on the ratios are about twice the measured ones
+    // (LQR 0.16 / 0.038, L1AC 0.18 / 0.26).
+    for (kind, depth_ratio, heading_ratio) in [
+        (ControllerKind::Lqr, 0.35, 0.08),
+        (ControllerKind::L1ac, 0.35, 0.5),
+    ] {
         let (bd, bh) = errors(&run(kind, Method::PseudoInverse, true));
         let (fd, fh) = errors(&run(kind, Method::FailureAware, true));
         assert!(
-            fd < 0.35 * bd,
+            fd < depth_ratio * bd,
             "{}: depth {fd} vs baseline {bd}",
             kind.name()
         );
         assert!(
-            fh < 0.35 * bh,
+            fh < heading_ratio * bh,
             "{}: heading {fh} vs baseline {bh}",
             kind.name()
         );
         if kind == ControllerKind::Lqr {
             assert!(
-                bd > 0.05 && bh > 3.0,
+                bd > 0.09 && bh > 5.5,
                 "the baseline is visibly hurt: {bd} m, {bh}°"
             );
-            assert!(fd < 0.03 && fh < 0.5, "failure-aware: {fd} m, {fh}°");
+            assert!(fd < 0.02 && fh < 0.5, "failure-aware: {fd} m, {fh}°");
         }
     }
 }
@@ -82,11 +87,13 @@ fn the_detector_finds_the_stuck_fin_without_being_told() {
         .find(|(_, k)| **k > 0.5)
         .map(|(t, _)| *t)
         .expect("never detected");
-    assert!((8.0..=9.6).contains(&found), "detected at {found} s");
+    // docs/allocation.md: the fin stuck at t = 8 s is found 1.0 s later (its persistence).
+    assert!((found - 9.0).abs() < 0.05, "detected at {found} s");
     let (fd, fh) = errors(&r);
     let (bd, bh) = errors(&run(ControllerKind::Lqr, Method::PseudoInverse, false));
+    // Measured 0.0164 m / 0.243° against the blind baseline's 0.101 m / 6.14°.
     assert!(
-        fd < 0.5 * bd && fh < 0.35 * bh,
+        fd < 0.35 * bd && fh < 0.08 * bh,
         "detected: {fd} m {fh}° vs baseline {bd} m {bh}°"
     );
 }
@@ -105,7 +112,8 @@ fn floating_and_slow_fins_do_not_break_the_loop() {
         s.faults[0].mode = mode;
         let r = simulate(&s, ControllerKind::Lqr).unwrap();
         let (dd, hd) = errors(&r);
-        assert!(dd < 0.3 && hd < 2.0, "{mode:?}: {dd} m, {hd}°");
+        // Measured 0.0164 m and 0.233° for each mode (as with the stuck fin).
+        assert!(dd < 0.02 && hd < 0.5, "{mode:?}: {dd} m, {hd}°");
         // The stuck/floating fin is not commanded past its limit either.
         assert!(col(&r, "fin1_deg").iter().all(|f| f.abs() <= 25.0 + 1e-9));
     }

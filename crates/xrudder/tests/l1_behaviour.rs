@@ -67,14 +67,17 @@ fn l1_removes_constant_yaw_disturbance() {
     // Independent check of the LQR figure: x_ss = −(A − B K)⁻¹ d.
     let am = &p.model.a - &p.model.b * &p.lqr.k;
     let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(3, 1, dist.as_slice());
+    // Measured: the simulated tail mean is within 7.7e-11 (relative) of x_ss.
     assert!(
-        (e_lqr - xss[(2, 0)].abs()).abs() < 0.02 * e_lqr,
+        (e_lqr - xss[(2, 0)].abs()).abs() < 4e-10 * e_lqr,
         "LQR {e_lqr} vs analytic {}",
         xss[(2, 0)]
     );
-    assert!((e_lqr - 0.0099).abs() < 0.0005, "LQR steady error {e_lqr}");
+    // math.md's figures, to their last digit: 0.0099 rad and 1.8e−4 rad (measured 0.009911,
+    // 1.788e−4); README: L1AC's error is more than 20× smaller.
+    assert!((e_lqr - 0.0099).abs() < 5e-5, "LQR steady error {e_lqr}");
+    assert!((e_l1 - 1.8e-4).abs() < 5e-6, "L1 steady error {e_l1}");
     assert!(e_l1 < e_lqr / 20.0, "L1 {e_l1} vs LQR {e_lqr}");
-    assert!(e_l1 < 5e-4, "L1 steady error {e_l1}");
 }
 
 #[test]
@@ -93,8 +96,9 @@ fn l1_removes_constant_pitch_moment_and_heave_force() {
         let (e_lqr, e_l1) = (mean_tail(&y_lqr).abs(), mean_tail(&y_l1).abs());
         let am = &p.model.a - &p.model.b * &p.lqr.k;
         let xss = -(am.try_inverse().unwrap()) * DMatrix::from_column_slice(4, 1, dist.as_slice());
+        // Measured: within 1.3e-6 (relative) of x_ss after 150 s.
         assert!(
-            (e_lqr - xss[(3, 0)].abs()).abs() < 0.02 * e_lqr,
+            (e_lqr - xss[(3, 0)].abs()).abs() < 5e-6 * e_lqr,
             "{dist:?}: LQR {e_lqr} vs analytic {}",
             xss[(3, 0)]
         );
@@ -104,8 +108,8 @@ fn l1_removes_constant_pitch_moment_and_heave_force() {
 
 #[test]
 fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
-    // math.md 3.5: horizontal 60° step, L1 lags LQR by ≈ 0.6 s (t90 8.61 vs 8.00 s); L1's peak
-    // rudder ≈ 9° against LQR's saturated 25°.
+    // docs/l1ac.md: horizontal 60° step, t90 = 7.0 s (LQR) and 7.7 s (L1AC), peak rudder 25°
+    // (saturated) and 9.1°.
     let d = designs("paper-literal");
     let p = &d.lqr.horizontal;
     let zero = SVector::<f64, 3>::zeros();
@@ -114,27 +118,36 @@ fn l1_tracks_like_a_low_passed_lqr_on_the_nominal_plant() {
     let mut l1 = L1Plane::new(d.l1.1.gains::<3>(p));
     let (t, y_lqr, u_lqr) = linear_run(&p.model.a, &p.model.b, &zero, &mut lqr, 2, r, 40.0);
     let (_, y_l1, u_l1) = linear_run(&p.model.a, &p.model.b, &zero, &mut l1, 2, r, 40.0);
-    let t90 = |y: &[f64]| t[y.iter().position(|v| *v >= 0.9 * r).unwrap()];
+    let t90 = |y: &[f64]| common::first_time_at_or_above(&t, y, 0.9 * r).unwrap();
     let (a, b) = (t90(&y_lqr), t90(&y_l1));
-    assert!(a > 6.5 && a < 8.5, "LQR t90 {a}");
-    let lag = b - a;
-    assert!(lag > 0.3 && lag < 1.0, "L1 lag {lag} s (t90 {b} vs {a})");
+    // Sampled every 0.1 s.
+    assert!((a - 7.0).abs() < 0.05, "LQR t90 {a}");
+    assert!((b - 7.7).abs() < 0.05, "L1 t90 {b}");
     let peak = |u: &[f64]| u.iter().fold(0.0f64, |m, v| m.max(v.abs())).to_degrees();
     assert!(
-        (peak(&u_lqr) - 25.0).abs() < 1e-9,
+        (peak(&u_lqr) - 25.0).abs() < 1e-12,
         "LQR peak {}",
         peak(&u_lqr)
     );
+    // The L1 peak is its first command: one ZOH step of C(s) = 2/(s + 2) at 0.1 s applied to
+    // K_g r = (25°/30°) · 60° = 50° (K_g = −K_ψ, √(q_ψ/r) with the Bryson weights), i.e.
+    // 50 (1 − e^{−0.2})° = 9.0635° (measured to 2e−15°).
+    let want = 50.0 * (1.0 - (-0.2f64).exp());
     assert!(
-        peak(&u_l1) < 12.0 && peak(&u_l1) > 6.0,
-        "L1 peak {}",
+        (peak(&u_l1) - want).abs() < 1e-13,
+        "L1 peak {} vs {want}",
         peak(&u_l1)
     );
-    // σ̂ stays near zero on the nominal plant (no disturbance, no model error).
+    // σ̂ stays near zero on the nominal plant (no disturbance, no model error): measured
+    // 2.4e-9 at the end (the continuous predictor sees the ZOH of u1 while turning).
     let s = l1.l1_status().sigma;
-    assert!(s.iter().all(|v| v.abs() < 1e-6), "σ̂ {s:?}");
-    // Both reach the command.
-    assert!((y_l1.last().unwrap() - r).abs() < 1e-3 && (y_lqr.last().unwrap() - r).abs() < 1e-3);
+    assert!(s.iter().all(|v| v.abs() < 1e-8), "σ̂ {s:?}");
+    // Both reach the command: measured 6.5e-6 and 5.3e-6 rad short after 40 s.
+    let (f1, fl) = (y_l1.last().unwrap() - r, y_lqr.last().unwrap() - r);
+    assert!(
+        f1.abs() < 2e-5 && fl.abs() < 2e-5,
+        "final errors {f1}, {fl}"
+    );
 }
 
 /// The plant the predictor assumes: the continuous closed loop ẋ = A_m x + B_m u2 with
@@ -168,9 +181,10 @@ fn adaptive_law_zeroes_the_prediction_error_in_one_step() {
     x = am_plant(&g, &x, u1);
     l1.update(&x, 0.3);
     let e = l1.l1_status().prediction_error;
+    // Rounding only: measured 2.5e-17 after a kick of 0.055.
     assert!(
-        e < 1e-12 * kicked.max(1.0) * 1e3,
-        "prediction error after one step: {e} (kick {kicked})"
+        e < 8.0 * f64::EPSILON * kicked,
+        "prediction error after one step: {e:e} (kick {kicked})"
     );
 }
 
@@ -193,9 +207,11 @@ fn saturation_is_not_learned_as_a_disturbance() {
         x = am_plant(&g, &x, u);
     }
     assert!(saturated > 20, "saturated steps {saturated}");
-    assert!(worst < 1e-9, "prediction error under saturation {worst}");
+    // With x̂ = x and σ̂ = 0 the plant and the predictor do the same arithmetic: exactly 0.
+    assert_eq!(worst, 0.0, "prediction error under saturation");
+    // Measured 3.0e-4 rad short after 30 s.
     assert!(
-        (x[2] - 1.5).abs() < 0.05,
+        (x[2] - 1.5).abs() < 1e-3,
         "still reaches the command: {}",
         x[2]
     );
@@ -214,20 +230,28 @@ fn non_finite_measurements_hold_a_bounded_command_and_flag_it() {
     ];
     let u_l1 = l1.update(&good, 0.5);
     let u_m = mrac.update(&good, 0.5);
+    // Twins that never see the bad data.
+    let (mut l1_twin, mut mrac_twin) = (l1, mrac);
     for b in bad {
-        let a = l1.update(&b, 0.5);
-        assert_eq!(a, u_l1);
-        assert!(a.is_finite() && a.abs() <= 25f64.to_radians());
+        assert_eq!(l1.update(&b, 0.5), u_l1);
         assert!(l1.status().input_rejected);
-        let m = mrac.update(&b, 0.5);
-        assert_eq!(m, u_m);
+        assert_eq!(mrac.update(&b, 0.5), u_m);
         assert!(mrac.status().input_rejected);
     }
-    assert!(l1.update(&good, f64::NAN).is_finite() && l1.status().input_rejected);
-    // Recovers on good data; internal states stayed finite.
+    assert_eq!(l1.update(&good, f64::NAN), u_l1);
+    assert!(l1.status().input_rejected);
+    assert_eq!(mrac.update(&good, f64::INFINITY), u_m);
+    assert!(mrac.status().input_rejected);
+    // Recovers on good data exactly as if the bad steps had not happened: no state was
+    // touched.
     let u = l1.update(&good, 0.5);
-    assert!(u.is_finite() && !l1.status().input_rejected);
-    assert!(l1.predictor().iter().all(|v| v.is_finite()));
+    assert!(!l1.status().input_rejected);
+    assert_eq!(u, l1_twin.update(&good, 0.5));
+    assert_eq!(l1.predictor(), l1_twin.predictor());
+    assert_eq!(l1.l1_status(), l1_twin.l1_status());
+    assert_eq!(mrac.update(&good, 0.5), mrac_twin.update(&good, 0.5));
+    assert!(!mrac.status().input_rejected);
+    assert_eq!(mrac.theta(), mrac_twin.theta());
 }
 
 #[test]
@@ -243,8 +267,18 @@ fn mrac_compensates_matched_disturbance_within_its_bound() {
     let theta_max = d.mrac.1.config.theta_max;
     let (_, y_m, _) = linear_run(&p.model.a, &p.model.b, &dist, &mut mrac, 2, 0.0, 200.0);
     let (e_lqr, e_m) = (mean_tail(&y_lqr).abs(), mean_tail(&y_m).abs());
-    assert!(e_m < e_lqr / 10.0, "MRAC {e_m} vs LQR {e_lqr}");
-    assert!(mrac.mrac_status().theta_norm <= theta_max + 1e-12);
+    // LQR: in steady state K_ψ e = σ with |K_ψ| = 25°/30° (Bryson) and σ = 2°, so
+    // |e| = 2.4° = 0.0419 rad (measured to 2e-15); MRAC: measured 5.6e-17 rad.
+    let e_want = sigma / (25.0 / 30.0);
+    assert!((e_lqr - e_want).abs() < 1e-14, "LQR {e_lqr} vs {e_want}");
+    assert!(e_m < 3e-16, "MRAC {e_m} vs LQR {e_lqr}");
+    // The constant regressor term learns the matched disturbance: θ_b = σ (measured to 5e-17).
+    let (_, theta_b) = mrac.theta();
+    assert!(
+        (theta_b - sigma).abs() < 3e-16,
+        "θ_b {theta_b} vs σ {sigma}"
+    );
+    assert!(mrac.mrac_status().theta_norm <= theta_max);
     // A tiny θmax caps the estimate: the bound holds even when it cannot compensate.
     let mut g = d.mrac.1.gains::<3>(p);
     g.theta_max = 0.01;
@@ -298,10 +332,11 @@ fn sampled_data_predictor_keeps_estimates_at_zero_on_the_nominal_plant() {
     };
     let (cont, _) = peak_sigma(Predictor::Continuous);
     let (samp, final_psi) = peak_sigma(Predictor::Sampled);
-    assert!(cont > 1e-3, "continuous predictor σ̂ peak {cont}");
-    assert!(samp < 1e-9, "sampled predictor σ̂ peak {samp}");
+    // Measured peaks 0.032 (continuous) and 4.5e-15 (sampled); final error 6.1e-6 rad.
+    assert!(cont > 0.01, "continuous predictor σ̂ peak {cont}");
+    assert!(samp < 2e-14, "sampled predictor σ̂ peak {samp:e}");
     assert!(
-        (final_psi - r).abs() < 1e-3,
+        (final_psi - r).abs() < 2e-5,
         "reaches the command: {final_psi}"
     );
 }
@@ -335,21 +370,34 @@ fn sampled_data_predictor_still_rejects_a_constant_disturbance() {
 }
 
 #[test]
-fn mrac_with_a_degenerate_bound_stays_finite() {
+fn mrac_with_a_degenerate_bound_does_not_adapt() {
+    // θmax = 0, ε = 0 or θmax = NaN leave no room for θ̂: the law must not adapt (θ̂ stays
+    // exactly 0) and reduce to the LQR with the reference gain, u = u_trim − K x + K_g r
+    // (clamped), computed here from the gains.
     let d = designs("paper-corrected");
     for (theta_max, eps) in [(0.0, 0.1), (1.0, 0.0), (f64::NAN, 0.1)] {
         let mut g = d.mrac.1.gains::<3>(&d.lqr.horizontal);
         g.theta_max = theta_max;
         g.epsilon = eps;
         let mut m = MracPlane::new(g);
+        let mut saturated = 0;
         for k in 0..50 {
-            let x = SVector::<f64, 3>::new(0.01 * k as f64, 0.02, 0.3);
+            // Yaw rate from −0.5 to 0.48 rad/s: saturated at the ends, not in the middle.
+            let x = SVector::<f64, 3>::new(0.01 * k as f64, 0.02 * k as f64 - 0.5, 0.3);
             let u = m.update(&x, 0.5);
+            let xd = x - g.x_trim;
+            let r = 0.5 - g.x_trim[g.output];
+            let raw = g.u_trim - g.k.dot(&xd) + g.k_g * r;
+            let want = raw.clamp(-g.u_max, g.u_max);
             assert!(
-                u.is_finite() && u.abs() <= 25f64.to_radians() + 1e-12,
-                "θmax {theta_max}, ε {eps}: {u}"
+                (u - want).abs() <= 2.0 * f64::EPSILON * g.u_max,
+                "θmax {theta_max}, ε {eps}, step {k}: {u} vs {want}"
             );
+            assert_eq!(m.theta(), (SVector::<f64, 3>::zeros(), 0.0));
+            saturated += usize::from(raw.abs() > g.u_max);
         }
+        // Some steps saturate, some do not, so both branches are seen.
+        assert!(saturated > 0 && saturated < 50, "saturated {saturated}");
     }
 }
 

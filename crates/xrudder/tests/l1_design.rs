@@ -1,5 +1,8 @@
 //! L1 and MRAC design against the test vectors of math.md 3.4 (literal Table 1, Bryson LQR,
 //! Ts = 0.1 s) and design invariants.
+//!
+//! The test vectors are quoted to 4–6 decimals; each tolerance is twice the rounding of the
+//! quoted figure (the measured differences are all below that rounding).
 
 mod common;
 
@@ -26,12 +29,12 @@ fn paper_cfg() -> L1Config {
 fn vertical_design_vectors_paper_bum() {
     let d = lqr("paper-literal");
     let l1 = design_l1_plane(&d.vertical, 3, &paper_cfg(), 0.1).unwrap();
-    close(l1.k_g, -0.872665, 1e-5, "K_g");
+    close(l1.k_g, -0.872665, 1e-6, "K_g");
     for (j, w) in [-0.67478, 0.44369, 0.19829, -0.17733].iter().enumerate() {
         close(l1.a_m[(0, j)], *w, 1e-5, "A_m row 1");
     }
     for (j, w) in [2.04065, 85.55086, -7.15663, -0.43943].iter().enumerate() {
-        close(l1.adapt[(0, j)], *w, 1e-4, "adaptation gain row 1");
+        close(l1.adapt[(0, j)], *w, 1e-5, "adaptation gain row 1");
     }
     assert!(
         !l1.minimum_phase,
@@ -40,13 +43,13 @@ fn vertical_design_vectors_paper_bum() {
     );
     assert_eq!(l1.variant, FilterVariant::Static);
     for (j, w) in [-10.2022, 8.4889, -11.3614].iter().enumerate() {
-        close(l1.f0[j], *w, 1e-3, "static F0");
+        close(l1.f0[j], *w, 1e-4, "static F0");
     }
-    // math.md 1: literal zeros 0.098 ± 0.657j.
+    // math.md 1: literal zeros 0.098 ± 0.657j (measured 0.09816 ± 0.65741j).
     assert!(
         l1.zeros
             .iter()
-            .any(|z| (z[0] - 0.098).abs() < 2e-3 && (z[1].abs() - 0.657).abs() < 2e-3),
+            .any(|z| (z[0] - 0.098).abs() < 5e-4 && (z[1].abs() - 0.657).abs() < 5e-4),
         "{:?}",
         l1.zeros
     );
@@ -57,23 +60,28 @@ fn vertical_static_gains_orthogonal_bum() {
     let d = lqr("paper-literal");
     let l1 = design_l1_plane(&d.vertical, 3, &L1Config::default(), 0.1).unwrap();
     for (j, w) in [13.1845, 8.4889, -11.3614].iter().enumerate() {
-        close(l1.f0[j], *w, 1e-3, "orthogonal F0");
+        close(l1.f0[j], *w, 1e-4, "orthogonal F0");
     }
-    // B_mᵀ B_um = 0 and the columns are orthonormal.
+    // B_mᵀ B_um = 0 and the columns are orthonormal, to rounding (measured 1.4e-17 and 0).
     let g = l1.b_um.transpose() * &l1.b_um;
-    assert!((g - DMatrix::identity(3, 3)).amax() < 1e-12);
-    assert!((l1.b_m.transpose() * &l1.b_um).amax() < 1e-12);
+    let (ortho, normal) = (
+        (l1.b_m.transpose() * &l1.b_um).amax(),
+        (g - DMatrix::identity(3, 3)).amax(),
+    );
+    assert!(normal < 4.0 * f64::EPSILON, "B_umᵀ B_um − I: {normal:e}");
+    assert!(ortho < 7e-17, "B_mᵀ B_um: {ortho:e}");
 }
 
 #[test]
 fn corrected_vertical_zero_is_the_tail_fin_zero() {
     let d = lqr("paper-corrected");
     let l1 = design_l1_plane(&d.vertical, 3, &L1Config::default(), 0.1).unwrap();
-    // math.md 1: ζ/δs has the ordinary real tail-fin zero at +6.70 on paper-corrected.
+    // math.md 1: ζ/δs has the ordinary real tail-fin zero at +6.70 on paper-corrected
+    // (measured 6.6978 + 0j).
     assert!(
         l1.zeros
             .iter()
-            .any(|z| (z[0] - 6.70).abs() < 0.01 && z[1].abs() < 1e-6),
+            .any(|z| (z[0] - 6.70).abs() < 0.005 && z[1] == 0.0),
         "{:?}",
         l1.zeros
     );
@@ -91,9 +99,10 @@ fn corrected_vertical_zero_is_the_tail_fin_zero() {
         poly::freq_response(&l.filter_a, &l.filter_b, &l.filter_c, &l.filter_d, 0.0)
     };
     let (hm, hs) = (dc(&m), dc(&s));
+    // Measured differences up to 1.3e-15.
     for j in 0..hm.len() {
         assert!(
-            (hm[j] - hs[j]).norm() < 1e-9,
+            (hm[j] - hs[j]).norm() < 5e-15,
             "DC gain of input {j}: {} vs {}",
             hm[j],
             hs[j]
@@ -106,7 +115,7 @@ fn corrected_vertical_zero_is_the_tail_fin_zero() {
 fn horizontal_design_vectors_paper_bum() {
     let d = lqr("paper-literal");
     let l1 = design_l1_plane(&d.horizontal, 2, &paper_cfg(), 0.1).unwrap();
-    close(l1.k_g, -0.833333, 1e-5, "K_g");
+    close(l1.k_g, -0.833333, 1e-6, "K_g");
     let want = [
         [0.13701, 1.16302, -0.34335],
         [-9.74006, 0.8456, -0.01179],
@@ -114,7 +123,7 @@ fn horizontal_design_vectors_paper_bum() {
     ];
     for (i, row) in want.iter().enumerate() {
         for (j, w) in row.iter().enumerate() {
-            close(l1.adapt[(i, j)], *w, 1e-4, "horizontal adaptation gain");
+            close(l1.adapt[(i, j)], *w, 1e-5, "horizontal adaptation gain");
         }
     }
     assert!(l1.minimum_phase);
@@ -124,14 +133,16 @@ fn horizontal_design_vectors_paper_bum() {
     let b_f = [[0.0, -3.7039], [-0.6719, -2.1531]];
     for i in 0..2 {
         for j in 0..2 {
-            close(l1.filter_a[(1 + i, 1 + j)], a_f[i][j], 1e-3, "A_F");
-            close(l1.filter_b[(1 + i, 1 + j)], b_f[i][j], 1e-3, "B_F");
+            close(l1.filter_a[(1 + i, 1 + j)], a_f[i][j], 1e-4, "A_F");
+            close(l1.filter_b[(1 + i, 1 + j)], b_f[i][j], 1e-4, "B_F");
         }
     }
-    close(-l1.filter_c[(0, 1)], 1.0, 1e-12, "C_F");
-    close(-l1.filter_c[(0, 2)], 0.0, 1e-12, "C_F");
-    close(-l1.filter_d[(0, 1)], 0.0, 1e-9, "D_F");
-    close(-l1.filter_d[(0, 2)], -0.4236, 1e-3, "D_F");
+    // The structural 1 and 0s of the observable realisation, to rounding.
+    let eps4 = 4.0 * f64::EPSILON;
+    close(-l1.filter_c[(0, 1)], 1.0, eps4, "C_F");
+    close(-l1.filter_c[(0, 2)], 0.0, eps4, "C_F");
+    close(-l1.filter_d[(0, 1)], 0.0, eps4, "D_F");
+    close(-l1.filter_d[(0, 2)], -0.4236, 1e-4, "D_F");
 }
 
 #[test]
@@ -141,13 +152,18 @@ fn u2_filter_has_the_reference_path_k_g_c_at_dc_and_c_bandwidth() {
         let l1 = design_l1_plane(plane, out, &L1Config::default(), 0.1).unwrap();
         let n = plane.model.a.nrows();
         let h0 = poly::freq_response(&l1.filter_a, &l1.filter_b, &l1.filter_c, &l1.filter_d, 0.0);
-        // u2 = −C[σ̂1 + … − K_g r]: DC gain −1 from σ̂1 and +K_g from r.
-        assert!((h0[0].re + 1.0).abs() < 1e-9, "σ̂1 DC {}", h0[0]);
-        assert!((h0[n].re - l1.k_g).abs() < 1e-9, "r DC {}", h0[n]);
-        // |C(j2)| = 1/√2 for the default ω = 2.
+        // u2 = −C[σ̂1 + … − K_g r]: DC gain −1 from σ̂1 and +K_g from r (measured exact).
+        let eps4 = 4.0 * f64::EPSILON;
+        assert!((h0[0].re + 1.0).abs() < eps4, "σ̂1 DC {}", h0[0]);
+        assert!(
+            (h0[n].re - l1.k_g).abs() < eps4 * l1.k_g.abs(),
+            "r DC {}",
+            h0[n]
+        );
+        // |C(j2)| = 1/√2 for the default ω = 2 (measured exact).
         let h2 = poly::freq_response(&l1.filter_a, &l1.filter_b, &l1.filter_c, &l1.filter_d, 2.0);
         assert!(
-            (h2[0].norm() - 0.5f64.sqrt()).abs() < 1e-9,
+            (h2[0].norm() - 0.5f64.sqrt()).abs() < eps4,
             "|C(j2)| {}",
             h2[0].norm()
         );
@@ -158,7 +174,8 @@ fn u2_filter_has_the_reference_path_k_g_c_at_dc_and_c_bandwidth() {
             bf.set_column(j + 1, &l1.b_um.column(j));
         }
         let resid = &l1.exp_am + &l1.phi * bf * &l1.adapt;
-        assert!(resid.amax() < 1e-9, "one-step residual {}", resid.amax());
+        // Measured 3.3e-16.
+        assert!(resid.amax() < 1.5e-15, "one-step residual {}", resid.amax());
     }
 }
 
@@ -171,9 +188,11 @@ fn ts_005_designs_and_bad_parameters_are_refused() {
     };
     let l1 = design_l1_plane(&d.horizontal, 2, &cfg, 0.1).unwrap();
     assert_eq!(l1.hold, 2);
-    // The adaptation gain scales as 1/Ts.
+    // The adaptation gain scales as 1/Ts: Φ(Ts)⁻¹ e^{A_m Ts} ≈ I/Ts for small Ts, so halving
+    // Ts doubles it, to O(Ts ‖A_m‖) (measured ratio 2.0048).
     let l10 = design_l1_plane(&d.horizontal, 2, &L1Config::default(), 0.1).unwrap();
-    assert!(l1.adapt.amax() > 1.8 * l10.adapt.amax());
+    let ratio = l1.adapt.amax() / l10.adapt.amax();
+    assert!((ratio - 2.0).abs() < 0.02, "ratio {ratio}");
     for bad in [
         L1Config {
             ts_s: 0.03,
@@ -205,12 +224,14 @@ fn mrac_lyapunov_and_risk_report() {
     let step = 60f64.to_radians();
     let m = design_mrac_plane::<3>(&d.horizontal, 2, &MracConfig::default(), 0.1, step).unwrap();
     let res = m.a_m.transpose() * &m.p + &m.p * &m.a_m + DMatrix::identity(3, 3);
-    assert!(res.amax() < 1e-9, "Lyapunov residual {}", res.amax());
+    // Measured 4.4e-16.
+    assert!(res.amax() < 2e-15, "Lyapunov residual {}", res.amax());
     assert!(m.p.symmetric_eigenvalues().min() > 0.0);
-    close(m.k_g, -0.833333, 1e-5, "MRAC K_g");
+    close(m.k_g, -0.833333, 1e-6, "MRAC K_g");
     assert!(m.risk.is_none(), "default Γ flagged: {:?}", m.risk);
+    // Measured 1.0043: the default Γ adds 0.4 % of command activity over the LQR's.
     assert!(
-        m.activity_ratio < 1.1,
+        m.activity_ratio < 1.02,
         "default Γ activity {}",
         m.activity_ratio
     );

@@ -21,22 +21,22 @@ fn paper_vehicle_linearises_to_table1_for_each_preset() {
             (&pm.horizontal.a, &ah, "A_h"),
             (&pm.horizontal.b, &bh, "B_h"),
         ] {
+            // README promises 1e-6 per entry; measured at most 2.6e-13 (the finite
+            // differences of the linearisation).
             let d = max_diff(got, want);
             assert!(
-                d < 1e-3,
-                "{preset} {what}: max entry error {d}\n got {got}\n want {want}"
-            );
-            assert!(
-                d < 1e-6,
-                "{preset} {what}: calibration should be exact, error {d}"
+                d < 1e-12,
+                "{preset} {what}: max entry error {d:e}\n got {got}\n want {want}"
             );
         }
-        // The ζ row is the kinematics ζ̇ = w − u0 θ (math.md 1).
-        assert!((pm.vertical.a[(3, 2)] + 1.543).abs() < 1e-6);
-        // Trim: neutrally buoyant, level, fins centred, thrust against hull drag.
-        assert!(t.eta[4].abs() < 1e-9 && t.fins.iter().all(|f| f.abs() < 1e-9));
+        // The ζ row is the kinematics ζ̇ = w − u0 θ (math.md 1); measured 2.6e-13 off.
+        assert!((pm.vertical.a[(3, 2)] + 1.543).abs() < 1e-12);
+        // Trim: neutrally buoyant, level, fins centred, thrust against hull drag (all exact
+        // as measured).
+        assert!(t.eta[4] == 0.0 && t.fins.iter().all(|f| *f == 0.0));
+        let drag = 2.8 * 1.543 * 1.543;
         assert!(
-            (t.thrust_n - 2.8 * 1.543 * 1.543).abs() < 1e-6,
+            (t.thrust_n - drag).abs() <= 4.0 * f64::EPSILON * drag,
             "thrust {}",
             t.thrust_n
         );

@@ -21,8 +21,9 @@ fn controllers_see_the_estimate_when_sensors_are_on() {
     let (d, de) = (col(&r, "depth_m"), col(&r, "depth_est_m"));
     let err: Vec<f64> = d.iter().zip(&de).map(|(a, b)| b - a).collect();
     let rms = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
-    // Non-zero (noise and bias) but well under the raw 2 cm pressure-sensor noise plus 1 cm bias.
-    assert!(rms > 1e-4 && rms < 0.03, "depth estimate rms error {rms}");
+    // Non-zero (noise and bias) but under the raw √(2² + 1²) = 2.2 cm of the pressure
+    // sensor's 2 cm noise and 1 cm bias (measured 1.36 cm).
+    assert!(rms > 0.005 && rms < 0.02, "depth estimate rms error {rms}");
     // Without sensors the "estimate" is the truth, exactly.
     let mut perfect = lake();
     perfect.sensors = None;
@@ -53,10 +54,12 @@ fn sensor_noise_is_reproducible_from_the_seed() {
 #[test]
 fn heading_through_plus_minus_180_takes_the_short_way() {
     // From 170° to 190° (= −170°): a 20° turn to starboard, with sensors and estimator.
-    for kind in [
-        ControllerKind::Lqr,
-        ControllerKind::L1ac,
-        ControllerKind::Mrac,
+    // Measured: the heading stays within 169.2°..190.4°; the last sample is 1.53° (LQR),
+    // 0.23° (L1AC), 0.13° (MRAC) short in the waves; the estimate moves at most 0.72° a step.
+    for (kind, final_tol) in [
+        (ControllerKind::Lqr, 3.0),
+        (ControllerKind::L1ac, 1.0),
+        (ControllerKind::Mrac, 0.6),
     ] {
         let mut scn = lake();
         scn.environment.current.speed_mps = 0.0;
@@ -71,19 +74,23 @@ fn heading_through_plus_minus_180_takes_the_short_way() {
                 (a.min(*v), b.max(*v))
             });
         assert!(
-            lo > 160.0 && hi < 200.0,
+            lo > 168.0 && hi < 192.0,
             "{}: heading went {lo}..{hi}",
             kind.name()
         );
         let last = h.last().unwrap();
-        assert!((last - 190.0).abs() < 3.0, "{}: final {last}", kind.name());
+        assert!(
+            (last - 190.0).abs() < final_tol,
+            "{}: final {last}",
+            kind.name()
+        );
         // The estimate stays continuous through 180°.
         let he = col(&r, "heading_est_deg");
         let jump = he
             .windows(2)
             .map(|w| (w[1] - w[0]).abs())
             .fold(0.0, f64::max);
-        assert!(jump < 5.0, "{}: estimate jumps {jump}°", kind.name());
+        assert!(jump < 2.0, "{}: estimate jumps {jump}°", kind.name());
     }
 }
 
@@ -109,15 +116,17 @@ fn fin_drag_costs_speed() {
         x[IU]
     };
     let (u0, u10) = (steady(0.0), steady(10f64.to_radians()));
-    assert!((u0 - v.design_speed_mps).abs() < 1e-6, "trim speed {u0}");
+    // The surge equation trims at u0 exactly (measured).
+    assert_eq!(u0, v.design_speed_mps, "trim speed");
     // X = T − X_u|u| u² − x_dd Σδ² (u/u0)²: u = u0 √(T / (T + x_dd Σδ²)).
     let (t, sum_sq) = (
         2.8 * v.design_speed_mps.powi(2),
         4.0 * 10f64.to_radians().powi(2),
     );
     let want = v.design_speed_mps * (t / (t + 4.0 * sum_sq)).sqrt();
+    // Measured 4.2e-13 m/s after 200 s.
     assert!(
-        (u10 - want).abs() < 1e-3,
+        (u10 - want).abs() < 2e-12,
         "speed with squeeze {u10} vs {want}"
     );
     assert!(u10 < 0.97 * u0);
@@ -131,29 +140,17 @@ fn in_the_lake_l1_moves_the_rudder_more_and_loses_more_speed() {
     let l1 = simulate(&scn, ControllerKind::L1ac).unwrap();
     let m = |r: &Run| xrudder::evaluate::metrics::metrics(&r.log, None);
     let (a, b) = (m(&lqr), m(&l1));
-    assert!(
-        b.rudder_total_variation_deg > 1.2 * a.rudder_total_variation_deg,
-        "{} vs {}",
-        b.rudder_total_variation_deg,
-        a.rudder_total_variation_deg
-    );
-    assert!(
-        b.mean_speed_mps < a.mean_speed_mps,
-        "{} vs {}",
-        b.mean_speed_mps,
-        a.mean_speed_mps
-    );
-    // And removes the current's heading error (Fig. 15).
-    assert!(
-        a.heading_steady_error_deg.abs() > 8.0,
-        "LQR {}",
-        a.heading_steady_error_deg
-    );
-    assert!(
-        b.heading_steady_error_deg.abs() < 1.5,
-        "L1 {}",
-        b.heading_steady_error_deg
-    );
+    // README: L1AC moves the rudder 2.4 times as much and loses 0.058 m/s more speed
+    // (measured 2.408 and 0.0584 m/s).
+    let tv = b.rudder_total_variation_deg / a.rudder_total_variation_deg;
+    assert!((tv - 2.4).abs() < 0.05, "rudder total variation ratio {tv}");
+    let loss = a.mean_speed_mps - b.mean_speed_mps;
+    assert!((loss - 0.058).abs() < 6e-4, "extra speed loss {loss} m/s");
+    // And removes the current's heading error (Fig. 15). README: 10.6° (LQR) against 0.15°
+    // (L1AC); measured 10.550° and −0.1515°.
+    let (ea, eb) = (a.heading_steady_error_deg, b.heading_steady_error_deg);
+    assert!((ea.abs() - 10.6).abs() < 0.06, "LQR {ea}");
+    assert!((eb.abs() - 0.15).abs() < 0.005, "L1 {eb}");
 }
 
 #[test]
