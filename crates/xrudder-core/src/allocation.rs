@@ -847,7 +847,9 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    const TOL: f64 = 1e-12;
+    /// Rounding tolerance (scaled by 1 + |value| where the values grow): the largest
+    /// measured error of these tests, relative to 1 + |value|, is 1.8e-16.
+    const TOL: f64 = 1e-15;
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         fabs(a - b) <= tol
@@ -923,13 +925,19 @@ mod tests {
 
     #[test]
     fn x_rudder_every_3x3_minor_full_rank() {
+        // Each minor is 1/4³ times a ±1 matrix of determinant ±4 (without fin 4:
+        // det [[1, 1, 1], [1, −1, 1], [1, 1, −1]] = 0 + 2 + 2 = 4), so ±4/64 = ±1/16.
         let t = x_rudder_t();
         for skip in 0..N_FINS {
             let mut m = SMatrix::<f64, 3, 3>::zeros();
             for (c, j) in (0..N_FINS).filter(|&j| j != skip).enumerate() {
                 m.set_column(c, &t.column(j));
             }
-            assert!(fabs(m.determinant()) > 1e-3, "minor without fin {skip}");
+            let det = fabs(m.determinant());
+            assert!(
+                close(det, 1.0 / 16.0, TOL),
+                "minor without fin {skip}: {det}"
+            );
         }
     }
 
@@ -1225,10 +1233,10 @@ mod tests {
             let lambda = v.dot(&dv) / dv.norm_squared();
             prop_assert!(lambda > 0.0 && lambda <= 1.0 + TOL, "lambda {}", lambda);
             let resid = v - dv * lambda;
-            prop_assert!(resid.iter().all(|x| fabs(*x) <= 1e-12 * (1.0 + m)), "{:?}", resid);
+            prop_assert!(resid.iter().all(|x| fabs(*x) <= TOL * (1.0 + m)), "{:?}", resid);
             if out.saturated {
                 let peak = out.fins.iter().fold(0.0f64, |acc, f| acc.max(fabs(*f)));
-                prop_assert!(close(peak, m, 1e-12));
+                prop_assert!(close(peak, m, TOL));
             }
         }
 
@@ -1262,7 +1270,7 @@ mod tests {
             // gets min(|d_k|, δ_max).
             let first = order[0].index();
             let want = fabs(dv[first]).min(m);
-            prop_assert!(close(fabs(v[first]), want, 1e-12), "{:?} {:?}", out, order);
+            prop_assert!(close(fabs(v[first]), want, TOL), "{:?} {:?}", out, order);
         }
     }
 }

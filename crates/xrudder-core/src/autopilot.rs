@@ -297,15 +297,23 @@ mod tests {
 
     #[test]
     fn wrap_pi_is_in_range_and_preserves_angle() {
+        use core::f64::consts::PI;
+        // The range is exact: (−π, π] in f64 (x − 2π is exact for π < x < 2π, Sterbenz).
         for k in -40..40 {
             let a = k as f64 * 0.7;
             let w = wrap_pi(a);
-            assert!(w > -core::f64::consts::PI - 1e-12 && w <= core::f64::consts::PI + 1e-12);
-            let d = (a - w) / (2.0 * core::f64::consts::PI);
-            assert!((d - d.round()).abs() < 1e-9);
+            assert!(w > -PI && w <= PI, "{a} -> {w}");
+            // a − w is a whole number of turns (measured exact; a few ulps of 28 / 2π allowed).
+            let d = (a - w) / (2.0 * PI);
+            assert!((d - d.round()).abs() < 2e-15, "{a} -> {w}");
         }
+        assert_eq!(wrap_pi(PI), PI);
+        assert_eq!(wrap_pi(-PI), PI);
+        assert_eq!(wrap_pi(0.0), 0.0);
+        // 340° is −20° (measured 3.9e-16 off).
         assert!(
-            (wrap_pi(350f64.to_radians() - 10f64.to_radians()) + 20f64.to_radians()).abs() < 1e-12
+            (wrap_pi(350f64.to_radians() - 10f64.to_radians()) + 20f64.to_radians()).abs()
+                < 1.5e-15
         );
     }
 }

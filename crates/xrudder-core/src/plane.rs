@@ -155,11 +155,12 @@ mod tests {
         // δs = −K (x − x_c): ζ = 5, ζc = 5.1, K_ζ = −0.872665 (literal Table 1, where a
         // positive δs makes the vehicle rise in steady state) → δs = 0.872665 · (−0.1).
         let mut p = vertical();
+        // Rounding only: measured 3.1e-16 and 0.
         let u = p.update(&Vector4::new(0.0, 0.0, 0.0, 5.0), 5.1);
-        assert!((u + 0.0872665).abs() < 1e-12, "{u}");
+        assert!((u + 0.0872665).abs() < 1e-15, "{u}");
         // A pitch-up state adds −k_θ θ.
         let u2 = p.update(&Vector4::new(0.0, 0.0, 0.1, 5.0), 5.0);
-        assert!((u2 + 0.0738647).abs() < 1e-12, "{u2}");
+        assert!((u2 + 0.0738647).abs() < 1e-15, "{u2}");
         assert!(!p.status().saturated);
     }
 

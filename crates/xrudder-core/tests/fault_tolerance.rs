@@ -10,6 +10,10 @@ use xrudder_core::allocation::{
 
 const MAX: f64 = 0.4363323129985824; // 25°
 
+/// Rounding tolerance on fin angles and virtual commands (rad, at most 25° here): the largest
+/// error measured over 2 × 20,000 random cases is 4.2e-17.
+const TOL: f64 = 2e-16;
+
 fn x_rudder(method: Method) -> Allocator {
     Allocator::x_rudder(MAX).unwrap().with_method(method)
 }
@@ -66,10 +70,10 @@ proptest! {
         // Attainable: the three healthy fins reach it within their limits.
         prop_assume!(!out.saturated);
         let got = true_delivery(&out.fins, &health);
-        prop_assert!((got - d.to_vector()).amax() < 1e-12, "delivered {got:?} for {d:?}");
-        prop_assert!(out.undelivered.to_vector().amax() < 1e-12);
+        prop_assert!((got - d.to_vector()).amax() < TOL, "delivered {got:?} for {d:?}");
+        prop_assert!(out.undelivered.to_vector().amax() < TOL);
         for f in out.fins {
-            prop_assert!(f.abs() <= MAX + 1e-15);
+            prop_assert!(f.abs() <= MAX);
         }
         // The paper's pseudo-inverse, blind to the failure, misses the demand by what the
         // failed fin does not do.
@@ -81,7 +85,7 @@ proptest! {
             _ => b.fins[fin].abs(),
         };
         let miss = (true_delivery(&b.fins, &health) - d.to_vector()).amax();
-        prop_assert!((miss - lost / 4.0).abs() < 1e-12, "baseline miss {miss} vs lost fin angle {lost}");
+        prop_assert!((miss - lost / 4.0).abs() < TOL, "baseline miss {miss} vs lost fin angle {lost}");
     }
 
     #[test]
@@ -107,20 +111,29 @@ proptest! {
         let out = a.allocate_within(Virtual::new(r, s, p), Some((&prev, step)));
         for i in 0..N_FINS {
             let f = out.fins[i];
-            prop_assert!(f.is_finite() && f.abs() <= MAX + 1e-15, "fin {i}: {f}");
+            prop_assert!(f.is_finite() && f.abs() <= MAX, "fin {i}: {f}");
             let fixed = method == Method::FailureAware && matches!(health[i], FinHealth::Stuck(_) | FinHealth::Floating);
             if !fixed {
-                prop_assert!((f - prev[i]).abs() <= step + 1e-12, "fin {i} moved {} > {step}", (f - prev[i]).abs());
+                // Measured overshoot of the rate window at most 2.8e-17.
+                prop_assert!((f - prev[i]).abs() <= step + 1e-16, "fin {i} moved {} > {step}", (f - prev[i]).abs());
             }
         }
-        // What the allocator reports adds up.
+        // What it reports as delivered is what the tail makes of those fins (recomputed from
+        // the fins and the true health): with all fins healthy for every method, and with a
+        // failed fin for the failure-aware one (the others are blind to the failure by design).
+        if !failed || method == Method::FailureAware {
+            let truth = true_delivery(&out.fins, &health);
+            prop_assert!((out.delivered.to_vector() - truth).amax() < TOL, "delivered {:?} vs {truth:?}", out.delivered);
+        }
+        // `undelivered` is the rest of the demand (a documented identity).
         let sum = out.delivered.to_vector() + out.undelivered.to_vector();
-        prop_assert!((sum - SVector::<f64, 3>::new(r, s, p)).amax() < 1e-12);
+        prop_assert!((sum - SVector::<f64, 3>::new(r, s, p)).amax() <= 4.0 * f64::EPSILON * 2.0);
     }
 }
 
 #[test]
 fn unattainable_demand_obeys_priority_and_reports_the_shortfall() {
+    // The tolerances are rounding (measured 7e-18 at most in the tests below).
     // Fin 1 stuck at +10°. Demand δs = 0.3, δr = 0.3 rad, δp = 0 cannot be met by fins 2–4
     // within 25°: depth (stern) is served first, then roll, then heading.
     let stuck = 10f64.to_radians();
@@ -134,46 +147,44 @@ fn unattainable_demand_obeys_priority_and_reports_the_shortfall() {
     assert_eq!(out.fins[0], stuck);
     let got = true_delivery(&out.fins, &health);
     // Reported delivery is the true one.
-    assert!((got - out.delivered.to_vector()).amax() < 1e-12);
-    assert!(
-        (out.delivered.to_vector() + out.undelivered.to_vector() - d.to_vector()).amax() < 1e-12
-    );
+    assert!((got - out.delivered.to_vector()).amax() < TOL);
+    assert!((out.delivered.to_vector() + out.undelivered.to_vector() - d.to_vector()).amax() < TOL);
     // Each axis moves along its own column of the re-solved inverse, so serving one does not
     // disturb the others. Stern: the stuck fin gives 10°/4, fins 3 and 4 at ±25° add 25°/2,
     // 15° in all; roll: the stuck fin's 2.5° of roll is cancelled by fins 2 and 4; rudder:
     // fin 3 is at its limit, only the stuck fin's 2.5° remains.
     let deg = f64::to_radians;
     assert!(
-        (out.delivered.stern - deg(15.0)).abs() < 1e-12,
+        (out.delivered.stern - deg(15.0)).abs() < TOL,
         "{:?}",
         out.delivered
     );
-    assert!(out.delivered.roll.abs() < 1e-12, "{:?}", out.delivered);
+    assert!(out.delivered.roll.abs() < TOL, "{:?}", out.delivered);
     assert!(
-        (out.delivered.rudder - deg(2.5)).abs() < 1e-12,
+        (out.delivered.rudder - deg(2.5)).abs() < TOL,
         "{:?}",
         out.delivered
     );
-    assert!((out.undelivered.rudder - (0.3 - deg(2.5))).abs() < 1e-12);
-    assert!((out.undelivered.stern - (0.3 - deg(15.0))).abs() < 1e-12);
+    assert!((out.undelivered.rudder - (0.3 - deg(2.5))).abs() < TOL);
+    assert!((out.undelivered.stern - (0.3 - deg(15.0))).abs() < TOL);
     // With heading first the roles swap.
     let mut b =
         x_rudder(Method::FailureAware).with_priority([Axis::Rudder, Axis::Roll, Axis::Stern]);
     b.set_health(health);
     let o2 = b.allocate(d);
     assert!(
-        (o2.delivered.rudder - deg(15.0)).abs() < 1e-12,
+        (o2.delivered.rudder - deg(15.0)).abs() < TOL,
         "{:?}",
         o2.delivered
     );
     assert!(
-        (o2.delivered.stern - deg(2.5)).abs() < 1e-12,
+        (o2.delivered.stern - deg(2.5)).abs() < TOL,
         "{:?}",
         o2.delivered
     );
-    assert!(o2.delivered.roll.abs() < 1e-12);
+    assert!(o2.delivered.roll.abs() < TOL);
     for f in out.fins.iter().chain(o2.fins.iter()) {
-        assert!(f.abs() <= MAX + 1e-15);
+        assert!(f.abs() <= MAX);
     }
 }
 
@@ -185,10 +196,10 @@ fn redistribution_uses_the_unsaturated_fins() {
     let pinv = x_rudder(Method::PseudoInverse).allocate(d);
     assert!(pinv.saturated && pinv.undelivered.to_vector().amax() > 1e-3);
     let red = x_rudder(Method::Redistributed).allocate(d);
-    assert!((red.fins[0] - MAX).abs() < 1e-15, "{:?}", red.fins);
+    assert_eq!(red.fins[0], MAX, "{:?}", red.fins);
     let got = true_delivery(&red.fins, &[FinHealth::Healthy; N_FINS]);
-    assert!((got - d.to_vector()).amax() < 1e-12, "{got:?}");
-    assert!(red.undelivered.to_vector().amax() < 1e-12);
+    assert!((got - d.to_vector()).amax() < TOL, "{got:?}");
+    assert!(red.undelivered.to_vector().amax() < TOL);
 }
 
 #[test]
@@ -201,7 +212,7 @@ fn weighted_pseudo_inverse_spares_heavy_fins() {
         .allocate(d);
     assert!(w.fins[3].abs() < plain.fins[3].abs());
     let got = true_delivery(&w.fins, &[FinHealth::Healthy; N_FINS]);
-    assert!((got - d.to_vector()).amax() < 1e-12);
+    assert!((got - d.to_vector()).amax() < TOL);
 }
 
 #[test]
@@ -213,7 +224,7 @@ fn degraded_fin_is_weighted_by_its_effectiveness() {
     let d = Virtual::new(0.04, -0.06, 0.02);
     let out = a.allocate(d);
     assert!(!out.saturated);
-    assert!((true_delivery(&out.fins, &health) - d.to_vector()).amax() < 1e-12);
+    assert!((true_delivery(&out.fins, &health) - d.to_vector()).amax() < TOL);
 }
 
 #[test]

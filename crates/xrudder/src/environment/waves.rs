@@ -498,8 +498,9 @@ mod tests {
         for (hs, tp) in [(0.5, 6.0), (2.0, 10.0), (4.0, 12.0)] {
             let m0 = m0_numeric(Spectrum::PiersonMoskowitz, hs, tp);
             let exact = hs * hs / 16.0;
+            // The band [0.02, 60] ω_p misses 1.25/60⁴ ≈ 1e-7 of the energy (measured 9.6e-8).
             assert!(
-                (m0 / exact - 1.0).abs() < 0.01,
+                (m0 / exact - 1.0).abs() < 3e-7,
                 "hs {hs} tp {tp}: {m0} vs {exact}"
             );
         }
@@ -579,7 +580,9 @@ mod tests {
                 let f = WaveField::new(&s, G).unwrap();
                 assert_eq!(f.components(), n);
                 let hs_band = 4.0 * band.sqrt();
-                assert!((f.significant_height_m() / hs_band - 1.0).abs() < 1e-5);
+                // Measured 4.6e-10 (the Simpson quadrature of the band).
+                let e = f.significant_height_m() / hs_band - 1.0;
+                assert!(e.abs() < 2e-9, "{spectrum:?}, {n} components: {e:e}");
             }
         }
     }
@@ -629,11 +632,12 @@ mod tests {
         let w = 2.0 * PI / 10.0;
         let one = WaveField::from_components(&[(1.0, w, 0.0)], 0.0, G);
         let k = one.components[0].k;
-        assert!((w / k - G / w).abs() < 1e-12);
-        assert!((2.0 * PI / k - 156.13).abs() < 0.01);
-        // The crest at t = 0 (ξ = 0) is at ξ = c t at time t.
+        // Rounding: measured 1.8e-15 m/s; the wavelength 156.13 m is quoted to 0.005 m.
+        assert!((w / k - G / w).abs() < 8e-15);
+        assert!((2.0 * PI / k - 156.13).abs() < 0.005);
+        // The crest at t = 0 (ξ = 0) is at ξ = c t at time t (measured exact).
         let c = G / w;
-        assert!((one.elevation(c * 3.0, 0.0, 3.0) - 1.0).abs() < 1e-12);
+        assert!((one.elevation(c * 3.0, 0.0, 3.0) - 1.0).abs() < 4.0 * f64::EPSILON);
     }
 
     #[test]
@@ -647,11 +651,12 @@ mod tests {
             let v = f.orbital_velocity_ned(3.0, 4.0, d, t);
             (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
         };
+        // Rounding: measured 5.6e-17 and 1.1e-16.
         let s0 = speed(0.0, 1.3);
-        assert!((s0 - w * a).abs() < 1e-14);
+        assert!((s0 - w * a).abs() < 2.5e-16);
         for d in [0.5, 2.0, 5.0] {
             let ratio = speed(d, 1.3) / s0;
-            assert!((ratio - (-k * d).exp()).abs() < 1e-12, "d {d}: {ratio}");
+            assert!((ratio - (-k * d).exp()).abs() < 5e-16, "d {d}: {ratio}");
         }
         // Above the mean surface the depth is clamped to 0.
         assert_eq!(
@@ -681,9 +686,10 @@ mod tests {
         assert!(eta_rate > 0.0);
         let v = f.orbital_velocity_ned(0.0, 0.0, 0.0, t);
         assert!(v[2] < 0.0);
-        // At the surface −w_down equals ∂η/∂t (kinematic condition), here ω a.
-        assert!((-v[2] - eta_rate).abs() < 1e-6);
-        assert!((-v[2] - w * a).abs() < 1e-12);
+        // At the surface −w_down equals ∂η/∂t (kinematic condition), here ω a. The central
+        // difference over ±1e-4 s is measured 4.3e-10 off; −w_down is ω a exactly.
+        assert!((-v[2] - eta_rate).abs() < 2e-9);
+        assert!((-v[2] - w * a).abs() < 4.0 * f64::EPSILON);
         // And under a falling surface it moves down.
         let v = f.orbital_velocity_ned(0.0, 0.0, 2.0, period / 4.0);
         assert!(v[2] > 0.0);
@@ -703,7 +709,8 @@ mod tests {
             let vm = f.orbital_velocity_ned(n, e, d, t - dt);
             for i in 0..3 {
                 let fd = (vp[i] - vm[i]) / (2.0 * dt);
-                assert!((a[i] - fd).abs() < 1e-6, "axis {i}: {} vs {fd}", a[i]);
+                // Central difference over ±1e-5 s: measured 3.0e-10 off at most.
+                assert!((a[i] - fd).abs() < 1.5e-9, "axis {i}: {} vs {fd}", a[i]);
             }
         }
     }

@@ -150,11 +150,14 @@ mod tests {
             &SVector::<f64, 1>::new(0.2),
             1e-6,
         );
-        assert!((a[(0, 0)]).abs() < 1e-9);
-        assert!((a[(0, 1)] - 1.0).abs() < 1e-9);
-        assert!((a[(1, 0)] + 9.81 * 0.4f64.cos()).abs() < 1e-7);
+        // Central differences with h = 1e-6: rounding of order eps/h ≈ 1e-10, plus h²/6 times
+        // the third derivative for the sine. Measured errors: 0, 1.0e-12, 3.1e-10, 1.8e-10,
+        // 5.8e-11, 0 (an output that does not depend on the variable differences to exactly 0).
+        assert_eq!(a[(0, 0)], 0.0);
+        assert!((a[(0, 1)] - 1.0).abs() < 5e-12);
+        assert!((a[(1, 0)] + 9.81 * 0.4f64.cos()).abs() < 1.5e-9);
         assert!((a[(1, 1)] + 0.3).abs() < 1e-9);
-        assert!((b[(1, 0)] - 2.0).abs() < 1e-9);
-        assert!(b[(0, 0)].abs() < 1e-12);
+        assert!((b[(1, 0)] - 2.0).abs() < 2.5e-10);
+        assert_eq!(b[(0, 0)], 0.0);
     }
 }
