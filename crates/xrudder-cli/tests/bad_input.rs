@@ -9,40 +9,21 @@
 //! directory (same layout, so the scenarios' relative vehicle paths still resolve), changes
 //! one thing by string replacement on the TOML text, and runs the binary.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_xrudder");
-
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .expect("workspace root")
-}
+use common::{describe, run, workspace_root};
 
 /// A temporary copy of `vehicles/` and `scenarios/`, removed on drop.
 struct Sandbox {
     root: PathBuf,
 }
 
-static COUNTER: AtomicUsize = AtomicUsize::new(0);
-
 impl Sandbox {
     fn new(tag: &str) -> Sandbox {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0);
-        let n = COUNTER.fetch_add(1, Ordering::SeqCst);
-        let root = std::env::temp_dir().join(format!(
-            "xrudder-bad-input-{}-{}-{}-{}",
-            std::process::id(),
-            n,
-            nanos,
-            tag
-        ));
+        let root = common::temp_dir("xrudder-bad-input", tag);
         let ws = workspace_root();
         for sub in ["vehicles", "scenarios"] {
             let dst = root.join(sub);
@@ -110,18 +91,6 @@ fn delete_line(path: &Path, prefix: &str) {
     std::fs::write(path, kept.join("\n") + "\n").expect("write toml");
 }
 
-fn run<I, S>(args: I) -> Output
-where
-    I: IntoIterator<Item = S>,
-    S: AsRef<std::ffi::OsStr>,
-{
-    Command::new(BIN)
-        .args(args)
-        .current_dir(workspace_root())
-        .output()
-        .expect("run xrudder")
-}
-
 fn design(vehicle: &Path, extra: &[&str]) -> Output {
     let mut args: Vec<std::ffi::OsString> = vec!["design".into(), vehicle.into()];
     args.extend(extra.iter().map(Into::into));
@@ -137,15 +106,6 @@ fn simulate(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
     ];
     args.extend(extra.iter().map(Into::into));
     run(args)
-}
-
-fn describe(out: &Output) -> String {
-    format!(
-        "status: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
 }
 
 /// The input-error contract: exit code 2, no panic, stderr names the file, and contains every
@@ -729,9 +689,28 @@ fn good_design_json_parses() {
         "lqr.vertical.K should have 4 columns: {row:?}"
     );
     assert!(
-        row.iter().all(|x| x.as_f64().is_some_and(f64::is_finite)),
-        "K entries not finite: {row:?}"
+        row.iter().all(|x| x.as_f64().is_some()),
+        "K entries not numbers: {row:?}"
     );
+    // On the literal Table 1 the gains are README's test vectors (quoted to 6 decimals).
+    let out = design(&v, &["--json", "--preset", "paper-literal"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    for (plane, want) in [
+        ("vertical", &[-0.994972, 0.473876, 0.738647, -0.872665][..]),
+        ("horizontal", &[0.210865, -2.197568, -0.833333][..]),
+    ] {
+        let k: Vec<f64> = json["lqr"][plane]["K"][0]
+            .as_array()
+            .unwrap_or_else(|| panic!("no lqr.{plane}.K"))
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(k.len(), want.len(), "{plane}: {k:?}");
+        for (g, w) in k.iter().zip(want) {
+            assert!((g - w).abs() < 1e-6, "{plane}: K = {k:?}, want {want:?}");
+        }
+    }
 }
 
 #[test]
@@ -744,5 +723,27 @@ fn good_design_text_remus() {
         "design failed:\n{}",
         describe(&out)
     );
-    assert!(!out.stdout.is_empty());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for want in [
+        "vehicle: remus100",
+        "vertical plane",
+        "horizontal plane",
+        "roll:",
+    ] {
+        assert!(text.contains(want), "no `{want}` in:\n{text}");
+    }
+    // One closed-loop spectrum per plane, every eigenvalue in the left half-plane.
+    let eig_lines: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("eig(A - B K) = "))
+        .collect();
+    assert_eq!(eig_lines.len(), 3, "{text}");
+    for line in eig_lines {
+        for e in line.split(", ") {
+            // "-1.1460+0.7124j" or "-0.1270": the real part is the leading number.
+            let end = e[1..].find(['+', '-']).map_or(e.len(), |i| i + 1);
+            let re: f64 = e[..end].parse().unwrap_or_else(|_| panic!("{e} in {line}"));
+            assert!(re < 0.0, "unstable closed-loop eigenvalue {e}: {line}");
+        }
+    }
 }
