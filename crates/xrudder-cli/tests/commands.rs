@@ -4,10 +4,15 @@ mod common;
 
 use std::path::PathBuf;
 
-use common::{run_text as run, workspace_root as repo};
+use common::workspace_root as repo;
 
 fn tmp(tag: &str) -> PathBuf {
     common::temp_dir("xrudder-cmd", tag)
+}
+
+/// (exit code, stdout, stderr) of the binary run with `args` from the workspace root.
+fn run(args: &[&str]) -> (i32, String, String) {
+    common::run_text(args.iter().copied())
 }
 
 const KEYS: &[&str] = &[

@@ -163,14 +163,8 @@ fn one_step_property_with_an_unmatched_channel() {
         delta[0] / (0.1f64.exp() - 1.0),
         2.0 * delta[1] / (0.2f64.exp() - 1.0),
     ];
-    for i in 0..2 {
-        assert!(
-            (s.sigma[i] - want[i]).abs() < 2.5e-16,
-            "σ̂{} {} vs {}",
-            i + 1,
-            s.sigma[i],
-            want[i]
-        );
+    for (i, (got, w)) in s.sigma.iter().zip(want).enumerate() {
+        assert!((got - w).abs() < 2.5e-16, "σ̂{} {got} vs {w}", i + 1);
     }
     assert!((s.prediction_error - delta.norm()).abs() < 1e-16);
     l1.update(&plant(xk, u1), 0.1);
