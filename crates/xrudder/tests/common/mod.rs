@@ -19,11 +19,6 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// A path relative to the workspace root.
-pub fn repo_path(rel: &str) -> PathBuf {
-    repo().join(rel)
-}
-
 /// A shipped vehicle, `vehicles/<file>`, with an optional preset.
 pub fn vehicle(file: &str, preset: Option<&str>) -> Vehicle {
     let p = repo().join("vehicles").join(file);
