@@ -1,23 +1,17 @@
 //! The nonlinear paper vehicle, linearised at 3 kn, gives Table 1 back (each preset), and
 //! REMUS 100 linearises to a sensible model.
 
-use std::path::PathBuf;
+mod common;
 
+use common::{paper_vehicle, vehicle};
 use xrudder::vehicle::calibrate::max_diff;
 use xrudder::vehicle::linearise::{plane_models, table1_matrices};
-use xrudder::vehicle::params::Vehicle;
 use xrudder::vehicle::trim::trim;
-
-fn vehicle_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../vehicles")
-        .join(name)
-}
 
 #[test]
 fn paper_vehicle_linearises_to_table1_for_each_preset() {
     for preset in ["paper-literal", "paper-corrected"] {
-        let v = Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some(preset)).unwrap();
+        let v = paper_vehicle(Some(preset));
         let t = trim(&v).unwrap();
         let pm = plane_models(&v, &t);
         let (av, bv, ah, bh) = table1_matrices(&v.linear.unwrap(), v.design_speed_mps);
@@ -27,22 +21,22 @@ fn paper_vehicle_linearises_to_table1_for_each_preset() {
             (&pm.horizontal.a, &ah, "A_h"),
             (&pm.horizontal.b, &bh, "B_h"),
         ] {
+            // README promises 1e-6 per entry; measured at most 2.6e-13 (the finite
+            // differences of the linearisation).
             let d = max_diff(got, want);
             assert!(
-                d < 1e-3,
-                "{preset} {what}: max entry error {d}\n got {got}\n want {want}"
-            );
-            assert!(
-                d < 1e-6,
-                "{preset} {what}: calibration should be exact, error {d}"
+                d < 1e-12,
+                "{preset} {what}: max entry error {d:e}\n got {got}\n want {want}"
             );
         }
-        // The ζ row is the kinematics ζ̇ = w − u0 θ (math.md 1).
-        assert!((pm.vertical.a[(3, 2)] + 1.543).abs() < 1e-6);
-        // Trim: neutrally buoyant, level, fins centred, thrust against hull drag.
-        assert!(t.eta[4].abs() < 1e-9 && t.fins.iter().all(|f| f.abs() < 1e-9));
+        // The ζ row is the kinematics ζ̇ = w − u0 θ (math.md 1); measured 2.6e-13 off.
+        assert!((pm.vertical.a[(3, 2)] + 1.543).abs() < 1e-12);
+        // Trim: neutrally buoyant, level, fins centred, thrust against hull drag (all exact
+        // as measured).
+        assert!(t.eta[4] == 0.0 && t.fins.iter().all(|f| *f == 0.0));
+        let drag = 2.8 * 1.543 * 1.543;
         assert!(
-            (t.thrust_n - 2.8 * 1.543 * 1.543).abs() < 1e-6,
+            (t.thrust_n - drag).abs() <= 4.0 * f64::EPSILON * drag,
             "thrust {}",
             t.thrust_n
         );
@@ -51,10 +45,8 @@ fn paper_vehicle_linearises_to_table1_for_each_preset() {
 
 #[test]
 fn presets_differ_only_where_math_md_says() {
-    let lit =
-        Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-literal")).unwrap();
-    let cor =
-        Vehicle::from_file(&vehicle_path("paper-xrudder.toml"), Some("paper-corrected")).unwrap();
+    let lit = paper_vehicle(Some("paper-literal"));
+    let cor = paper_vehicle(Some("paper-corrected"));
     let (l, c) = (lit.linear.unwrap(), cor.linear.unwrap());
     assert_eq!(c.bv2, -1.143);
     assert_eq!(c.ah21, -l.ah21);
@@ -67,7 +59,7 @@ fn presets_differ_only_where_math_md_says() {
 
 #[test]
 fn remus_trims_and_has_physical_signs() {
-    let v = Vehicle::from_file(&vehicle_path("remus100.toml"), None).unwrap();
+    let v = vehicle("remus100.toml", None);
     let t = trim(&v).unwrap();
     // 7 N positively buoyant: it needs a little nose-down pitch or down-force to stay level.
     assert!(t.nu[0] > 1.5 && t.nu[0] < 1.6, "trim speed {}", t.nu[0]);

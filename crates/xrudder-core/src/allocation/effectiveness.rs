@@ -170,7 +170,13 @@ mod tests {
             for (c, j) in (0..N_FINS).filter(|&j| j != skip).enumerate() {
                 m.set_column(c, &t.column(j));
             }
-            assert!(fabs(m.determinant()) > 1e-3, "minor without fin {skip}");
+            // Each minor is 1/4³ times a ±1 matrix of determinant ±4 (without fin 4:
+            // det [[1, 1, 1], [1, −1, 1], [1, 1, −1]] = 0 + 2 + 2 = 4), so ±4/64 = ±1/16.
+            let det = fabs(m.determinant());
+            assert!(
+                close(det, 1.0 / 16.0, TOL),
+                "minor without fin {skip}: {det}"
+            );
         }
     }
 

@@ -144,7 +144,7 @@ mod tests {
         let d = Virtual::new(0.05, 0.05, 0.0);
         let out = a.allocate(d);
         assert_eq!(out.fins[1], 0.2);
-        assert_virtual_close(out.delivered, d, 1e-12);
-        assert_virtual_close(a.virtual_of(&out.fins), d, 1e-12);
+        assert_virtual_close(out.delivered, d, TOL);
+        assert_virtual_close(a.virtual_of(&out.fins), d, TOL);
     }
 }

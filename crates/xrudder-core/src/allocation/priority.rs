@@ -188,7 +188,7 @@ mod tests {
             // gets min(|d_k|, δ_max).
             let first = order[0].index();
             let want = fabs(dv[first]).min(m);
-            prop_assert!(close(fabs(v[first]), want, 1e-12), "{:?} {:?}", out, order);
+            prop_assert!(close(fabs(v[first]), want, TOL), "{:?} {:?}", out, order);
         }
     }
 }

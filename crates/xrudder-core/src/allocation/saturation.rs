@@ -140,10 +140,10 @@ mod tests {
             let lambda = v.dot(&dv) / dv.norm_squared();
             prop_assert!(lambda > 0.0 && lambda <= 1.0 + TOL, "lambda {}", lambda);
             let resid = v - dv * lambda;
-            prop_assert!(resid.iter().all(|x| fabs(*x) <= 1e-12 * (1.0 + m)), "{:?}", resid);
+            prop_assert!(resid.iter().all(|x| fabs(*x) <= TOL * (1.0 + m)), "{:?}", resid);
             if out.saturated {
                 let peak = out.fins.iter().fold(0.0f64, |acc, f| acc.max(fabs(*f)));
-                prop_assert!(close(peak, m, 1e-12));
+                prop_assert!(close(peak, m, TOL));
             }
         }
     }

@@ -5,7 +5,9 @@ use nalgebra::SMatrix;
 
 use super::{fabs, Allocation, Allocator, SaturationMode, Virtual};
 
-pub(super) const TOL: f64 = 1e-12;
+/// Rounding tolerance (scaled by 1 + |value| where the values grow): the largest measured
+/// error of the allocation tests, relative to 1 + |value|, is 1.8e-16.
+pub(super) const TOL: f64 = 1e-15;
 
 pub(super) fn close(a: f64, b: f64, tol: f64) -> bool {
     fabs(a - b) <= tol

@@ -83,7 +83,7 @@ mod tests {
         let p = restricted_pinv(&t, &[true, true, false, true], &[1.0, 2.0, 1.0, 3.0]);
         assert!(p.row(2).iter().all(|x| *x == 0.0));
         let id = t * p - SMatrix::<f64, 3, 3>::identity();
-        assert!(id.iter().all(|x| fabs(*x) <= 1e-12), "{id}");
+        assert!(id.iter().all(|x| fabs(*x) <= TOL), "{id}");
         // Two fins cannot: the damped inverse is finite and uses only the free fins.
         let p = restricted_pinv(&t, &[true, false, false, true], &[1.0; N_FINS]);
         assert!(p.iter().all(|x| x.is_finite()));

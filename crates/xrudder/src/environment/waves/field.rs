@@ -232,7 +232,9 @@ mod tests {
                 let f = WaveField::new(&s, G).unwrap();
                 assert_eq!(f.components(), n);
                 let hs_band = 4.0 * band.sqrt();
-                assert!((f.significant_height_m() / hs_band - 1.0).abs() < 1e-5);
+                // Measured 4.6e-10 (the Simpson quadrature of the band).
+                let e = f.significant_height_m() / hs_band - 1.0;
+                assert!(e.abs() < 2e-9, "{spectrum:?}, {n} components: {e:e}");
             }
         }
     }
@@ -282,11 +284,13 @@ mod tests {
         let w = 2.0 * PI / 10.0;
         let one = WaveField::from_components(&[(1.0, w, 0.0)], 0.0, G);
         let k = one.components[0].k;
-        assert!((w / k - G / w).abs() < 1e-12);
-        assert!((2.0 * PI / k - 156.13).abs() < 0.01);
+        // Rounding: measured 1.8e-15 m/s; the wavelength 156.13 m is quoted to 0.005 m.
+        assert!((w / k - G / w).abs() < 8e-15);
+        assert!((2.0 * PI / k - 156.13).abs() < 0.005);
         // The crest at t = 0 (ξ = 0) is at ξ = c t at time t.
         let c = G / w;
-        assert!((one.elevation(c * 3.0, 0.0, 3.0) - 1.0).abs() < 1e-12);
+        // Measured exact.
+        assert!((one.elevation(c * 3.0, 0.0, 3.0) - 1.0).abs() < 4.0 * f64::EPSILON);
     }
 
     #[test]

@@ -107,10 +107,11 @@ mod tests {
             (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
         };
         let s0 = speed(0.0, 1.3);
-        assert!((s0 - w * a).abs() < 1e-14);
+        // Rounding: measured 5.6e-17 and 1.1e-16.
+        assert!((s0 - w * a).abs() < 2.5e-16);
         for d in [0.5, 2.0, 5.0] {
             let ratio = speed(d, 1.3) / s0;
-            assert!((ratio - (-k * d).exp()).abs() < 1e-12, "d {d}: {ratio}");
+            assert!((ratio - (-k * d).exp()).abs() < 5e-16, "d {d}: {ratio}");
         }
         // Above the mean surface the depth is clamped to 0.
         assert_eq!(
@@ -141,8 +142,9 @@ mod tests {
         let v = f.orbital_velocity_ned(0.0, 0.0, 0.0, t);
         assert!(v[2] < 0.0);
         // At the surface −w_down equals ∂η/∂t (kinematic condition), here ω a.
-        assert!((-v[2] - eta_rate).abs() < 1e-6);
-        assert!((-v[2] - w * a).abs() < 1e-12);
+        // The central difference over ±1e-4 s is measured 4.3e-10 off; −w_down is ω a exactly.
+        assert!((-v[2] - eta_rate).abs() < 2e-9);
+        assert!((-v[2] - w * a).abs() < 4.0 * f64::EPSILON);
         // And under a falling surface it moves down.
         let v = f.orbital_velocity_ned(0.0, 0.0, 2.0, period / 4.0);
         assert!(v[2] > 0.0);
@@ -162,7 +164,8 @@ mod tests {
             let vm = f.orbital_velocity_ned(n, e, d, t - dt);
             for i in 0..3 {
                 let fd = (vp[i] - vm[i]) / (2.0 * dt);
-                assert!((a[i] - fd).abs() < 1e-6, "axis {i}: {} vs {fd}", a[i]);
+                // Central difference over ±1e-5 s: measured 3.0e-10 off at most.
+                assert!((a[i] - fd).abs() < 1.5e-9, "axis {i}: {} vs {fd}", a[i]);
             }
         }
     }

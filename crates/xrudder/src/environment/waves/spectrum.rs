@@ -76,7 +76,8 @@ mod tests {
             let m0 = m0_numeric(Spectrum::PiersonMoskowitz, hs, tp);
             let exact = hs * hs / 16.0;
             assert!(
-                (m0 / exact - 1.0).abs() < 0.01,
+                // The band [0.02, 60] ω_p misses 1.25/60⁴ ≈ 1e-7 of the energy (measured 9.6e-8).
+                (m0 / exact - 1.0).abs() < 3e-7,
                 "hs {hs} tp {tp}: {m0} vs {exact}"
             );
         }
