@@ -284,7 +284,8 @@ mod tests {
     }
 
     fn assert_spd(s: &DMatrix<f64>) {
-        assert!(max_abs(&(s - s.transpose())) <= 1e-12 * max_abs(s));
+        // measured 0 (exactly symmetric)
+        assert!(max_abs(&(s - s.transpose())) <= 4.0 * f64::EPSILON * max_abs(s));
         assert!(
             Cholesky::new(s.clone()).is_some(),
             "S not positive definite: {s}"
@@ -337,15 +338,16 @@ mod tests {
     fn table1_vertical() {
         let (a, b, q, r) = vertical();
         let sol = lqr(&a, &b, &q, &r).unwrap();
+        // Published to 6 decimals (rounding 5e-7); measured ≤ 3.8e-7.
         let k_exp = [-0.994972, 0.473876, 0.738647, -0.872665];
         for (j, &k) in k_exp.iter().enumerate() {
-            assert_close(sol.k[(0, j)], k, 1e-5, "vertical K");
+            assert_close(sol.k[(0, j)], k, 1e-6, "vertical K");
         }
         // Integrator gain: -sqrt(q_z / r) = -(25 deg) / 0.5.
         assert_close(
             sol.k[(0, 3)],
             -deg(25.0) / 0.5,
-            1e-9,
+            4.0 * f64::EPSILON, // measured 0
             "vertical integrator gain",
         );
         assert_eigs(
@@ -356,10 +358,11 @@ mod tests {
                 (-0.2396, -1.2242),
                 (-0.5210, 0.0),
             ],
-            1e-3,
+            1e-4, // published to 4 decimals (rounding 5e-5); measured ≤ 4.1e-5
         );
-        assert!(sol.residual < 1e-10, "residual {}", sol.residual);
-        assert!(care_residual(&a, &b, &q, &r, &sol.s) < 1e-10);
+        // measured 1.8e-15
+        assert!(sol.residual < 8e-15, "residual {}", sol.residual);
+        assert!(care_residual(&a, &b, &q, &r, &sol.s) < 8e-15);
         assert_spd(&sol.s);
         assert!(is_hurwitz(&(&a - &b * &sol.k)));
     }
@@ -369,23 +372,25 @@ mod tests {
     fn table1_horizontal() {
         let (a, b, q, r) = horizontal();
         let sol = lqr(&a, &b, &q, &r).unwrap();
+        // Published to 6 decimals (rounding 5e-7); measured ≤ 3.3e-7.
         let k_exp = [0.210865, -2.197568, -0.833333];
         for (j, &k) in k_exp.iter().enumerate() {
-            assert_close(sol.k[(0, j)], k, 1e-5, "horizontal K");
+            assert_close(sol.k[(0, j)], k, 1e-6, "horizontal K");
         }
         // Integrator gain: -sqrt(q_psi / r) = -(25 deg) / (30 deg).
         assert_close(
             sol.k[(0, 2)],
             -25.0 / 30.0,
-            1e-9,
+            4.0 * f64::EPSILON, // measured 1.1e-16
             "horizontal integrator gain",
         );
         assert_eigs(
             &sol.closed_loop_eigenvalues,
             &[(-0.2994, 0.0), (-0.6568, 0.0), (-10.3016, 0.0)],
-            1e-3,
+            1e-4, // published to 4 decimals (rounding 5e-5); measured ≤ 4.8e-5
         );
-        assert!(sol.residual < 1e-10, "residual {}", sol.residual);
+        // measured 1.1e-16
+        assert!(sol.residual < 5e-16, "residual {}", sol.residual);
         assert_spd(&sol.s);
         assert!(is_hurwitz(&(&a - &b * &sol.k)));
     }
@@ -401,14 +406,12 @@ mod tests {
     #[test]
     fn bryson_rule() {
         let w = bryson(&[0.5, 2.0, deg(20.0)]).unwrap();
-        assert_close(w[(0, 0)], 4.0, 1e-15, "1/0.5^2");
-        assert_close(w[(1, 1)], 0.25, 1e-15, "1/2^2");
-        assert_close(
-            w[(2, 2)],
-            1.0 / (deg(20.0) * deg(20.0)),
-            1e-12,
-            "1/(20 deg)^2",
-        );
+        // Exact in binary floating point.
+        assert_eq!(w[(0, 0)], 4.0, "1/0.5^2");
+        assert_eq!(w[(1, 1)], 0.25, "1/2^2");
+        let want = 1.0 / (deg(20.0) * deg(20.0));
+        // measured 0; 4 ulp
+        assert_close(w[(2, 2)], want, 4.0 * f64::EPSILON * want, "1/(20 deg)^2");
         assert_eq!(w[(0, 1)], 0.0);
         assert_eq!(
             bryson(&[1.0, 0.0]).unwrap_err(),

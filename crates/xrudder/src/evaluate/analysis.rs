@@ -515,9 +515,14 @@ mod tests {
         let cfg = L1Config::default();
         let c = filter_ss(&cfg).unwrap();
         let omc = one_minus_filter_ss(&cfg).unwrap();
+        // Default first-order filter, ω = 2: C(s) = 2/(s + 2), 1 − C(s) = s/(s + 2).
         for w in [0.01, 1.0, 10.0] {
-            let sum = c.freq_response(w)[(0, 0)] + omc.freq_response(w)[(0, 0)];
-            assert!((sum - Complex::new(1.0, 0.0)).norm() < 1e-14);
+            let jw = Complex::new(0.0, w);
+            let c_want = Complex::new(2.0, 0.0) / (jw + 2.0);
+            let omc_want = jw / (jw + 2.0);
+            // measured 0 (C), ≤ 8.1e-17 (1 − C)
+            assert!((c.freq_response(w)[(0, 0)] - c_want).norm() < 5e-16);
+            assert!((omc.freq_response(w)[(0, 0)] - omc_want).norm() < 5e-16);
         }
         // ‖ω/(s + ω)‖_L1 = 1, ‖s/(s + ω)‖_L1 = 1 + 1 = 2.
         assert!((c.l1_norm().unwrap() - 1.0).abs() < 1e-8);
@@ -547,7 +552,14 @@ mod tests {
         let g = first_order(1.0, 1.0);
         let g3 = g.series(&g).unwrap().series(&g).unwrap();
         let b = bode(&g3, 0, 0, &logspace(1e-2, 1e3, 100));
-        assert!((b.phase_deg[99] + 270.0).abs() < 0.5, "{}", b.phase_deg[99]);
-        assert!(b.phase_deg.windows(2).all(|p| p[1] <= p[0] + 1e-9));
+        // At ω = 1000: −3·atan(1000) = −269.83°; measured 5.7e-14.
+        let want = -3.0 * 1000f64.atan().to_degrees();
+        assert!(
+            (b.phase_deg[99] - want).abs() < 1.5e-13,
+            "{}",
+            b.phase_deg[99]
+        );
+        // Strictly decreasing: the largest step measured is −2.1e-2°.
+        assert!(b.phase_deg.windows(2).all(|p| p[1] < p[0]));
     }
 }

@@ -424,7 +424,8 @@ mod tests {
             "{}",
             m.settling_s
         );
-        assert!(m.steady_error.abs() < 1e-6 && m.steady_error <= 0.0);
+        // measured −1.84e-8
+        assert!(m.steady_error.abs() < 6e-8 && m.steady_error <= 0.0);
         assert!(m.max_deviation <= 0.1 + 1e-9);
     }
 
@@ -447,14 +448,15 @@ mod tests {
         let m = step_metrics(&t, &y, &cmd0, false);
         let want = (-z * std::f64::consts::PI / (1.0 - z * z).sqrt()).exp();
         assert!(
-            (m.overshoot - want).abs() < 1e-5,
+            (m.overshoot - want).abs() < 4e-7, // measured 9.5e-8
             "{} vs {want}",
             m.overshoot
         );
         // Settling into ±5 %: envelope e^{−ζωn t}/√(1−ζ²) < 0.05 bounds it from above.
+        // measured 5.068 s against a bound of 5.0715 s.
         let bound = -(0.05 * (1.0 - z * z).sqrt()).ln() / (z * wn);
         assert!(
-            m.settling_s > 0.5 * bound && m.settling_s <= bound + 0.01,
+            m.settling_s > bound - 0.05 && m.settling_s <= bound + 0.01,
             "{} vs {bound}",
             m.settling_s
         );

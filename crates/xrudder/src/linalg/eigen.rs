@@ -290,7 +290,7 @@ mod tests {
         assert_eigs(
             &e,
             &[(3.0, 0.0), (-1.0, 2.0), (-1.0, 0.0), (-1.0, -2.0)],
-            1e-12,
+            1e-15, // measured 0
         );
         assert!(!is_hurwitz(&a));
         let mut stable = a.clone();
@@ -338,7 +338,7 @@ mod tests {
                 (-2.0, 0.0),
                 (-3.0, 0.0),
             ],
-            1e-10,
+            8e-14, // measured 1.6e-14
         );
     }
 
@@ -361,7 +361,8 @@ mod tests {
                 prop_assert!(w[0].re > w[1].re || (w[0].re == w[1].re && w[0].im >= w[1].im));
             }
             let trace: f64 = ours.iter().map(|l| l.re).sum();
-            prop_assert!((trace - a.trace()).abs() <= 1e-10 * a.norm().max(1.0));
+            // Worst relative value over 38 runs of 512 random (unseeded) cases: 3.2e-15.
+            prop_assert!((trace - a.trace()).abs() <= 2e-14 * a.norm().max(1.0));
             if let Some(schur) = Schur::try_new(a.clone(), f64::EPSILON, 10_000) {
                 let mut theirs: Vec<Complex<f64>> =
                     schur.complex_eigenvalues().iter().copied().collect();
@@ -372,7 +373,8 @@ mod tests {
                         .map(|(i, t)| (i, (t - l).norm()))
                         .min_by(|x, y| x.1.total_cmp(&y.1))
                         .unwrap();
-                    prop_assert!(dist <= 1e-7 * a.norm().max(1.0), "{l} vs {}", theirs[idx]);
+                    // Worst relative value over 38 runs of 512 random cases: 3.7e-14.
+                    prop_assert!(dist <= 4e-13 * a.norm().max(1.0), "{l} vs {}", theirs[idx]);
                     theirs.swap_remove(idx);
                 }
             }

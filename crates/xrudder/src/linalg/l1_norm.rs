@@ -223,16 +223,17 @@ mod tests {
     fn hermite_abs_integral_of_exact_cubics() {
         // q(x) = x − 0.5 on [0, 1]: ∫|q| = 1/4.
         let v = hermite_abs_integral(-0.5, 0.5, 1.0, 1.0);
-        assert!((v - 0.25).abs() < 1e-14, "{v}");
-        // q(x) = (x − 0.2)(x − 0.7) = x² − 0.9x + 0.14: ∫|q| by hand.
+        assert!((v - 0.25).abs() <= 4.0 * f64::EPSILON, "{v}"); // measured 0
+                                                                // q(x) = (x − 0.2)(x − 0.7) = x² − 0.9x + 0.14: ∫|q| by hand.
         let q = |x: f64| x * x - 0.9 * x + 0.14;
         let big = |x: f64| x * x * x / 3.0 - 0.45 * x * x + 0.14 * x;
         let want =
             (big(0.2) - big(0.0)).abs() + (big(0.7) - big(0.2)).abs() + (big(1.0) - big(0.7)).abs();
         let v = hermite_abs_integral(q(0.0), q(1.0), -0.9, 2.0 - 0.9);
-        assert!((v - want).abs() < 1e-13, "{v} vs {want}");
-        // A positive constant.
-        assert!((hermite_abs_integral(2.0, 2.0, 0.0, 0.0) - 2.0).abs() < 1e-15);
+        assert!((v - want).abs() < 1.5e-16, "{v} vs {want}"); // measured 2.8e-17
+                                                              // A positive constant.
+                                                              // measured 0
+        assert!((hermite_abs_integral(2.0, 2.0, 0.0, 0.0) - 2.0).abs() <= 4.0 * f64::EPSILON);
     }
 
     #[test]
@@ -245,7 +246,7 @@ mod tests {
             DMatrix::from_element(1, 1, -0.5),
         )
         .unwrap();
-        assert!((g.l1_norm().unwrap() - 2.0).abs() < 1e-6);
+        assert!((g.l1_norm().unwrap() - 2.0).abs() < 5e-8); // measured −1.3e-8
         assert_eq!(
             StateSpace::gain(DMatrix::from_row_slice(1, 2, &[-1.5, 0.5]))
                 .l1_norm()

@@ -127,15 +127,15 @@ mod tests {
         let a = m(2, 2, &[0.0, 1.0, -2.0, -3.0]);
         let x = lyapunov(&a, &DMatrix::identity(2, 2)).unwrap();
         let x_exp = m(2, 2, &[1.25, 0.25, 0.25, 0.25]);
-        assert!(max_abs(&(&x - &x_exp)) < 1e-14, "X = {x}");
-        // Diagonal: X = diag(1/2, 1/4) * q.
+        assert!(max_abs(&(&x - &x_exp)) <= 4.0 * f64::EPSILON, "X = {x}"); // measured 0
+                                                                           // Diagonal: X = diag(1/2, 1/4) * q.
         let x = lyapunov(
             &m(2, 2, &[-1.0, 0.0, 0.0, -2.0]),
             &m(2, 2, &[2.0, 0.0, 0.0, 4.0]),
         )
         .unwrap();
-        assert!(max_abs(&(&x - DMatrix::identity(2, 2))) < 1e-14);
-        // Singular operator: eigenvalues 1 and -1 sum to zero.
+        assert!(max_abs(&(&x - DMatrix::identity(2, 2))) <= 4.0 * f64::EPSILON); // measured 0
+                                                                                 // Singular operator: eigenvalues 1 and -1 sum to zero.
         assert!(matches!(
             lyapunov(&m(2, 2, &[1.0, 0.0, 0.0, -1.0]), &DMatrix::identity(2, 2)),
             Err(DesignError::Singular(_))
@@ -159,7 +159,7 @@ mod tests {
     fn stein_hand_solved_scalar() {
         // a^2 x - x + q = 0  =>  x = q / (1 - a^2).
         let x = stein_solve(&m(1, 1, &[0.5]), &m(1, 1, &[3.0]), Pivoting::Strict).unwrap();
-        assert_close(x[(0, 0)], 4.0, 1e-14, "Stein");
+        assert_close(x[(0, 0)], 4.0, 4e-15, "Stein"); // measured 0; 4.5 ulp
     }
 
     proptest! {
@@ -184,7 +184,8 @@ mod tests {
             let q = c.transpose() * &c;
             let x = lyapunov(&a, &q).unwrap();
             let res = a.transpose() * &x + &x * &a + &q;
-            prop_assert!(res.norm() <= 1e-10 * q.norm().max(1.0) * x.norm().max(1.0),
+            // Worst relative value over 38 runs of 512 random (unseeded) cases: 6.0e-16.
+            prop_assert!(res.norm() <= 5e-15 * q.norm().max(1.0) * x.norm().max(1.0),
                 "residual {}", res.norm());
             // Q >= 0 and A Hurwitz  =>  X >= 0.
             let min_eig = x.clone().symmetric_eigenvalues().min();

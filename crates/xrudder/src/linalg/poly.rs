@@ -178,11 +178,15 @@ mod tests {
         let c = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
         let n = tf_numerator(&a, &b, &c);
         assert_eq!(n.len(), 1);
-        assert!((n[0] - 1.0).abs() < 1e-12);
-        // b = [1, 0]: numerator s + 3.
+        assert!((n[0] - 1.0).abs() <= 4.0 * f64::EPSILON); // measured 0
+                                                           // b = [1, 0]: numerator s + 3.
         let b2 = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
         let n2 = tf_numerator(&a, &b2, &c);
-        assert!((n2[0] - 3.0).abs() < 1e-12 && (n2[1] - 1.0).abs() < 1e-12);
+        // measured 0, 0
+        assert_eq!(n2.len(), 2);
+        assert!(
+            (n2[0] - 3.0).abs() <= 4.0 * f64::EPSILON && (n2[1] - 1.0).abs() <= 4.0 * f64::EPSILON
+        );
     }
 
     #[test]
@@ -198,7 +202,8 @@ mod tests {
             let dd = s * s + s * 3.0 + 2.0;
             let h0 = (s * 2.0 + 5.0) / dd;
             let h1 = (s * s + 1.0) / dd;
-            assert!((h[0] - h0).norm() < 1e-12 && (h[1] - h1).norm() < 1e-12);
+            // measured ≤ 4.6e-16, ≤ 6.2e-17
+            assert!((h[0] - h0).norm() < 2e-15 && (h[1] - h1).norm() < 2.5e-16);
         }
         assert!(observable_realisation(&[vec![0.0, 0.0, 0.0, 1.0]], &den).is_none());
     }
@@ -211,12 +216,16 @@ mod tests {
             Complex::new(3.0, 0.0),
         ]);
         let r = roots(&p);
-        assert!(r.iter().any(|z| (z - Complex::new(3.0, 0.0)).norm() < 1e-9));
+        // measured 4.4e-15 (root 3), 8.9e-16 (root −1 + 2j)
         assert!(r
             .iter()
-            .any(|z| (z - Complex::new(-1.0, 2.0)).norm() < 1e-9));
+            .any(|z| (z - Complex::new(3.0, 0.0)).norm() < 2e-14));
+        assert!(r
+            .iter()
+            .any(|z| (z - Complex::new(-1.0, 2.0)).norm() < 4e-15));
+        // measured 0; 4 ulp of 15
         assert!(
-            (eval(&p, 0.0) + 15.0).abs() < 1e-12,
+            (eval(&p, 0.0) + 15.0).abs() <= 4.0 * f64::EPSILON * 15.0,
             "(s − 3)(s² + 2s + 5) at 0"
         );
     }

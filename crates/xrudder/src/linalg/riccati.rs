@@ -725,17 +725,18 @@ mod tests {
             .unwrap();
             let s = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
             let k = b * s / r;
-            assert_close(sol.s[(0, 0)], s, 1e-12 * s.abs().max(1.0), "S");
-            assert_close(sol.k[(0, 0)], k, 1e-12 * k.abs().max(1.0), "K");
+            // Relative errors measured ≤ 1.1e-16 (S, K), ≤ 1.6e-16 (pole); residual ≤ 8.5e-15.
+            assert_close(sol.s[(0, 0)], s, 1e-15 * s.abs().max(1.0), "S");
+            assert_close(sol.k[(0, 0)], k, 1e-15 * k.abs().max(1.0), "K");
             let pole = a - b * k;
             assert_close(
                 sol.closed_loop_eigenvalues[0].re,
                 pole,
-                1e-12 * pole.abs().max(1.0),
+                1e-15 * pole.abs().max(1.0),
                 "pole",
             );
             assert!(pole < 0.0);
-            assert!(sol.residual < 1e-12, "residual {}", sol.residual);
+            assert!(sol.residual < 4e-14, "residual {}", sol.residual);
         }
     }
 
@@ -748,19 +749,20 @@ mod tests {
         let r = m(1, 1, &[1.0]);
         let sol = solve_care(&a, &b, &q, &r).unwrap();
         let s3 = 3.0_f64.sqrt();
-        assert_close(sol.k[(0, 0)], 1.0, 1e-12, "K1");
-        assert_close(sol.k[(0, 1)], s3, 1e-12, "K2");
+        // measured 0 (K1), 2.2e-16 (K2, S), 1.1e-16 (eigenvalues), 3.1e-16 (residual)
+        assert_close(sol.k[(0, 0)], 1.0, 1e-15, "K1");
+        assert_close(sol.k[(0, 1)], s3, 1e-15, "K2");
         let s_exp = m(2, 2, &[s3, 1.0, 1.0, s3]);
-        assert!(max_abs(&(&sol.s - &s_exp)) < 1e-12, "S = {}", sol.s);
+        assert!(max_abs(&(&sol.s - &s_exp)) < 1e-15, "S = {}", sol.s);
         // Closed loop s^2 + sqrt3 s + 1: -sqrt3/2 ± j/2.
         assert_eigs(
             &sol.closed_loop_eigenvalues,
             &[(-s3 / 2.0, 0.5), (-s3 / 2.0, -0.5)],
-            1e-12,
+            5e-16,
         );
-        assert!(sol.residual < 1e-13);
+        assert!(sol.residual < 1.5e-15);
         let s_care = care(&a, &b, &q, &r).unwrap();
-        assert!(max_abs(&(&s_care - &s_exp)) < 1e-12);
+        assert!(max_abs(&(&s_care - &s_exp)) < 1e-15);
         assert!(care_residual(&a, &b, &q, &r, &s_exp) < 1e-15);
     }
 
@@ -864,7 +866,10 @@ mod tests {
             &m(1, 1, &[1.0]),
         )
         .unwrap();
-        assert!(sol.s[(0, 0)].abs() < 1e-14 && sol.k[(0, 0)].abs() < 1e-14);
+        // measured 0, 0
+        assert!(
+            sol.s[(0, 0)].abs() <= 4.0 * f64::EPSILON && sol.k[(0, 0)].abs() <= 4.0 * f64::EPSILON
+        );
     }
 
     #[test]
@@ -890,22 +895,24 @@ mod tests {
         // An unstable but unweighted mode is still stabilised (pole mirrored
         // to 1/a): S = r (a^2 - 1) / b^2 = 3 for a = 2, b = r = 1.
         let sol = solve_dare(&m(1, 1, &[2.0]), &m(1, 1, &[1.0]), &m(1, 1, &[0.0]), &r).unwrap();
-        assert_close(sol.s[(0, 0)], 3.0, 1e-12, "S");
-        assert_close(sol.k[(0, 0)], 1.5, 1e-12, "K = a b S / (r + b^2 S)");
+        // All measured 0 (exact); 4 ulp.
+        let ulp4 = |x: f64| 4.0 * f64::EPSILON * x;
+        assert_close(sol.s[(0, 0)], 3.0, ulp4(3.0), "S");
+        assert_close(sol.k[(0, 0)], 1.5, ulp4(1.5), "K = a b S / (r + b^2 S)");
         assert_close(
             sol.closed_loop_eigenvalues[0].re,
             0.5,
-            1e-12,
+            ulp4(0.5),
             "mirrored pole",
         );
-        assert!(sol.residual < 1e-14);
+        assert!(sol.residual <= 4.0 * f64::EPSILON);
         // Same in continuous time: pole mirrored from +2 to -2, S = 2 a r / b^2 = 4.
         let sol = solve_care(&m(1, 1, &[2.0]), &m(1, 1, &[1.0]), &m(1, 1, &[0.0]), &r).unwrap();
-        assert_close(sol.s[(0, 0)], 4.0, 1e-12, "continuous S");
+        assert_close(sol.s[(0, 0)], 4.0, ulp4(4.0), "continuous S");
         assert_close(
             sol.closed_loop_eigenvalues[0].re,
             -2.0,
-            1e-12,
+            ulp4(2.0),
             "continuous mirrored pole",
         );
         // Continuous double integrator weighting only the velocity.
@@ -952,17 +959,21 @@ mod tests {
                 .iter()
                 .map(|x| (x + l).norm())
                 .fold(f64::INFINITY, f64::min);
-            assert!(mirror < 1e-10, "no partner for {l}");
-            // Each eigenvalue makes H - lambda I singular.
+            assert!(mirror < 2e-14, "no partner for {l}"); // measured 4.5e-15
+                                                           // Each eigenvalue makes H - lambda I singular.
             let shifted = h.map(|x| Complex::new(x, 0.0)) - DMatrix::identity(4, 4) * *l;
             let smin = shifted.singular_values().min();
-            assert!(smin < 1e-12 * h.norm(), "sigma_min {smin} for {l}");
+            // measured 0
+            assert!(
+                smin <= 4.0 * f64::EPSILON * h.norm(),
+                "sigma_min {smin} for {l}"
+            );
         }
         let det: Complex<f64> = e.iter().product();
         assert_close(
             det.re,
             h.determinant(),
-            1e-10 * h.determinant().abs(),
+            2.5e-15 * h.determinant().abs(), // measured 6.2e-16 relative
             "det",
         );
         // And the corresponding design succeeds.
@@ -973,12 +984,12 @@ mod tests {
         assert!(chol.is_some());
         let b = chol.unwrap().l(); // G = L L', so B = L with R = I
         let sol = solve_care(&a, &b, &q, &DMatrix::identity(2, 2)).unwrap();
-        assert!(sol.residual < 1e-12, "residual {}", sol.residual);
+        assert!(sol.residual < 1e-15, "residual {}", sol.residual); // measured 2.0e-16
         let stable: Vec<Complex<f64>> = e.iter().copied().filter(|l| l.re < 0.0).collect();
         assert_eigs(
             &sol.closed_loop_eigenvalues,
             &stable.iter().map(|l| (l.re, l.im)).collect::<Vec<_>>(),
-            1e-9,
+            8e-15, // measured 1.8e-15
         );
     }
 
@@ -1030,11 +1041,12 @@ mod tests {
         let q = c.transpose() * &c + DMatrix::identity(3, 3) * 1e-3;
         let r = DMatrix::identity(1, 1);
         let sol = solve_care(&a, &b, &q, &r).unwrap();
-        assert!(sol.residual < 1e-8, "residual {}", sol.residual);
+        assert!(sol.residual < 5e-10, "residual {}", sol.residual); // measured 1.1e-10
         let scaled = sol.residual * q.norm().max(1.0) / care_scale(&a, &q, &r, &sol);
-        assert!(scaled < 1e-14, "scaled residual {scaled}");
+        assert!(scaled < 2e-15, "scaled residual {scaled}"); // measured 4.0e-16
         assert!(sol.s.norm() > 1e5);
-        assert_close(sol.k[(0, 1)], 547.852023864, 1e-6, "K2");
+        // measured 7.8e-11; the reference is quoted to 9 decimals (rounding 5e-10).
+        assert_close(sol.k[(0, 1)], 547.852023864, 1e-9, "K2");
         assert!(is_hurwitz(&(&a - &b * &sol.k)));
 
         // CARE, ||S|| ~ 8e10 (smallest normalised controllability singular value 2e-6).
@@ -1095,12 +1107,13 @@ mod tests {
         let sol = solve_care(&a, &b, &q, &r).unwrap();
         assert!(sol.s.norm() > 1e10);
         let scaled = sol.residual * q.norm().max(1.0) / care_scale(&a, &q, &r, &sol);
-        assert!(scaled < 1e-10, "scaled residual {scaled}");
-        // The barely controllable unstable mode (+2.53) is mirrored to -2.53.
+        assert!(scaled < 1e-10, "scaled residual {scaled}"); // measured 7.5e-12
+                                                             // The barely controllable unstable mode (+2.53) is mirrored to -2.53 (measured
+                                                             // 4.5e-7 away).
         assert!(sol
             .closed_loop_eigenvalues
             .iter()
-            .any(|l| (l.re + 2.5329165015119655).abs() < 1e-4 && l.im == 0.0));
+            .any(|l| (l.re + 2.5329165015119655).abs() < 2e-6 && l.im == 0.0));
         assert!(is_hurwitz(&(&a - &b * &sol.k)));
 
         // DARE, ||S|| ~ 1.7e7.
@@ -1141,7 +1154,7 @@ mod tests {
         assert!(sol.s.norm() > 1e7);
         let scale = q.norm() + (1.0 + a.norm().powi(2)) * sol.s.norm();
         assert!(
-            sol.residual * q.norm().max(1.0) / scale < 1e-10,
+            sol.residual * q.norm().max(1.0) / scale < 5e-12, // measured 1.0e-12
             "residual {}",
             sol.residual
         );
@@ -1169,16 +1182,17 @@ mod tests {
             let c1 = r - a * a * r - q * b * b;
             let s = (-c1 + (c1 * c1 + 4.0 * b * b * q * r).sqrt()) / (2.0 * b * b);
             let k = a * b * s / (r + b * b * s);
-            assert_close(sol.s[(0, 0)], s, 1e-12 * s.max(1.0), "DARE S");
-            assert_close(sol.k[(0, 0)], k, 1e-12 * k.abs().max(1.0), "DARE K");
+            // Relative errors measured ≤ 1.4e-16 (S), ≤ 1.3e-16 (K); pole ≤ 1.1e-16.
+            assert_close(sol.s[(0, 0)], s, 1e-15 * s.max(1.0), "DARE S");
+            assert_close(sol.k[(0, 0)], k, 1e-15 * k.abs().max(1.0), "DARE K");
             assert_close(
                 sol.closed_loop_eigenvalues[0].re,
                 a - b * k,
-                1e-12,
+                1e-15,
                 "DARE pole",
             );
             assert!((a - b * k).abs() < 1.0);
-            assert!(sol.residual < 1e-12, "residual {}", sol.residual);
+            assert!(sol.residual < 2e-13, "residual {}", sol.residual); // measured 5.7e-14
         }
     }
 
@@ -1202,18 +1216,19 @@ mod tests {
         let bp = b.transpose() * &p;
         let k_ref = (&r + &bp * &b).try_inverse().unwrap() * &bp * &a;
 
+        // measured 8.0e-16 (S, relative), 5.6e-16 (K), 1.3e-15 (residuals)
         assert!(
-            max_abs(&(&sol.s - &p)) < 1e-9 * max_abs(&p),
+            max_abs(&(&sol.s - &p)) < 4e-15 * max_abs(&p),
             "S = {}, recursion = {p}",
             sol.s
         );
         assert!(
-            max_abs(&(&sol.k - &k_ref)) < 1e-9,
+            max_abs(&(&sol.k - &k_ref)) < 2.5e-15,
             "K = {}, ref {k_ref}",
             sol.k
         );
-        assert!(sol.residual < 1e-10, "residual {}", sol.residual);
-        assert!(dare_residual(&a, &b, &q, &r, &sol.s) < 1e-10);
+        assert!(sol.residual < 6e-15, "residual {}", sol.residual);
+        assert!(dare_residual(&a, &b, &q, &r, &sol.s) < 6e-15);
         assert_spd(&sol.s);
         assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.norm() < 1.0));
         // Sanity: for small h the discrete gain approaches the continuous one [1, sqrt3].
@@ -1271,14 +1286,17 @@ mod tests {
             prop_assert_eq!(sol.closed_loop_eigenvalues.len(), n);
             prop_assert!(max_abs(&(&sol.s - sol.s.transpose())) == 0.0);
             let k_check = &b.transpose() * &sol.s; // R = I
-            prop_assert!(max_abs(&(&k_check - &sol.k)) <= 1e-12 * max_abs(&k_check).max(1.0));
+            // Worst values over 38 runs of 512 random (unseeded) cases: K check and the
+            // residual recomputation 0 (bit-identical), scaled residual 6.0e-13, residual of
+            // the well-conditioned cases 5.2e-11.
+            prop_assert!(max_abs(&(&k_check - &sol.k)) <= 4.0 * f64::EPSILON * max_abs(&k_check).max(1.0));
             // Scale-aware (backward-error style) residual, for every case.
             let scaled = sol.residual * q.norm().max(1.0) / care_scale(&a, &q, &r, &sol);
-            prop_assert!(scaled < 1e-8, "scaled residual {}", scaled);
+            prop_assert!(scaled < 5e-12, "scaled residual {}", scaled);
             let cres = care_residual(&a, &b, &q, &r, &sol.s);
-            prop_assert!((cres - sol.residual).abs() <= 1e-3 * sol.residual.max(1e-16) + 1e-15);
+            prop_assert_eq!(cres, sol.residual);
             if sol.s.norm() <= WELL_CONDITIONED_S {
-                prop_assert!(sol.residual < 1e-8, "residual {}", sol.residual);
+                prop_assert!(sol.residual < 5e-10, "residual {}", sol.residual);
                 // Q > 0  =>  S > 0.
                 prop_assert!(Cholesky::new(sol.s.clone()).is_some(), "S not positive definite");
             }
@@ -1296,12 +1314,14 @@ mod tests {
             let sol = result.unwrap();
             prop_assert!(is_schur_stable(&(&a - &b * &sol.k)));
             prop_assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.norm() < 1.0));
+            // Worst values over 38 runs of 512 random (unseeded) cases: residual of the
+            // well-conditioned cases 1.5e-11, scaled residual 3.4e-11.
             if sol.s.norm() <= WELL_CONDITIONED_S {
-                prop_assert!(sol.residual < 1e-8, "residual {}", sol.residual);
+                prop_assert!(sol.residual < 1.5e-10, "residual {}", sol.residual);
                 prop_assert!(Cholesky::new(sol.s.clone()).is_some(), "S not positive definite");
             }
             let scale = q.norm() + (1.0 + a.norm().powi(2)) * sol.s.norm();
-            prop_assert!(sol.residual * q.norm().max(1.0) / scale < 1e-8);
+            prop_assert!(sol.residual * q.norm().max(1.0) / scale < 3e-10);
         }
     }
 }

@@ -312,8 +312,9 @@ mod tests {
             let jw = Complex::new(0.0, w);
             let gg = Complex::new(3.0, 0.0) / (jw + 2.0);
             let hh = Complex::new(1.0, 0.0) / (jw + 5.0);
-            assert!((s.freq_response(w)[(0, 0)] - gg * hh).norm() < 1e-14);
-            assert!((p.freq_response(w)[(0, 0)] - (gg - hh * 2.0)).norm() < 1e-14);
+            // measured ≤ 5.6e-17 (series), 0 (parallel)
+            assert!((s.freq_response(w)[(0, 0)] - gg * hh).norm() < 2.5e-16);
+            assert!((p.freq_response(w)[(0, 0)] - (gg - hh * 2.0)).norm() <= 4.0 * f64::EPSILON);
         }
         assert!(g.series(&h.diagonal_bank(2).unwrap()).is_err());
     }

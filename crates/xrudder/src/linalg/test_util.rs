@@ -19,7 +19,8 @@ pub(super) fn assert_close(actual: f64, expected: f64, tol: f64, what: &str) {
 
 /// Symmetric to rounding and positive definite.
 pub(super) fn assert_spd(s: &DMatrix<f64>) {
-    assert!(max_abs(&(s - s.transpose())) <= 1e-12 * max_abs(s));
+    // measured 0 (exactly symmetric) in every caller
+    assert!(max_abs(&(s - s.transpose())) <= 4.0 * f64::EPSILON * max_abs(s));
     assert!(
         Cholesky::new(s.clone()).is_some(),
         "S not positive definite: {s}"

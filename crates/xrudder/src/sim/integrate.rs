@@ -48,6 +48,7 @@ mod tests {
             x = rk4_step(|y| Vector2::new(y[1], -y[0]), &x, dt);
         }
         let energy = x[0] * x[0] + x[1] * x[1];
-        assert!((energy - 1.0).abs() < 1e-8, "energy {energy}");
+        // measured −8.7e-11
+        assert!((energy - 1.0).abs() < 4e-10, "energy {energy}");
     }
 }
