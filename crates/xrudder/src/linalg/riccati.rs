@@ -1267,7 +1267,12 @@ mod tests {
     const WELL_CONDITIONED_S: f64 = 1e4;
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
+        // Fixed seed: repeatable runs. The tolerances have about 10x headroom over the worst
+        // case measured over 38 x 512 unseeded cases.
+        #![proptest_config(ProptestConfig {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED_0001),
+            ..ProptestConfig::with_cases(512)
+        })]
 
         // 5. Random controllable systems.
         #[test]
