@@ -234,11 +234,10 @@ fn reference_path_gain_on_both_planes() {
                     "{name}: |Gd(j0.01)| = {g}, from the test vectors {}",
                     want.norm()
                 );
-                // math.md 4 quotes |Gd(j0.01)| ≈ 0.994 for both planes: it is so for the
-                // vertical plane (slowest closed-loop pole −0.0966; measured 0.99434); the
-                // horizontal plane's slowest pole is −0.2994, which gives 0.9995 (measured
-                // 0.999502, 0.0055 above the quoted figure). Tolerances: the rounding of the
-                // figures.
+                // math.md 4: |Gd(j0.01)| ≈ 0.994 in the vertical plane (slowest closed-loop
+                // pole −0.0966; measured 0.99434) and 0.9995 in the horizontal plane (slowest
+                // pole −0.2994; measured 0.999502; an earlier version of the design note
+                // quoted 0.994 for both). Tolerances: the rounding of the figures.
                 match name {
                     "vertical" => assert!((g - 0.994).abs() < 5e-4, "{name}: {g}"),
                     _ => assert!((g - 0.9995).abs() < 5e-5 && g < 1.0, "{name}: {g}"),
