@@ -232,6 +232,7 @@ fn file_name<T: serde::de::DeserializeOwned>(s: &str) -> std::result::Result<T, 
 }
 
 fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -246,6 +247,21 @@ fn main() -> ExitCode {
             });
             ExitCode::from(if input { 2 } else { 1 })
         }
+    }
+}
+
+/// Restore the default disposition of SIGPIPE, which the Rust runtime sets to "ignore"
+/// before `main`: a write to a closed pipe (`xrudder design V.toml | head -1`) then ends the
+/// process quietly, killed by SIGPIPE (status 141 = 128 + 13 in the shell), as `cat`, `ls`
+/// and the other Unix filters do, instead of `println!` panicking on `EPIPE` (exit 101).
+/// Output files are regular files and are not affected; on other platforms this does
+/// nothing.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: `signal` with `SIG_DFL` installs no handler (nothing runs in signal context);
+    // it is called first thing in `main`, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
