@@ -533,6 +533,96 @@ fn nonexistent_scenario_file() {
 }
 
 // ---------------------------------------------------------------------------------------
+// Files that are not regular files, or too large: refused before reading, not read forever
+// ---------------------------------------------------------------------------------------
+
+/// How long a refused input may take (it is refused before being read).
+const REFUSE_WITHIN: std::time::Duration = std::time::Duration::from_secs(60);
+
+fn design_within(vehicle: &Path) -> Output {
+    common::run_within(
+        [std::ffi::OsStr::new("design"), vehicle.as_os_str()],
+        REFUSE_WITHIN,
+    )
+}
+
+#[test]
+fn design_of_dev_zero_is_refused() {
+    let p = Path::new("/dev/zero");
+    let out = design_within(p);
+    assert_input_error(&out, p, &["/dev/zero", "not a regular file"]);
+}
+
+#[test]
+fn design_of_a_fifo_is_refused() {
+    let sb = Sandbox::new("fifo");
+    let fifo = sb.vehicle("fifo.toml");
+    let st = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("run mkfifo");
+    assert!(st.success(), "mkfifo failed: {st:?}");
+    let out = design_within(&fifo);
+    assert_input_error(&out, &fifo, &["fifo.toml", "not a regular file"]);
+}
+
+#[test]
+fn design_of_a_directory_is_refused() {
+    let sb = Sandbox::new("dir-vehicle");
+    let dir = sb.vehicle("dir.toml");
+    std::fs::create_dir_all(&dir).expect("create dir");
+    let out = design_within(&dir);
+    assert_input_error(&out, &dir, &["dir.toml", "is a directory"]);
+}
+
+#[test]
+fn design_of_an_oversized_file_is_refused() {
+    let sb = Sandbox::new("big-vehicle");
+    let big = sb.vehicle("big.toml");
+    // Sparse: 5 MiB of zeros that take no disk space.
+    let f = std::fs::File::create(&big).expect("create file");
+    f.set_len(5 * 1024 * 1024).expect("set_len");
+    drop(f);
+    let out = design_within(&big);
+    assert_input_error(&out, &big, &["big.toml", "5242880 bytes", "4194304"]);
+}
+
+#[test]
+fn scenario_whose_vehicle_is_a_directory() {
+    let sb = Sandbox::new("scn-vehicle-dir");
+    std::fs::create_dir_all(sb.vehicle("dir.toml")).expect("create dir");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(
+        &s,
+        "vehicle = \"../vehicles/paper-xrudder.toml\"",
+        "vehicle = \"../vehicles/dir.toml\"",
+    );
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `vehicle`", "dir.toml", "is a directory"]);
+}
+
+#[test]
+fn scenario_that_is_a_fifo_is_refused() {
+    let sb = Sandbox::new("scn-fifo");
+    let fifo = sb.scenario("fifo.toml");
+    let st = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("run mkfifo");
+    assert!(st.success(), "mkfifo failed: {st:?}");
+    let out = common::run_within(
+        [
+            std::ffi::OsStr::new("simulate"),
+            fifo.as_os_str(),
+            "--out".as_ref(),
+            sb.out_dir().as_os_str(),
+        ],
+        REFUSE_WITHIN,
+    );
+    assert_input_error(&out, &fifo, &["fifo.toml", "not a regular file"]);
+}
+
+// ---------------------------------------------------------------------------------------
 // Nothing already written is lost
 // ---------------------------------------------------------------------------------------
 

@@ -78,12 +78,75 @@ impl<'a> Checker<'a> {
     }
 }
 
-/// Read a TOML file into a schema struct, mapping errors to [`InputError`].
-pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|error| InputError::Io {
+/// The largest input file read, bytes (4 MiB; the shipped files are a few kB).
+pub const MAX_INPUT_BYTES: u64 = 4 * 1024 * 1024;
+
+/// An [`InputError::Io`] for `path` with a message of our own.
+fn refused(path: &Path, message: String) -> InputError {
+    InputError::Io {
+        file: path.to_path_buf(),
+        error: std::io::Error::new(std::io::ErrorKind::InvalidInput, message),
+    }
+}
+
+/// Refuse what is not a regular file of at most [`MAX_INPUT_BYTES`].
+fn check_regular(path: &Path, meta: &std::fs::Metadata) -> std::result::Result<(), InputError> {
+    if meta.is_dir() {
+        return Err(refused(path, "is a directory, not a file".into()));
+    }
+    if !meta.is_file() {
+        return Err(refused(
+            path,
+            "is not a regular file (a device, FIFO or socket is not read)".into(),
+        ));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(refused(
+            path,
+            format!(
+                "is {} bytes, more than the {MAX_INPUT_BYTES} bytes (4 MiB) an input file may have",
+                meta.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The text of an input file: a regular file of at most [`MAX_INPUT_BYTES`], read through a
+/// bound so a file that grows while it is read is still refused rather than read forever.
+pub(crate) fn read_text(path: &Path) -> std::result::Result<String, InputError> {
+    use std::io::Read as _;
+    let io = |error| InputError::Io {
         file: path.to_path_buf(),
         error,
-    })?;
+    };
+    // Checked before opening: opening a FIFO would block until a writer comes.
+    check_regular(path, &std::fs::metadata(path).map_err(io)?)?;
+    let file = std::fs::File::open(path).map_err(io)?;
+    // And again on what was opened, in case the path was replaced in between.
+    check_regular(path, &file.metadata().map_err(io)?)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(refused(
+            path,
+            format!("grew past the {MAX_INPUT_BYTES} bytes (4 MiB) an input file may have"),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not valid UTF-8: {}", e.utf8_error()),
+        ))
+    })
+}
+
+/// Read a TOML file into a schema struct, mapping errors to [`InputError`]. The file must be
+/// a regular file of at most [`MAX_INPUT_BYTES`] (see [`read_text`]).
+pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = read_text(path)?;
     toml::from_str(&text).map_err(|e| {
         let key = e
             .span()

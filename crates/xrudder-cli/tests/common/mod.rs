@@ -72,3 +72,33 @@ pub fn describe(out: &Output) -> String {
         String::from_utf8_lossy(&out.stderr)
     )
 }
+
+/// Runs the binary with `args` from the workspace root like [`run`], but kills it and fails
+/// the test if it has not ended after `limit` (for inputs that could make it hang).
+pub fn run_within<I, S>(args: I, limit: std::time::Duration) -> Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    use std::process::Stdio;
+    let mut child = Command::new(BIN)
+        .args(args)
+        .current_dir(workspace_root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn xrudder");
+    let t0 = std::time::Instant::now();
+    loop {
+        if child.try_wait().expect("poll xrudder").is_some() {
+            return child.wait_with_output().expect("collect xrudder's output");
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("collect xrudder's output");
+            panic!("xrudder did not end within {limit:?}:\n{}", describe(&out));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

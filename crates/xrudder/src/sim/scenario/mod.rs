@@ -211,12 +211,19 @@ impl Scenario {
         let c = Checker::new(path);
         let dir = path.parent().unwrap_or(Path::new("."));
         let vpath = dir.join(&f.vehicle);
-        if !vpath.is_file() {
+        let problem = match std::fs::metadata(&vpath) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Some("does not exist"),
+            Ok(m) if m.is_dir() => Some("is a directory"),
+            Ok(m) if !m.is_file() => Some("is not a regular file"),
+            // Other problems (permissions, size) are reported on the vehicle file.
+            _ => None,
+        };
+        if let Some(problem) = problem {
             return Err(InputError::invalid(
                 path,
                 "vehicle",
                 format!(
-                    "vehicle file {} does not exist (paths are relative to the scenario file)",
+                    "vehicle file {} {problem} (paths are relative to the scenario file)",
                     vpath.display()
                 ),
             )
