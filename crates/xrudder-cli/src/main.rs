@@ -55,14 +55,24 @@ struct Tuning {
     allocation: Option<Method>,
 }
 
+/// Largest `--mrac-gamma`, the bound of the scenario's `mrac.gamma`.
+const MRAC_GAMMA_MAX: f64 = 1e9;
+
 impl Tuning {
     /// Apply the L1 and MRAC flags (not `--l1-ts`: the adaptation period belongs to the
     /// timing, see [`adaptation_period`]).
     fn apply(&self, l1: &mut L1Config, mrac: &mut MracConfig) -> Result<()> {
         if let Some(v) = self.l1_bandwidth {
+            use xrudder::design::l1::{BANDWIDTH_MAX_RADPS as HI, BANDWIDTH_MIN_RADPS as LO};
+            usage((LO..=HI).contains(&v), || {
+                format!("--l1-bandwidth must be within [{LO}, {HI}] rad/s, got {v}")
+            })?;
             l1.bandwidth_radps = v;
         }
         if let Some(v) = self.l1_order {
+            usage(v == 1 || v == 2, || {
+                format!("--l1-order must be 1 or 2, got {v}")
+            })?;
             l1.filter_order = v;
         }
         if let Some(v) = self.l1_bum {
@@ -75,8 +85,8 @@ impl Tuning {
             l1.predictor = v;
         }
         if let Some(v) = self.mrac_gamma {
-            usage(v.is_finite() && v >= 0.0, || {
-                format!("--mrac-gamma must be a non-negative number, got {v}")
+            usage((0.0..=MRAC_GAMMA_MAX).contains(&v), || {
+                format!("--mrac-gamma must be within [0, {MRAC_GAMMA_MAX}], got {v}")
             })?;
             mrac.gamma = v;
         }
@@ -188,7 +198,7 @@ enum Command {
     Montecarlo {
         /// Scenario file (TOML).
         scenario: PathBuf,
-        /// Number of seeds.
+        /// Number of seeds, 1 to 1,000,000.
         #[arg(long, default_value_t = 100)]
         runs: usize,
         /// First seed (the others follow it).
@@ -197,7 +207,7 @@ enum Command {
         /// Controllers, comma-separated: lqr, l1ac (or l1), mrac.
         #[arg(long, value_delimiter = ',', default_value = "lqr,l1ac,mrac", value_parser = file_name::<ControllerKind>)]
         controllers: Vec<ControllerKind>,
-        /// Worker threads (default: all cores).
+        /// Worker threads, 1 to 256 (default: all cores; never more than the runs).
         #[arg(long)]
         threads: Option<usize>,
         /// Linear-model preset, overriding the scenario's.
@@ -346,12 +356,22 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let scn = load_scenario(&scenario, preset.as_deref(), &tuning)?;
             let kinds = check_kinds(&controllers)?;
-            usage(runs > 0, || "--runs must be at least 1".to_string())?;
+            use xrudder::evaluate::montecarlo::{worker_threads, MAX_RUNS, MAX_THREADS};
+            usage((1..=MAX_RUNS).contains(&runs), || {
+                format!("--runs must be within [1, {MAX_RUNS}], got {runs}")
+            })?;
+            if let Some(t) = threads {
+                usage((1..=MAX_THREADS).contains(&t), || {
+                    format!("--threads must be within [1, {MAX_THREADS}], got {t}")
+                })?;
+            }
             let threads = threads.unwrap_or_else(|| {
                 std::thread::available_parallelism()
                     .map(|n| n.get())
                     .unwrap_or(1)
             });
+            // As many as are started: no more than there are cases.
+            let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
             let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
             std::fs::create_dir_all(&out).with_context(|| {
                 format!("{}: cannot create the output directory", out.display())
@@ -475,6 +495,12 @@ fn compare(
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
     let kinds = check_kinds(controllers)?;
+    for (i, m) in allocations.iter().enumerate() {
+        usage(!allocations[..i].contains(m), || {
+            let name = serde_json::to_string(m).unwrap_or_default();
+            format!("--allocations: {} is named twice", name.trim_matches('"'))
+        })?;
+    }
     let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
     let t0 = std::time::Instant::now();
     let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
@@ -544,10 +570,15 @@ fn adaptation_period(control_dt: f64, l1_ts: Option<f64>) -> Result<f64> {
     Ok(ts)
 }
 
-/// The `--controllers` list: at least one.
+/// The `--controllers` list: at least one, each once.
 fn check_kinds(kinds: &[ControllerKind]) -> Result<Vec<ControllerKind>> {
     usage(!kinds.is_empty(), || {
         "--controllers: name at least one controller".to_string()
     })?;
+    for (i, k) in kinds.iter().enumerate() {
+        usage(!kinds[..i].contains(k), || {
+            format!("--controllers: {} is named twice", k.name())
+        })?;
+    }
     Ok(kinds.to_vec())
 }

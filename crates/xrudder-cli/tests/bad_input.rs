@@ -532,6 +532,30 @@ fn nonexistent_scenario_file() {
     assert_input_error(&out, &s, &[&*s.to_string_lossy(), "cannot read"]);
 }
 
+#[test]
+fn scenario_with_too_many_wave_components() {
+    // 9999999999999999999 panicked with "capacity overflow"; 1e7 ran for minutes.
+    for n in ["10001", "10000000", "9999999999999999999"] {
+        let sb = Sandbox::new("scn-components");
+        let s = sb.scenario("lake-heading.toml");
+        replace_once(&s, "components = 40", &format!("components = {n}"));
+        let out = common::run_within(
+            [
+                std::ffi::OsStr::new("simulate"),
+                s.as_os_str(),
+                "--out".as_ref(),
+                sb.out_dir().as_os_str(),
+            ],
+            std::time::Duration::from_secs(60),
+        );
+        assert_input_error(
+            &out,
+            &s,
+            &["environment.waves.components", "at most 10000", n],
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Files that are not regular files, or too large: refused before reading, not read forever
 // ---------------------------------------------------------------------------------------

@@ -234,3 +234,116 @@ fn bad_tuning_values_are_refused() {
         assert!(stderr.contains(want), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn values_that_would_exhaust_time_or_memory_are_refused() {
+    // Each exits 2 naming the flag, before any run: no panic, no hang, no NaN output.
+    let mc = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut a = vec![
+            "montecarlo",
+            "scenarios/paper-heading.toml",
+            "--out",
+            "/nonexistent/out",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let sim = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut a = vec![
+            "simulate",
+            "scenarios/paper-heading.toml",
+            "--out",
+            "/nonexistent/out",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            mc(&["--threads", "0"]),
+            "--threads must be within [1, 256], got 0",
+        ),
+        (
+            mc(&["--threads", "257"]),
+            "--threads must be within [1, 256], got 257",
+        ),
+        (
+            mc(&["--runs", "0"]),
+            "--runs must be within [1, 1000000], got 0",
+        ),
+        (
+            mc(&["--runs", "1000001"]),
+            "--runs must be within [1, 1000000]",
+        ),
+        (
+            mc(&["--controllers", "lqr,lqr"]),
+            "--controllers: lqr is named twice",
+        ),
+        // `l1` is another name of `l1ac`.
+        (
+            mc(&["--controllers", "l1,l1ac"]),
+            "--controllers: l1ac is named twice",
+        ),
+        // 1e40 ran for ever in the matrix exponential, 1e80 gave NaN fin commands and exit 0.
+        (
+            sim(&["--controller", "l1ac", "--l1-bandwidth", "1e40"]),
+            "--l1-bandwidth must be within [0.001, 1000] rad/s",
+        ),
+        (
+            sim(&["--controller", "l1ac", "--l1-bandwidth", "1e80"]),
+            "--l1-bandwidth",
+        ),
+        (sim(&["--l1-bandwidth", "NaN"]), "--l1-bandwidth"),
+        (sim(&["--l1-bandwidth", "inf"]), "--l1-bandwidth"),
+        (sim(&["--l1-bandwidth", "0.0009"]), "--l1-bandwidth"),
+        (
+            sim(&["--l1-order", "3"]),
+            "--l1-order must be 1 or 2, got 3",
+        ),
+        (
+            sim(&["--l1-order", "0"]),
+            "--l1-order must be 1 or 2, got 0",
+        ),
+        (
+            sim(&["--mrac-gamma", "1.1e9"]),
+            "--mrac-gamma must be within [0, 1000000000]",
+        ),
+        (
+            vec![
+                "design",
+                "vehicles/paper-xrudder.toml",
+                "--l1-bandwidth",
+                "1e40",
+            ],
+            "--l1-bandwidth",
+        ),
+        (
+            vec![
+                "compare",
+                "scenarios/paper-heading.toml",
+                "--controllers",
+                "lqr,mrac,lqr",
+                "--out",
+                "/nonexistent/out",
+            ],
+            "--controllers: lqr is named twice",
+        ),
+        (
+            vec![
+                "compare",
+                "scenarios/fin-failure.toml",
+                "--allocations",
+                "weighted,pseudo-inverse,weighted",
+                "--out",
+                "/nonexistent/out",
+            ],
+            "--allocations: weighted is named twice",
+        ),
+    ];
+    for (args, want) in cases {
+        let (code, _, stderr) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}

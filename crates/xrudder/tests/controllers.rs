@@ -149,10 +149,22 @@ fn monte_carlo_is_bit_identical_for_any_thread_count() {
     let kinds = [ControllerKind::Lqr, ControllerKind::L1ac];
     let one = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1).unwrap();
     let two = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 2).unwrap();
-    let three = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 3).unwrap();
+    // More threads than cases (and than MAX_THREADS): one per case is started.
+    let three = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, 6, 100, 1000).unwrap();
     assert_eq!(one.csv(), two.csv());
     assert_eq!(one.csv(), three.csv());
     assert_eq!(one.cases.len(), 12);
+    assert!(
+        xrudder::evaluate::montecarlo::monte_carlo(
+            &scn,
+            &kinds,
+            xrudder::evaluate::montecarlo::MAX_RUNS + 1,
+            100,
+            1
+        )
+        .is_err(),
+        "more than MAX_RUNS seeds"
+    );
     // Different seeds, different seas: the cases differ from each other.
     let a = one.cases[0].metrics.rudder_total_variation_deg;
     let b = one.cases[2].metrics.rudder_total_variation_deg;

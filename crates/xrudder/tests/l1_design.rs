@@ -229,6 +229,44 @@ fn ts_005_designs_and_bad_parameters_are_refused() {
 }
 
 #[test]
+fn filter_bandwidth_outside_its_range_is_refused_by_the_design() {
+    use xrudder::design::l1::{L1DesignError, BANDWIDTH_MAX_RADPS, BANDWIDTH_MIN_RADPS};
+    let d = lqr("paper-corrected");
+    // 1e40 made the matrix exponential run for ever, 1e80 gave NaN fin commands.
+    for w in [
+        0.0,
+        9e-4,
+        1.001e3,
+        1e40,
+        1e80,
+        f64::INFINITY,
+        f64::NAN,
+        -2.0,
+    ] {
+        let cfg = L1Config {
+            bandwidth_radps: w,
+            ..L1Config::default()
+        };
+        match design_l1_plane(&d.vertical, 3, &cfg, 0.1) {
+            Err(L1DesignError::Parameter(m)) => {
+                assert!(
+                    m.contains("filter bandwidth must be within [0.001, 1000]"),
+                    "{w}: {m}"
+                )
+            }
+            other => panic!("bandwidth {w}: expected a parameter error, got {other:?}"),
+        }
+    }
+    for w in [BANDWIDTH_MIN_RADPS, 2.0, BANDWIDTH_MAX_RADPS] {
+        let cfg = L1Config {
+            bandwidth_radps: w,
+            ..L1Config::default()
+        };
+        assert!(design_l1_plane(&d.vertical, 3, &cfg, 0.1).is_ok(), "{w}");
+    }
+}
+
+#[test]
 fn mrac_lyapunov_and_risk_report() {
     let d = lqr("paper-corrected");
     let step = 60f64.to_radians();

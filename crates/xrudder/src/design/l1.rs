@@ -71,7 +71,8 @@ pub struct L1Config {
     /// Adaptation period Ts, s (the controller is called every Ts; the command refreshes
     /// every controller period T, a whole multiple of Ts).
     pub ts_s: f64,
-    /// Filter bandwidth ω = K_a, rad/s (paper: C(s) = 1/(0.5 s + 1), ω = 2).
+    /// Filter bandwidth ω = K_a, rad/s (paper: C(s) = 1/(0.5 s + 1), ω = 2), within
+    /// [[`BANDWIDTH_MIN_RADPS`], [`BANDWIDTH_MAX_RADPS`]].
     pub bandwidth_radps: f64,
     /// Filter order: 1 (D(s) = 1/s) or 2 (C(s) = ω²/(s² + 2ζω s + ω²)).
     pub filter_order: u8,
@@ -233,7 +234,20 @@ pub fn b_um(b: &DMatrix<f64>, choice: BumChoice) -> DMatrix<f64> {
     m
 }
 
+/// Smallest filter bandwidth ω the design accepts, rad/s (the scenario file's bound too).
+pub const BANDWIDTH_MIN_RADPS: f64 = 1e-3;
+/// Largest filter bandwidth ω the design accepts, rad/s: far above any controller rate, and
+/// below the values for which the matrix exponential of the filter no longer converges
+/// (ω = 1e40 ran for ever) or overflows to NaN fin commands (ω = 1e80).
+pub const BANDWIDTH_MAX_RADPS: f64 = 1e3;
+
 /// Design one plane's L1 augmentation on top of its LQR design.
+///
+/// # Errors
+///
+/// [`L1DesignError::Parameter`] for a bad period, a filter bandwidth outside
+/// [[`BANDWIDTH_MIN_RADPS`], [`BANDWIDTH_MAX_RADPS`]] or not finite, or a filter order other
+/// than 1 or 2; [`L1DesignError::Singular`] and [`L1DesignError::Filter`] as named.
 pub fn design_l1_plane(
     lqr: &PlaneDesign,
     output: usize,
@@ -245,9 +259,9 @@ pub fn design_l1_plane(
     let n = a.nrows();
     let calls = crate::timing::check_adaptation(control_dt_s, cfg.ts_s)
         .map_err(|e| L1DesignError::Parameter(e.to_string()))?;
-    if !(cfg.bandwidth_radps > 0.0 && cfg.bandwidth_radps.is_finite()) {
+    if !(BANDWIDTH_MIN_RADPS..=BANDWIDTH_MAX_RADPS).contains(&cfg.bandwidth_radps) {
         return Err(L1DesignError::Parameter(format!(
-            "filter bandwidth must be positive, got {}",
+            "filter bandwidth must be within [{BANDWIDTH_MIN_RADPS}, {BANDWIDTH_MAX_RADPS}] rad/s, got {}",
             cfg.bandwidth_radps
         )));
     }

@@ -3,7 +3,7 @@
 //! and results are stored by index, so the output is bit-identical whatever the thread count.
 
 use std::fmt::Write as _;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::error::{Error, Result};
@@ -31,8 +31,26 @@ pub struct MonteCarlo {
     pub wall_s: f64,
 }
 
+/// Most worker threads [`monte_carlo`] starts (the CLI refuses a larger `--threads`).
+pub const MAX_THREADS: usize = 256;
+
+/// Most seeds [`monte_carlo`] runs (the CLI refuses a larger `--runs`): a million seeds of a
+/// one-minute scenario is days of computing, and every case is kept in memory.
+pub const MAX_RUNS: usize = 1_000_000;
+
+/// The worker threads [`monte_carlo`] starts for `threads` asked and `jobs` cases: no more
+/// than there are cases, nor than [`MAX_THREADS`], and at least 1.
+pub fn worker_threads(threads: usize, jobs: usize) -> usize {
+    threads.min(jobs).min(MAX_THREADS).max(1)
+}
+
 /// Run `runs` seeds `base_seed, base_seed + 1, …` of `scn` for every controller in `kinds`
-/// on `threads` threads (at least 1).
+/// on [`worker_threads`]`(threads, runs × kinds)` threads.
+///
+/// # Errors
+///
+/// A failed design or run, more than [`MAX_RUNS`] seeds, or a worker thread the system
+/// could not start.
 pub fn monte_carlo(
     scn: &Scenario,
     kinds: &[ControllerKind],
@@ -40,6 +58,11 @@ pub fn monte_carlo(
     base_seed: u64,
     threads: usize,
 ) -> Result<MonteCarlo> {
+    if runs > MAX_RUNS {
+        return Err(Error::Numerical(format!(
+            "monte carlo: {runs} runs is more than the {MAX_RUNS} allowed"
+        )));
+    }
     let d = design_scenario(scn)?;
     let fault = scn.faults.first().map(|f| f.time_s);
     let jobs: Vec<(u64, ControllerKind)> = (0..runs as u64)
@@ -48,10 +71,14 @@ pub fn monte_carlo(
     let slots: Vec<Mutex<Option<Result<Metrics>>>> =
         jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
     let t0 = std::time::Instant::now();
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
+    let spawned = std::thread::scope(|s| -> std::io::Result<()> {
+        for _ in 0..worker_threads(threads, jobs.len()) {
+            let worker = std::thread::Builder::new().spawn_scoped(s, || loop {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some((seed, kind)) = jobs.get(i).copied() else {
                     break;
@@ -68,8 +95,16 @@ pub fn monte_carlo(
                     *slot = Some(r);
                 }
             });
+            if let Err(e) = worker {
+                // The workers already started stop at their next case.
+                stop.store(true, Ordering::Relaxed);
+                return Err(e);
+            }
         }
+        Ok(())
     });
+    spawned
+        .map_err(|e| Error::Numerical(format!("monte carlo: cannot start a worker thread: {e}")))?;
     let mut cases = Vec::with_capacity(jobs.len());
     for (i, (seed, kind)) in jobs.iter().enumerate() {
         let r = slots[i]
@@ -154,7 +189,16 @@ impl MonteCarlo {
 
 #[cfg(test)]
 mod tests {
-    use super::quantile;
+    use super::{quantile, worker_threads, MAX_THREADS};
+
+    #[test]
+    fn worker_threads_are_bounded_by_the_cases_and_the_maximum() {
+        assert_eq!(worker_threads(0, 10), 1);
+        assert_eq!(worker_threads(4, 10), 4);
+        assert_eq!(worker_threads(64, 3), 3);
+        assert_eq!(worker_threads(4, 0), 1);
+        assert_eq!(worker_threads(usize::MAX, usize::MAX), MAX_THREADS);
+    }
 
     #[test]
     fn quantiles_of_a_known_sequence() {

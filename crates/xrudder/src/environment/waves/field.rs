@@ -8,7 +8,7 @@ use crate::random::uniform_01;
 use std::f64::consts::PI;
 
 use super::{spectral_density, Component, SeaState, Spectrum, WaveError, WaveField};
-use super::{GAMMA_MAX, RNG_STREAM};
+use super::{GAMMA_MAX, MAX_COMPONENTS, RNG_STREAM};
 
 /// Lower edge of the discretised band, as a multiple of ω_p.
 const OMEGA_MIN_FACTOR: f64 = 0.5;
@@ -37,7 +37,8 @@ impl WaveField {
     /// # Errors
     ///
     /// [`WaveError`] naming the parameter if `hs_m < 0`, `tp_s <= 0`, `gamma < 1` or
-    /// `gamma > GAMMA_MAX`, `g <= 0`, `components == 0`, or any of them (or
+    /// `gamma > GAMMA_MAX`, `g <= 0`, `components == 0` or `components > MAX_COMPONENTS`,
+    /// or any of them (or
     /// `direction_rad`) is not finite.
     pub fn new(sea: &SeaState, g: f64) -> Result<Self, WaveError> {
         sea.validate(g)?;
@@ -197,6 +198,9 @@ impl SeaState {
         if sea.components == 0 {
             return Err(WaveError::NoComponents(sea.components));
         }
+        if sea.components > MAX_COMPONENTS {
+            return Err(WaveError::TooManyComponents(sea.components));
+        }
         Ok(())
     }
 }
@@ -206,6 +210,27 @@ mod tests {
     use super::super::test_util::{m0_numeric, sea, simpson, G};
     use super::super::*;
     use super::*;
+
+    #[test]
+    fn components_are_bounded_before_anything_is_allocated() {
+        let mut s = sea(1.0, 7.0, Spectrum::PiersonMoskowitz, 3);
+        s.components = MAX_COMPONENTS;
+        assert_eq!(s.validate(G), Ok(()));
+        for n in [MAX_COMPONENTS + 1, 10_000_000, usize::MAX] {
+            s.components = n;
+            assert_eq!(s.validate(G), Err(WaveError::TooManyComponents(n)));
+            // `new` refuses it too, before the `Vec` of N components (which for `usize::MAX`
+            // would panic with "capacity overflow").
+            assert_eq!(
+                WaveField::new(&s, G).err(),
+                Some(WaveError::TooManyComponents(n))
+            );
+        }
+        assert_eq!(
+            WaveError::TooManyComponents(10_001).to_string(),
+            "components must be <= 10000, got 10001"
+        );
+    }
 
     #[test]
     fn band_holds_more_than_99_5_percent() {

@@ -67,6 +67,10 @@ pub const RNG_STREAM: u64 = 0x5741_5645; // "WAVE"
 /// Default number of wave components ([`SeaState::components`]).
 pub const DEFAULT_COMPONENTS: usize = 128;
 
+/// Largest number of wave components ([`SeaState::components`]): each plant step sums every
+/// component, and the field holds them all, so N sets both the time and the memory of a run.
+pub const MAX_COMPONENTS: usize = 10_000;
+
 /// A long-crested irregular sea.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SeaState {
@@ -79,7 +83,8 @@ pub struct SeaState {
     /// Direction the waves travel **towards**, from north, clockwise, rad (0: waves travel
     /// north, π/2: waves travel east).
     pub direction_rad: f64,
-    /// Number of regular components N (≥ 1; [`DEFAULT_COMPONENTS`] = 128 by default).
+    /// Number of regular components N (1 to [`MAX_COMPONENTS`]; [`DEFAULT_COMPONENTS`] = 128
+    /// by default).
     pub components: usize,
     /// Seed of the phases and frequency jitter.
     pub seed: u64,
@@ -123,6 +128,9 @@ pub enum WaveError {
     /// No wave components were asked for.
     #[error("components must be >= 1, got {0}")]
     NoComponents(usize),
+    /// More wave components than [`MAX_COMPONENTS`] were asked for.
+    #[error("components must be <= {max}, got {0}", max = MAX_COMPONENTS)]
+    TooManyComponents(usize),
 }
 
 /// One regular wave component.

@@ -113,6 +113,17 @@ pub(super) fn parse(
                     gamma: w.gamma.unwrap_or(3.3),
                 },
             };
+            let max = crate::environment::waves::MAX_COMPONENTS;
+            if let Some(n) = w.components.filter(|n| *n > max) {
+                return Err(InputError::invalid(
+                    path,
+                    "environment.waves.components",
+                    format!(
+                        "must be at most {max} (each plant step sums every component), got {n}"
+                    ),
+                )
+                .into());
+            }
             let sea = SeaState {
                 hs_m: w.hs_m,
                 tp_s: w.tp_s,

@@ -36,7 +36,12 @@ pub(super) fn l1(c: &Checker, path: &Path, l1_file: Option<&L1File>) -> Result<L
     let mut l1 = L1Config::default();
     if let Some(l) = l1_file {
         if let Some(v) = l.bandwidth_radps {
-            l1.bandwidth_radps = c.range("l1.bandwidth_radps", v, 1e-3, 1e3)?;
+            l1.bandwidth_radps = c.range(
+                "l1.bandwidth_radps",
+                v,
+                crate::design::l1::BANDWIDTH_MIN_RADPS,
+                crate::design::l1::BANDWIDTH_MAX_RADPS,
+            )?;
         }
         if let Some(v) = l.filter_order {
             if v != 1 && v != 2 {
