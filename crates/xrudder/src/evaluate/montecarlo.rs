@@ -41,7 +41,7 @@ pub const MAX_RUNS: usize = 1_000_000;
 /// The worker threads [`monte_carlo`] starts for `threads` asked and `jobs` cases: no more
 /// than there are cases, nor than [`MAX_THREADS`], and at least 1.
 pub fn worker_threads(threads: usize, jobs: usize) -> usize {
-    threads.min(jobs).min(MAX_THREADS).max(1)
+    threads.min(jobs).clamp(1, MAX_THREADS)
 }
 
 /// Run `runs` seeds `base_seed, base_seed + 1, …` of `scn` for every controller in `kinds`
