@@ -55,9 +55,6 @@ struct Tuning {
     allocation: Option<Method>,
 }
 
-/// Largest `--mrac-gamma`, the bound of the scenario's `mrac.gamma`.
-const MRAC_GAMMA_MAX: f64 = 1e9;
-
 impl Tuning {
     /// Apply the L1 and MRAC flags (not `--l1-ts`: the adaptation period belongs to the
     /// timing, see [`adaptation_period`]).
@@ -85,8 +82,9 @@ impl Tuning {
             l1.predictor = v;
         }
         if let Some(v) = self.mrac_gamma {
-            usage((0.0..=MRAC_GAMMA_MAX).contains(&v), || {
-                format!("--mrac-gamma must be within [0, {MRAC_GAMMA_MAX}], got {v}")
+            use xrudder::design::mrac::GAMMA_MAX;
+            usage((0.0..=GAMMA_MAX).contains(&v), || {
+                format!("--mrac-gamma must be within [0, {GAMMA_MAX}], got {v}")
             })?;
             mrac.gamma = v;
         }

@@ -10,6 +10,9 @@ use xrudder_core::mrac::MracGains;
 use crate::design::lqr::PlaneDesign;
 use crate::linalg::{lyapunov, zoh, DesignError};
 
+/// Largest accepted adaptation gain Γ (scenario `mrac.gamma`, `--mrac-gamma`).
+pub const GAMMA_MAX: f64 = 1e9;
+
 /// MRAC parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MracConfig {

@@ -17,7 +17,7 @@ use crate::error::{InputError, Result};
 use crate::input::{read_toml, Checker};
 use crate::navigation::estimation::EstimatorConfig;
 use crate::navigation::sensors::SensorConfig;
-use crate::timing::{Quantity, Timing};
+use crate::timing::Timing;
 use crate::vehicle::file::ParsedVehicle;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
@@ -238,17 +238,7 @@ impl Scenario {
             f.l1.as_ref().and_then(|l| l.ts_s),
             f.duration_s,
         )
-        .map_err(|e| {
-            let key = match e.quantity() {
-                Quantity::ControlPeriod
-                    if matches!(e, crate::timing::TimingError::NotMultiple { .. }) =>
-                {
-                    "control_dt_s"
-                }
-                q => q.key(),
-            };
-            InputError::invalid(path, key, e.to_string())
-        })?;
+        .map_err(|e| InputError::invalid(path, e.quantity().key(), e.to_string()))?;
         let (initial, commands) = timeline(&c, path, &f.initial, &f.commands)?;
         let seed = f.seed.unwrap_or(1);
         let environment = environment::parse(&c, path, &f.environment, seed, vehicle.g_mps2)?;

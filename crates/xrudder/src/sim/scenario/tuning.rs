@@ -78,7 +78,7 @@ pub(super) fn mrac(c: &Checker, mrac_file: Option<&MracFile>) -> Result<MracConf
     let mut mrac = MracConfig::default();
     if let Some(m) = mrac_file {
         if let Some(v) = m.gamma {
-            mrac.gamma = c.range("mrac.gamma", v, 0.0, 1e9)?;
+            mrac.gamma = c.range("mrac.gamma", v, 0.0, crate::design::mrac::GAMMA_MAX)?;
         }
         if let Some(v) = m.theta_max {
             mrac.theta_max = c.positive("mrac.theta_max", v)?;
