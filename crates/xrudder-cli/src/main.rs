@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
-use xrudder::sim::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
+use xrudder::sim::controllers::{design_all, run_design, ControllerDesigns, ControllerKind};
 use xrudder_core::allocation::Method;
 
 mod bench;
@@ -18,6 +18,11 @@ mod report;
 #[derive(Parser)]
 #[command(name = "xrudder", version, about)]
 struct Cli {
+    /// Exit with status 3 when any run failed (a refused design in a batch, a run that
+    /// diverged); without it such runs are results, reported in the summary and metrics,
+    /// and the exit status is 0.
+    #[arg(long, global = true)]
+    strict: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -242,8 +247,17 @@ fn file_name<T: serde::de::DeserializeOwned>(s: &str) -> std::result::Result<T, 
 fn main() -> ExitCode {
     restore_sigpipe();
     let cli = Cli::parse();
+    let strict = cli.strict;
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(0) => ExitCode::SUCCESS,
+        Ok(failed) => {
+            if strict {
+                eprintln!("error: --strict: {failed} run(s) failed (see the summary)");
+                ExitCode::from(3)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             let input = e.chain().any(|c| {
@@ -294,7 +308,9 @@ fn usage(ok: bool, msg: impl FnOnce() -> String) -> Result<()> {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Run a command; returns the number of runs that failed (0 for commands that do not run
+/// simulations), which `--strict` turns into exit status 3.
+fn run(cli: Cli) -> Result<usize> {
     match cli.command {
         Command::Design {
             vehicle,
@@ -302,7 +318,7 @@ fn run(cli: Cli) -> Result<()> {
             control_dt,
             json,
             tuning,
-        } => design(&vehicle, preset.as_deref(), control_dt, json, &tuning),
+        } => design(&vehicle, preset.as_deref(), control_dt, json, &tuning).map(|()| 0),
         Command::Simulate {
             scenario,
             controller,
@@ -341,7 +357,8 @@ fn run(cli: Cli) -> Result<()> {
             control_dt,
             &out,
             &tuning,
-        ),
+        )
+        .map(|()| 0),
         Command::Montecarlo {
             scenario,
             runs,
@@ -386,7 +403,7 @@ fn run(cli: Cli) -> Result<()> {
             );
             print!("{}", mc.summary(&kinds));
             println!("wrote {}", file.display());
-            Ok(())
+            Ok(mc.failed().count())
         }
         Command::Reproduce {
             scenarios,
@@ -409,9 +426,9 @@ fn run(cli: Cli) -> Result<()> {
                 "figures and report.html per scenario under {}",
                 out.display()
             );
-            Ok(())
+            Ok(0)
         }
-        Command::Bench { quick, scenario } => bench::run(quick, &scenario),
+        Command::Bench { quick, scenario } => bench::run(quick, &scenario).map(|()| 0),
     }
 }
 
@@ -440,17 +457,25 @@ fn simulate(
     preset: Option<&str>,
     out: &Path,
     tuning: &Tuning,
-) -> Result<()> {
+) -> Result<usize> {
     let scn = load_scenario(path, preset, tuning)?;
-    let d = design_scenario(&scn)?;
-    if kind == ControllerKind::Mrac {
-        for m in [&d.mrac.0, &d.mrac.1] {
+    // Only this controller's designs: another controller's refusal does not stop it.
+    let d = ControllerDesigns::new(&scn, &[kind]);
+    if let Some(m) = d.mrac() {
+        for m in [&m.0, &m.1] {
             if let Some(r) = &m.risk {
                 eprintln!("warning: MRAC: {r}");
             }
         }
     }
-    let run = simulate_with(&scn, &d, kind)?;
+    let design = d.get(kind).map_err(|why| {
+        anyhow::anyhow!(
+            "{}: the {} design was refused: {why}",
+            scn.source.display(),
+            kind.name()
+        )
+    })?;
+    let run = run_design(&scn, design)?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     let csv = out.join(format!("{}.csv", kind.name()));
@@ -459,7 +484,7 @@ fn simulate(
         "{}",
         report::summary_text(&scn, kind.name(), &run.summary, &csv)
     );
-    Ok(())
+    Ok(usize::from(run.summary.status.failed()))
 }
 
 fn load_scenario(
@@ -490,7 +515,7 @@ fn compare(
     out: &Path,
     report: bool,
     tuning: &Tuning,
-) -> Result<()> {
+) -> Result<usize> {
     let scn = load_scenario(path, preset, tuning)?;
     let kinds = check_kinds(controllers)?;
     for (i, m) in allocations.iter().enumerate() {
@@ -514,7 +539,7 @@ fn compare(
     );
     print!("{}", cmp.table());
     println!("wrote {} files to {}", files.len(), out.display());
-    Ok(())
+    Ok(cmp.failures().len())
 }
 
 fn analyze(

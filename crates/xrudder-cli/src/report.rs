@@ -241,6 +241,13 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         scn.vehicle.preset_label()
     );
     let _ = writeln!(o, "controller: {controller}");
+    if s.status.failed() {
+        let _ = writeln!(
+            o,
+            "RUN FAILED: {}; the log ends at the last finite row and the figures below are those of t = {:.2} s",
+            s.status, s.simulated_s
+        );
+    }
     let _ = writeln!(o, "final depth error:   {:+.4} m", s.final_depth_error_m);
     let _ = writeln!(
         o,
@@ -252,6 +259,20 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         o,
         "max pitch, roll:     {:.2} deg, {:.2} deg",
         s.max_pitch_deg, s.max_roll_deg
+    );
+    let pct = |n: usize| 100.0 * n as f64 / s.steps.max(1) as f64;
+    let _ = writeln!(
+        o,
+        "saturated steps:     {} of {} ({:.1} %)",
+        s.saturated_steps,
+        s.steps,
+        pct(s.saturated_steps)
+    );
+    let _ = writeln!(
+        o,
+        "rejected inputs:     {} steps ({:.1} %)",
+        s.input_rejected_steps,
+        pct(s.input_rejected_steps)
     );
     let _ = writeln!(
         o,

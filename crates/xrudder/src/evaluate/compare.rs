@@ -6,8 +6,8 @@ use std::fmt::Write as _;
 use xrudder_core::allocation::Method;
 
 use crate::error::Result;
-use crate::evaluate::metrics::{metrics, Metrics, METRIC_NAMES};
-use crate::sim::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::evaluate::metrics::{csv_field, metrics, push_metric, Metrics, METRIC_NAMES};
+use crate::sim::controllers::{run_design, ControllerDesigns, ControllerKind};
 use crate::sim::runner::Run;
 use crate::sim::scenario::Scenario;
 
@@ -63,25 +63,45 @@ pub fn specs(kinds: &[ControllerKind], methods: &[Method]) -> Vec<RunSpec> {
 /// A finished comparison.
 #[derive(Debug, Clone)]
 pub struct Comparison {
-    /// Runs in the order asked for, with their metrics.
+    /// The runs that ran, in the order asked for, with their metrics (a run that diverged
+    /// is here too, with its status in its summary and the rows before it diverged).
     pub runs: Vec<(RunSpec, Run, Metrics)>,
+    /// The runs that could not run because their controller's design was refused, with the
+    /// reason.
+    pub refused: Vec<(RunSpec, String)>,
 }
 
-/// Run every spec on `scn` (same scenario, same seed, same designs).
+/// Run every spec on `scn` (same scenario, same seed, same designs). A controller whose
+/// design is refused, or a run that diverges, is recorded as failed and the others still
+/// run: see [`Comparison::failures`].
+///
+/// # Errors
+///
+/// Only what stops the whole comparison: a run that cannot start (trim, sensors, waves) or
+/// a failing log sink.
 pub fn compare(scn: &Scenario, specs: &[RunSpec]) -> Result<Comparison> {
-    let d = design_scenario(scn)?;
+    let kinds: Vec<ControllerKind> = specs.iter().map(|s| s.kind).collect();
+    let d = ControllerDesigns::new(scn, &kinds);
     let fault = scn.faults.first().map(|f| f.time_s);
     let mut runs = Vec::with_capacity(specs.len());
+    let mut refused = Vec::new();
     for s in specs {
         let mut sc = scn.clone();
         if let Some(m) = s.method {
             sc.allocation.method = m;
         }
-        let run = simulate_with(&sc, &d, s.kind)?;
+        let design = match d.get(s.kind) {
+            Ok(design) => design,
+            Err(why) => {
+                refused.push((s.clone(), format!("design refused: {why}")));
+                continue;
+            }
+        };
+        let run = run_design(&sc, design)?;
         let m = metrics(&run.log, fault);
         runs.push((s.clone(), run, m));
     }
-    Ok(Comparison { runs })
+    Ok(Comparison { runs, refused })
 }
 
 fn json_number(v: f64) -> serde_json::Value {
@@ -93,30 +113,88 @@ fn json_number(v: f64) -> serde_json::Value {
 }
 
 impl Comparison {
-    /// `metrics.json`: controller name → metric name → value (null when undefined).
+    /// The failed runs, in the order asked for: a refused design or a run that diverged,
+    /// with the reason.
+    pub fn failures(&self) -> Vec<(&str, String)> {
+        let mut v: Vec<(&str, String)> = self
+            .runs
+            .iter()
+            .filter(|(_, r, _)| r.summary.status.failed())
+            .map(|(s, r, _)| (s.name.as_str(), r.summary.status.to_string()))
+            .chain(
+                self.refused
+                    .iter()
+                    .map(|(s, why)| (s.name.as_str(), why.clone())),
+            )
+            .collect();
+        let order = |name: &str| {
+            self.runs
+                .iter()
+                .map(|(s, _, _)| s)
+                .chain(self.refused.iter().map(|(s, _)| s))
+                .position(|s| s.name == name)
+        };
+        v.sort_by_key(|(n, _)| order(n));
+        v
+    }
+
+    /// The failure of run `name`, if it failed.
+    fn failure(&self, name: &str) -> Option<String> {
+        self.failures()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, why)| why)
+    }
+
+    /// `metrics.json`: controller name → metric name → value (null when undefined), with
+    /// `status` ("completed" or "failed") and `failure` (the reason, or null). A failed
+    /// run's metrics are null: they would describe a run that did not happen.
     pub fn metrics_json(&self) -> serde_json::Value {
         let mut top = serde_json::Map::new();
         for (s, _, m) in &self.runs {
+            let failure = self.failure(&s.name);
             let mut o = serde_json::Map::new();
             for (k, v) in METRIC_NAMES.iter().zip(m.values()) {
+                let v = if failure.is_some() { f64::NAN } else { v };
                 o.insert((*k).to_string(), json_number(v));
             }
+            insert_status(&mut o, failure);
+            top.insert(s.name.clone(), serde_json::Value::Object(o));
+        }
+        for (s, why) in &self.refused {
+            let mut o = serde_json::Map::new();
+            for k in METRIC_NAMES {
+                o.insert(k.to_string(), serde_json::Value::Null);
+            }
+            insert_status(&mut o, Some(why.clone()));
             top.insert(s.name.clone(), serde_json::Value::Object(o));
         }
         serde_json::Value::Object(top)
     }
 
-    /// `metrics.csv`: one row per run.
+    /// `metrics.csv`: one row per run, then `status` and `failure` (empty metric cells for a
+    /// failed run).
     pub fn metrics_csv(&self) -> String {
         let mut s = String::from("controller,");
         s.push_str(&METRIC_NAMES.join(","));
-        s.push('\n');
+        s.push_str(",status,failure\n");
         for (spec, _, m) in &self.runs {
             s.push_str(&spec.name);
+            let failure = self.failure(&spec.name);
             for v in m.values() {
-                let _ = write!(s, ",{v}");
+                push_metric(&mut s, if failure.is_some() { f64::NAN } else { v });
             }
-            s.push('\n');
+            match failure {
+                Some(why) => {
+                    let _ = writeln!(s, ",failed,{}", csv_field(&why));
+                }
+                None => s.push_str(",completed,\n"),
+            }
+        }
+        for (spec, why) in &self.refused {
+            s.push_str(&spec.name);
+            s.push_str(&",".repeat(METRIC_NAMES.len()));
+            let _ = writeln!(s, ",failed,{}", csv_field(why));
         }
         s
     }
@@ -138,9 +216,11 @@ impl Comparison {
         s.push('\n');
         for (i, name) in METRIC_NAMES.iter().enumerate() {
             let _ = write!(s, "{name:<38}");
-            for (_, _, m) in &self.runs {
+            for (_, run, m) in &self.runs {
                 let v = m.values()[i];
-                if v.is_finite() {
+                if run.summary.status.failed() {
+                    let _ = write!(s, " {:>w$}", "failed");
+                } else if v.is_finite() {
                     let _ = write!(s, " {v:>w$.4}");
                 } else {
                     let _ = write!(s, " {:>w$}", "-");
@@ -148,6 +228,22 @@ impl Comparison {
             }
             s.push('\n');
         }
+        for (name, why) in self.failures() {
+            let _ = writeln!(s, "FAILED {name}: {why}");
+        }
         s
     }
+}
+
+fn insert_status(o: &mut serde_json::Map<String, serde_json::Value>, failure: Option<String>) {
+    let status = if failure.is_some() {
+        "failed"
+    } else {
+        "completed"
+    };
+    o.insert("status".into(), serde_json::json!(status));
+    o.insert(
+        "failure".into(),
+        failure.map_or(serde_json::Value::Null, serde_json::Value::String),
+    );
 }

@@ -390,6 +390,26 @@ impl LogSink for MetricsSink {
     }
 }
 
+/// Append `,value` to a CSV row, or an empty cell for an undefined (non-finite) metric: the
+/// CSV files never hold `NaN` (the JSON files hold `null`).
+pub fn push_metric(row: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    if v.is_finite() {
+        let _ = write!(row, ",{v}");
+    } else {
+        row.push(',');
+    }
+}
+
+/// A CSV field: quoted (with doubled quotes) when it holds a comma, a quote or a line break.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,19 +7,22 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::error::{Error, Result};
-use crate::evaluate::metrics::{Metrics, MetricsSink, METRIC_NAMES};
-use crate::sim::controllers::{design_scenario, simulate_into, ControllerKind};
+use crate::evaluate::metrics::{csv_field, push_metric, Metrics, MetricsSink, METRIC_NAMES};
+use crate::sim::controllers::{run_design_into, ControllerDesigns, ControllerKind};
 use crate::sim::scenario::Scenario;
 
 /// One Monte Carlo case's result.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Case {
     /// The seed of the run.
     pub seed: u64,
     /// The controller.
     pub kind: ControllerKind,
-    /// Its metrics.
+    /// Its metrics (of no meaning when the case failed).
     pub metrics: Metrics,
+    /// Why the case failed (its controller's design was refused, or the run diverged), or
+    /// `None` when it completed.
+    pub failure: Option<String>,
 }
 
 /// All cases, in (seed, controller) order.
@@ -47,10 +50,13 @@ pub fn worker_threads(threads: usize, jobs: usize) -> usize {
 /// Run `runs` seeds `base_seed, base_seed + 1, …` of `scn` for every controller in `kinds`
 /// on [`worker_threads`]`(threads, runs × kinds)` threads.
 ///
+/// A controller whose design is refused and a run that diverges are cases that failed, with
+/// their reason ([`Case::failure`]); the others still run.
+///
 /// # Errors
 ///
-/// A failed design or run, more than [`MAX_RUNS`] seeds, or a worker thread the system
-/// could not start.
+/// A run that cannot start (trim, sensors, waves), more than [`MAX_RUNS`] seeds, or a worker
+/// thread the system could not start.
 pub fn monte_carlo(
     scn: &Scenario,
     kinds: &[ControllerKind],
@@ -63,13 +69,13 @@ pub fn monte_carlo(
             "monte carlo: {runs} runs is more than the {MAX_RUNS} allowed"
         )));
     }
-    let d = design_scenario(scn)?;
+    let d = ControllerDesigns::new(scn, kinds);
     let fault = scn.faults.first().map(|f| f.time_s);
     let jobs: Vec<(u64, ControllerKind)> = (0..runs as u64)
         .flat_map(|i| kinds.iter().map(move |k| (base_seed.wrapping_add(i), *k)))
         .collect();
-    let slots: Vec<Mutex<Option<Result<Metrics>>>> =
-        jobs.iter().map(|_| Mutex::new(None)).collect();
+    type Outcome = Result<(Metrics, Option<String>)>;
+    let slots: Vec<Mutex<Option<Outcome>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let t0 = std::time::Instant::now();
@@ -90,7 +96,13 @@ pub fn monte_carlo(
                 }
                 // Only the metrics are kept: no log, the metrics accumulate as the rows come.
                 let mut sink = MetricsSink::new(fault);
-                let r = simulate_into(&sc, &d, kind, &mut sink).map(|_| sink.metrics());
+                let r = match d.get(kind) {
+                    Err(why) => Ok((sink.metrics(), Some(format!("design refused: {why}")))),
+                    Ok(design) => run_design_into(&sc, design, &mut sink).map(|summary| {
+                        let failure = summary.status.failed().then(|| summary.status.to_string());
+                        (sink.metrics(), failure)
+                    }),
+                };
                 if let Ok(mut slot) = slots[i].lock() {
                     *slot = Some(r);
                 }
@@ -112,10 +124,12 @@ pub fn monte_carlo(
             .map_err(|_| Error::Numerical("monte carlo: a worker thread panicked".into()))?
             .take()
             .ok_or_else(|| Error::Numerical("monte carlo: a case was not run".into()))?;
+        let (metrics, failure) = r?;
         cases.push(Case {
             seed: *seed,
             kind: *kind,
-            metrics: r?,
+            metrics,
+            failure,
         });
     }
     Ok(MonteCarlo {
@@ -136,17 +150,31 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 }
 
 impl MonteCarlo {
-    /// One row per case: seed, controller, every metric.
+    /// The cases that failed.
+    pub fn failed(&self) -> impl Iterator<Item = &Case> {
+        self.cases.iter().filter(|c| c.failure.is_some())
+    }
+
+    /// One row per case: seed, controller, every metric, then `status` (`completed` or
+    /// `failed`) and `failure` (the reason; the metric cells of a failed case are empty).
     pub fn csv(&self) -> String {
         let mut s = String::from("seed,controller,");
         s.push_str(&METRIC_NAMES.join(","));
-        s.push('\n');
+        s.push_str(",status,failure\n");
         for c in &self.cases {
             let _ = write!(s, "{},{}", c.seed, c.kind.name());
-            for v in c.metrics.values() {
-                let _ = write!(s, ",{v}");
+            match &c.failure {
+                None => {
+                    for v in c.metrics.values() {
+                        push_metric(&mut s, v);
+                    }
+                    s.push_str(",completed,\n");
+                }
+                Some(why) => {
+                    s.push_str(&",".repeat(METRIC_NAMES.len()));
+                    let _ = writeln!(s, ",failed,{}", csv_field(why));
+                }
             }
-            s.push('\n');
         }
         s
     }
@@ -164,7 +192,7 @@ impl MonteCarlo {
                 let mut v: Vec<f64> = self
                     .cases
                     .iter()
-                    .filter(|c| c.kind == *k)
+                    .filter(|c| c.kind == *k && c.failure.is_none())
                     .map(|c| c.metrics.values()[m])
                     .filter(|x| x.is_finite())
                     .collect();
@@ -180,6 +208,20 @@ impl MonteCarlo {
                     quantile(&v, 0.05),
                     quantile(&v, 0.5),
                     quantile(&v, 0.95)
+                );
+            }
+        }
+        for k in kinds {
+            let mut failed = self.failed().filter(|c| c.kind == *k);
+            if let Some(first) = failed.next() {
+                let n = 1 + failed.count();
+                let all = self.cases.iter().filter(|c| c.kind == *k).count();
+                let _ = writeln!(
+                    s,
+                    "FAILED {}: {n} of {all} runs (first, seed {}: {})",
+                    k.name(),
+                    first.seed,
+                    first.failure.as_deref().unwrap_or_default()
                 );
             }
         }

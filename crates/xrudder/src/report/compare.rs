@@ -232,9 +232,11 @@ impl Comparison {
         h.push_str("</tr>\n");
         for (i, name) in METRIC_NAMES.iter().enumerate() {
             let _ = write!(h, "<tr><td>{name}</td>");
-            for (_, _, m) in &self.runs {
+            for (_, run, m) in &self.runs {
                 let v = m.values()[i];
-                if v.is_finite() {
+                if run.summary.status.failed() {
+                    h.push_str("<td>failed</td>");
+                } else if v.is_finite() {
                     let _ = write!(h, "<td>{v:.4}</td>");
                 } else {
                     h.push_str("<td>-</td>");
@@ -242,7 +244,16 @@ impl Comparison {
             }
             h.push_str("</tr>\n");
         }
-        h.push_str("</table>\n<h2>Figures</h2>\n");
+        h.push_str("</table>\n");
+        let failures = self.failures();
+        if !failures.is_empty() {
+            h.push_str("<h2>Failed runs</h2>\n<ul>\n");
+            for (name, why) in failures {
+                let _ = writeln!(h, "<li><b>{}</b>: {}</li>", esc(name), esc(&why));
+            }
+            h.push_str("</ul>\n");
+        }
+        h.push_str("<h2>Figures</h2>\n");
         for (stem, title, png) in figs {
             let _ = writeln!(
                 h,

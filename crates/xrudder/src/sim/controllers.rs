@@ -62,9 +62,30 @@ pub fn design_all(
     control_dt_s: f64,
 ) -> Result<Designs> {
     let lqr = design_lqr(veh, weights)?;
+    let l1 = design_l1_pair(&lqr, l1, control_dt_s)?;
+    let mrac = design_mrac_pair(&lqr, weights, mrac, control_dt_s)?;
+    Ok(Designs { lqr, l1, mrac })
+}
+
+/// The L1 designs of both planes on top of `lqr`.
+fn design_l1_pair(
+    lqr: &LqrDesign,
+    l1: &L1Config,
+    control_dt_s: f64,
+) -> Result<(L1PlaneDesign, L1PlaneDesign)> {
     let l1e = |e: crate::design::l1::L1DesignError| Error::Numerical(e.to_string());
     let l1v = design_l1_plane(&lqr.vertical, 3, l1, control_dt_s).map_err(l1e)?;
     let l1h = design_l1_plane(&lqr.horizontal, 2, l1, control_dt_s).map_err(l1e)?;
+    Ok((l1v, l1h))
+}
+
+/// The MRAC designs of both planes with the LQR closed loop as reference model.
+fn design_mrac_pair(
+    lqr: &LqrDesign,
+    weights: &ControllerWeights,
+    mrac: &MracConfig,
+    control_dt_s: f64,
+) -> Result<(MracPlaneDesign, MracPlaneDesign)> {
     let me = |ctx: &str| {
         let ctx = ctx.to_string();
         move |error| Error::Design {
@@ -89,11 +110,93 @@ pub fn design_all(
         2.0 * weights.horizontal.state_max[2],
     )
     .map_err(me("horizontal-plane MRAC"))?;
-    Ok(Designs {
-        lqr,
-        l1: (l1v, l1h),
-        mrac: (mv, mh),
-    })
+    Ok((mv, mh))
+}
+
+/// What one controller runs on: the LQR every controller builds on, with the adaptive
+/// designs of the L1AC or the MRAC.
+#[derive(Debug, Clone, Copy)]
+pub enum Design<'a> {
+    /// The LQR alone.
+    Lqr(&'a LqrDesign),
+    /// L1 on top of the LQR (vertical, horizontal).
+    L1ac(&'a LqrDesign, &'a (L1PlaneDesign, L1PlaneDesign)),
+    /// MRAC with the LQR closed loop as reference model (vertical, horizontal).
+    Mrac(&'a LqrDesign, &'a (MracPlaneDesign, MracPlaneDesign)),
+}
+
+impl Designs {
+    /// The designs controller `kind` runs on.
+    pub fn get(&self, kind: ControllerKind) -> Design<'_> {
+        match kind {
+            ControllerKind::Lqr => Design::Lqr(&self.lqr),
+            ControllerKind::L1ac => Design::L1ac(&self.lqr, &self.l1),
+            ControllerKind::Mrac => Design::Mrac(&self.lqr, &self.mrac),
+        }
+    }
+}
+
+/// Each controller's designs on their own, for commands that run several controllers
+/// (`simulate`, `compare`, `montecarlo`): a design one controller cannot have (an L1
+/// bandwidth the sampled design refuses, an MRAC Lyapunov failure) fails that controller
+/// only, with its reason; an LQR refusal fails all of them, since all build on it.
+#[derive(Debug)]
+pub struct ControllerDesigns {
+    lqr: std::result::Result<LqrDesign, String>,
+    l1: std::result::Result<(L1PlaneDesign, L1PlaneDesign), String>,
+    mrac: std::result::Result<(MracPlaneDesign, MracPlaneDesign), String>,
+}
+
+impl ControllerDesigns {
+    /// Design what the controllers in `kinds` need for `scn` (the others are not designed
+    /// and [`ControllerDesigns::get`] refuses them).
+    pub fn new(scn: &Scenario, kinds: &[ControllerKind]) -> Self {
+        let dt = scn.timing.control_dt_s;
+        let lqr = design_lqr(&scn.vehicle, &scn.weights).map_err(|e| e.to_string());
+        let not_asked = || "not designed: the controller was not asked for".to_string();
+        let (l1, mrac) = match &lqr {
+            Ok(lqr) => (
+                if kinds.contains(&ControllerKind::L1ac) {
+                    design_l1_pair(lqr, &scn.l1, dt).map_err(|e| e.to_string())
+                } else {
+                    Err(not_asked())
+                },
+                if kinds.contains(&ControllerKind::Mrac) {
+                    design_mrac_pair(lqr, &scn.weights, &scn.mrac, dt).map_err(|e| e.to_string())
+                } else {
+                    Err(not_asked())
+                },
+            ),
+            Err(e) => (
+                Err(format!("the LQR it builds on was refused: {e}")),
+                Err(format!("the LQR it builds on was refused: {e}")),
+            ),
+        };
+        ControllerDesigns { lqr, l1, mrac }
+    }
+
+    /// The designs of `kind`, or the reason it has none (a design refusal).
+    pub fn get(&self, kind: ControllerKind) -> std::result::Result<Design<'_>, &str> {
+        let lqr = self.lqr.as_ref().map_err(String::as_str)?;
+        match kind {
+            ControllerKind::Lqr => Ok(Design::Lqr(lqr)),
+            ControllerKind::L1ac => self
+                .l1
+                .as_ref()
+                .map(|l1| Design::L1ac(lqr, l1))
+                .map_err(String::as_str),
+            ControllerKind::Mrac => self
+                .mrac
+                .as_ref()
+                .map(|m| Design::Mrac(lqr, m))
+                .map_err(String::as_str),
+        }
+    }
+
+    /// The MRAC designs, when designed (for their risk warnings).
+    pub fn mrac(&self) -> Option<&(MracPlaneDesign, MracPlaneDesign)> {
+        self.mrac.as_ref().ok()
+    }
 }
 
 /// [`design_all`] with a scenario's vehicle, weights, controller parameters and period.
@@ -165,20 +268,32 @@ pub fn lqr_autopilot(d: &Designs, veh: &Vehicle) -> Lqr3 {
 
 /// The L1AC autopilot.
 pub fn l1_autopilot(d: &Designs, veh: &Vehicle) -> L1Ap {
+    l1_autopilot_of(&d.lqr, &d.l1, veh)
+}
+
+fn l1_autopilot_of(lqr: &LqrDesign, l1: &(L1PlaneDesign, L1PlaneDesign), veh: &Vehicle) -> L1Ap {
     Autopilot::new(
-        L1Plane::new(d.l1.0.gains::<4>(&d.lqr.vertical)),
-        L1Plane::new(d.l1.1.gains::<3>(&d.lqr.horizontal)),
-        LqrPlane::new(d.lqr.roll_gains()),
+        L1Plane::new(l1.0.gains::<4>(&lqr.vertical)),
+        L1Plane::new(l1.1.gains::<3>(&lqr.horizontal)),
+        LqrPlane::new(lqr.roll_gains()),
         veh.allocator(),
     )
 }
 
 /// The MRAC autopilot.
 pub fn mrac_autopilot(d: &Designs, veh: &Vehicle) -> MracAp {
+    mrac_autopilot_of(&d.lqr, &d.mrac, veh)
+}
+
+fn mrac_autopilot_of(
+    lqr: &LqrDesign,
+    mrac: &(MracPlaneDesign, MracPlaneDesign),
+    veh: &Vehicle,
+) -> MracAp {
     Autopilot::new(
-        MracPlane::new(d.mrac.0.gains::<4>(&d.lqr.vertical)),
-        MracPlane::new(d.mrac.1.gains::<3>(&d.lqr.horizontal)),
-        LqrPlane::new(d.lqr.roll_gains()),
+        MracPlane::new(mrac.0.gains::<4>(&lqr.vertical)),
+        MracPlane::new(mrac.1.gains::<3>(&lqr.horizontal)),
+        LqrPlane::new(lqr.roll_gains()),
         veh.allocator(),
     )
 }
@@ -280,25 +395,41 @@ pub fn simulate_into(
     kind: ControllerKind,
     sink: &mut dyn LogSink,
 ) -> Result<Summary> {
-    match kind {
-        ControllerKind::Lqr => run_into(
+    run_design_into(scn, d.get(kind), sink)
+}
+
+/// Run the controller of `design` on a scenario, the rows going to `sink`.
+pub fn run_design_into(
+    scn: &Scenario,
+    design: Design<'_>,
+    sink: &mut dyn LogSink,
+) -> Result<Summary> {
+    match design {
+        Design::Lqr(lqr) => run_into(
             scn,
-            &mut configure(lqr_autopilot(d, &scn.vehicle), scn, 1),
+            &mut configure(crate::design::lqr::lqr_autopilot(lqr, &scn.vehicle), scn, 1),
             1,
             sink,
         ),
-        ControllerKind::L1ac => {
-            let calls = d.l1.0.hold.max(1) as usize;
-            let mut ap = configure(l1_autopilot(d, &scn.vehicle), scn, calls);
+        Design::L1ac(lqr, l1) => {
+            let calls = l1.0.hold.max(1) as usize;
+            let mut ap = configure(l1_autopilot_of(lqr, l1, &scn.vehicle), scn, calls);
             run_into(scn, &mut ap, calls, sink)
         }
-        ControllerKind::Mrac => run_into(
+        Design::Mrac(lqr, mrac) => run_into(
             scn,
-            &mut configure(mrac_autopilot(d, &scn.vehicle), scn, 1),
+            &mut configure(mrac_autopilot_of(lqr, mrac, &scn.vehicle), scn, 1),
             1,
             sink,
         ),
     }
+}
+
+/// [`run_design_into`] into an in-memory log.
+pub fn run_design(scn: &Scenario, design: Design<'_>) -> Result<Run> {
+    let mut log = Log::new();
+    let summary = run_design_into(scn, design, &mut log)?;
+    Ok(Run { log, summary })
 }
 
 /// Design everything for a scenario and run one controller.

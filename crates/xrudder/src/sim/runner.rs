@@ -25,9 +25,59 @@ use crate::vehicle::params::N_FINS;
 use crate::vehicle::trim::trim;
 use xrudder_core::allocation::FinHealth;
 
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "status", rename_all = "kebab-case")]
+pub enum RunStatus {
+    /// The run reached the scenario's duration with every logged value finite.
+    Completed,
+    /// A value became non-finite: the run stopped there. The log holds the rows before it,
+    /// all finite, and the summary's figures are those of the last finite state.
+    Diverged {
+        /// The time of the first non-finite value, s.
+        time_s: f64,
+        /// The log column (or plant state) that became non-finite.
+        variable: &'static str,
+        /// Which part of the loop produced it.
+        cause: &'static str,
+    },
+}
+
+impl RunStatus {
+    /// Whether the run failed (it counts for `--strict`).
+    pub fn failed(&self) -> bool {
+        !matches!(self, RunStatus::Completed)
+    }
+}
+
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunStatus::Completed => f.write_str("completed"),
+            RunStatus::Diverged {
+                time_s,
+                variable,
+                cause,
+            } => write!(
+                f,
+                "diverged at t = {time_s:.2} s: {variable} became non-finite ({cause})"
+            ),
+        }
+    }
+}
+
 /// Summary figures of a run.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Summary {
+    /// How the run ended.
+    pub status: RunStatus,
+    /// Control steps run (log rows produced before any stop).
+    pub steps: usize,
+    /// Control steps at which the controller or the allocator saturated.
+    pub saturated_steps: usize,
+    /// Control steps at which the controller rejected an input (a non-finite or absurd
+    /// measurement or reference, held at its last good value).
+    pub input_rejected_steps: usize,
     /// Final depth minus final depth command, m.
     pub final_depth_error_m: f64,
     /// Final heading minus final heading command, wrapped, degrees.
@@ -38,7 +88,7 @@ pub struct Summary {
     pub max_pitch_deg: f64,
     /// Largest |roll|, degrees.
     pub max_roll_deg: f64,
-    /// Simulated time, s.
+    /// Simulated time, s (up to the stop, for a run that diverged).
     pub simulated_s: f64,
     /// Wall-clock time of the run (without writing files), s.
     pub wall_s: f64,
@@ -53,6 +103,44 @@ pub struct Run {
     pub log: Log,
     /// Summary.
     pub summary: Summary,
+}
+
+/// The names of the plant state's components, for a divergence report.
+const STATE_NAMES: [&str; 16] = [
+    "x_m",
+    "y_m",
+    "depth_m",
+    "roll_deg",
+    "pitch_deg",
+    "heading_deg",
+    "surge_mps",
+    "sway_mps",
+    "heave_mps",
+    "roll_rate_dps",
+    "pitch_rate_dps",
+    "yaw_rate_dps",
+    "fin1_actual_deg",
+    "fin2_actual_deg",
+    "fin3_actual_deg",
+    "fin4_actual_deg",
+];
+
+/// Why a logged column can become non-finite: the part of the loop that computes it.
+fn column_cause(name: &str) -> &'static str {
+    if name.starts_with("delta_")
+        || name.starts_with("undelivered_")
+        || (name.starts_with("fin") && !name.contains("actual"))
+    {
+        "the controller's command"
+    } else if name.ends_with("_est_m") || name.ends_with("_est_deg") || name.contains("_est_") {
+        "the state estimate"
+    } else if name.starts_with("current_") || name.starts_with("wave_") {
+        "the environment"
+    } else if name.ends_with("_cmd_m") || name.ends_with("_cmd_deg") {
+        "the reference"
+    } else {
+        "the plant state"
+    }
 }
 
 /// The true plane states of the full state (perfect sensing).
@@ -231,7 +319,12 @@ where
     ap.reset();
     let start = Instant::now();
     let (mut max_fin, mut max_pitch, mut max_roll) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut steps, mut saturated_steps, mut input_rejected_steps) = (0usize, 0usize, 0usize);
+    let mut status = RunStatus::Completed;
+    // The time of the last logged row (the end of the run unless it diverged).
+    let mut t_end = 0.0;
     let deg = f64::to_degrees;
+    let extra_names = <Autopilot<V, H, R>>::extra_names();
     for k in 0..=n_ctrl {
         let t = k as f64 * scn.timing.control_dt_s;
         let (depth_c, heading_c) = scn.reference_at(t);
@@ -325,13 +418,40 @@ where
             yaw_rate_est_dps: deg(meas.horizontal[1]),
         };
         ap.extra_values(&mut extra);
+        // Never log a non-finite value: the run stops at the first one, naming it.
+        let logged = record.to_logged();
+        let bad = crate::sim::record::COLUMNS
+            .iter()
+            .zip(logged.iter())
+            .find(|(_, v)| !v.is_finite())
+            .map(|(c, _)| (c.name, column_cause(c.name)))
+            .or_else(|| {
+                extra_names
+                    .iter()
+                    .zip(&extra)
+                    .find(|(_, v)| !v.is_finite())
+                    .map(|(n, _)| (*n, "the controller's internal state"))
+            });
+        if let Some((variable, cause)) = bad {
+            status = RunStatus::Diverged {
+                time_s: t,
+                variable,
+                cause,
+            };
+            break;
+        }
         sink.push(&record, &extra)?;
+        steps += 1;
+        t_end = t;
+        saturated_steps += usize::from(record.saturated);
+        input_rejected_steps += usize::from(record.input_rejected);
         max_fin = fins.iter().fold(max_fin, |m, f| m.max(f.abs()));
         max_pitch = max_pitch.max(x[ITHETA].abs());
         max_roll = max_roll.max(x[IPHI].abs());
         if k == n_ctrl {
             break;
         }
+        let x_before = x;
         for call in 0..calls {
             if call > 0 {
                 // Intermediate controller calls (adaptation at Ts); the command they return is
@@ -350,19 +470,35 @@ where
             }
         }
         current.step(scn.timing.control_dt_s);
-        if !x.iter().all(|v| v.is_finite()) {
-            return Err(Error::Numerical(format!(
-                "{}: the simulation diverged (non-finite state) at t = {:.2} s",
-                scn.source.display(),
-                t + scn.timing.control_dt_s
-            )));
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            status = RunStatus::Diverged {
+                time_s: t + scn.timing.control_dt_s,
+                variable: STATE_NAMES[i],
+                cause: "the plant state, integrating the 6-DOF model",
+            };
+            x = x_before;
+            break;
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    // The rows logged so far are all finite: a diverged run keeps them (they show how it
+    // diverged) and says so in its status.
     sink.finish()?;
-    let (depth_c, heading_c) = scn.reference_at(scn.timing.duration_s);
-    let simulated = n_ctrl as f64 * scn.timing.control_dt_s;
+    let (depth_c, heading_c) = if status.failed() {
+        scn.reference_at(t_end)
+    } else {
+        scn.reference_at(scn.timing.duration_s)
+    };
+    let simulated = if status.failed() {
+        t_end
+    } else {
+        n_ctrl as f64 * scn.timing.control_dt_s
+    };
     let summary = Summary {
+        status,
+        steps,
+        saturated_steps,
+        input_rejected_steps,
         final_depth_error_m: x[IZ] - depth_c,
         final_heading_error_deg: deg(wrap_pi(x[IPSI] - heading_c)),
         max_fin_deg: deg(max_fin),
