@@ -38,6 +38,10 @@ const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "..");
 const CHROMIUM = process.env.XRUDDER_CHROMIUM || "/usr/bin/chromium";
 const ENV_DIR = process.env.XRUDDER_REPORT_CHECK_ENV || path.join(ROOT, "target", "report-check");
 const PAGE_TIMEOUT_MS = 60_000;
+const IMAGE_WAIT_MS = 10_000;
+// The whole check is bounded, so that a browser that stops answering fails CI instead of
+// holding it.
+const WATCHDOG_MS = 20 * 60_000;
 // Flags that work as root on a closed network (without the background-networking ones
 // Chromium keeps trying connections that the network refuses).
 const CHROMIUM_ARGS = [
@@ -97,9 +101,11 @@ function globToRegExp(pattern) {
   for (let i = 0; i < pattern.length; i++) {
     const c = pattern[i];
     if (c === "*" && pattern[i + 1] === "*") {
-      re += ".*";
       i++;
-      if (pattern[i + 1] === "/") i++;
+      if (pattern[i + 1] === "/") {
+        re += "(?:.*/)?";
+        i++;
+      } else re += ".*";
     } else if (c === "*") re += "[^/]*";
     else if (c === "?") re += "[^/]";
     else re += c.replace(/[.+^${}()|[\]\\]/g, "\\$&");
@@ -241,6 +247,15 @@ async function checkPage(context, file, screenshotPath) {
   let info = null;
   try {
     await page.goto(url, { waitUntil: "load", timeout: PAGE_TIMEOUT_MS });
+    // An image still decoding after the load event gets a few seconds more.
+    await page.evaluate(
+      (ms) =>
+        Promise.race([
+          Promise.all([...document.images].filter((i) => !i.complete).map((i) => new Promise((r) => (i.onload = i.onerror = r)))),
+          new Promise((r) => setTimeout(r, ms)),
+        ]),
+      IMAGE_WAIT_MS,
+    );
     info = await page.evaluate(inspectPage);
     for (const img of info.images) {
       if (!(img.complete && img.naturalWidth > 0)) {
@@ -292,6 +307,10 @@ function writeSelfTestPages(reportFile, dir) {
 
 async function main() {
   const opts = parseArgs(process.argv.slice(2));
+  setTimeout(() => {
+    process.stderr.write(`check-reports: gave up after ${WATCHDOG_MS / 60_000} min\n`);
+    process.exit(1);
+  }, WATCHDOG_MS).unref();
   const failures = [];
   const pages = [];
   for (const arg of opts.paths) {
@@ -299,6 +318,9 @@ async function main() {
     if (r.error) failures.push(r.error);
     else pages.push(...r.files.sort());
   }
+  // A page named by two arguments is checked once.
+  const seen = new Set();
+  pages.splice(0, pages.length, ...pages.filter((f) => !seen.has(path.resolve(f)) && seen.add(path.resolve(f))));
   if (!fs.existsSync(CHROMIUM)) {
     process.stderr.write(`check-reports: ${CHROMIUM} is missing (Debian: apt-get install chromium)\n`);
     process.exit(1);
