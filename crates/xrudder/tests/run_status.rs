@@ -48,7 +48,15 @@ fn the_shipped_runs_complete_and_count_their_saturated_steps() {
             .count();
         assert_eq!(r.summary.saturated_steps, sat, "{}", kind.name());
         assert_eq!(r.summary.input_rejected_steps, rej, "{}", kind.name());
+        let m = xrudder::evaluate::metrics::metrics(&r.log, None);
+        assert_eq!(m.saturated_fraction, sat as f64 / r.log.len() as f64);
+        assert_eq!(m.input_rejected_steps, rej as f64);
     }
+    // A command beyond what the fins give saturates: the count is not trivially zero.
+    let mut scn = scenario("paper-depth.toml");
+    scn.weights.vertical.state_max[3] = 0.01;
+    let r = simulate(&scn, ControllerKind::Lqr).unwrap();
+    assert!(r.summary.saturated_steps > 0, "{:?}", r.summary);
 }
 
 #[test]

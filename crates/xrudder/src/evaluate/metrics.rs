@@ -196,6 +196,10 @@ metrics_list! {
     depth_max_deviation_after_fault_m,
     /// Largest |heading error| from the first fin fault on (NaN without faults), deg.
     heading_max_deviation_after_fault_deg,
+    /// Share of the control steps at which a controller or the allocator saturated, 0 to 1.
+    saturated_fraction,
+    /// Control steps at which a controller rejected an input (held its last good value).
+    input_rejected_steps,
 }
 
 /// The start of `Iterator::sum` for f64 (its additive identity), so that a running sum
@@ -221,6 +225,8 @@ struct Online {
     speed_min: f64,
     after_depth: f64,
     after_heading: f64,
+    saturated: usize,
+    rejected: usize,
 }
 
 impl Online {
@@ -238,11 +244,15 @@ impl Online {
             speed_min: f64::INFINITY,
             after_depth: 0.0,
             after_heading: 0.0,
+            saturated: 0,
+            rejected: 0,
         }
     }
 
     fn push(&mut self, r: &Record) {
         self.n += 1;
+        self.saturated += usize::from(r.saturated);
+        self.rejected += usize::from(r.input_rejected);
         self.pitch_max = self.pitch_max.max(r.pitch_deg.abs());
         let both = (r.delta_r_deg * r.delta_r_deg + r.delta_s_deg * r.delta_s_deg).sqrt();
         self.rudder_sq += both * both;
@@ -307,6 +317,8 @@ impl Online {
             min_speed_mps: self.speed_min,
             depth_max_deviation_after_fault_m: after(self.after_depth),
             heading_max_deviation_after_fault_deg: after(self.after_heading),
+            saturated_fraction: mean(self.saturated as f64),
+            input_rejected_steps: self.rejected as f64,
         }
     }
 }
