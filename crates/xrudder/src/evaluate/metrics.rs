@@ -148,6 +148,10 @@ macro_rules! metrics_list {
         /// The metric names, in the order of [`Metrics::values`].
         pub const METRIC_NAMES: [&str; N_METRICS] = [$(stringify!($field)),+];
 
+        /// One-line definitions of the metrics (their doc comments), in the order of
+        /// [`METRIC_NAMES`]; docs/metrics.md has the full ones.
+        pub const METRIC_DOCS: [&str; N_METRICS] = [$(concat!($($doc),+)),+];
+
         impl Metrics {
             /// The values in the order of [`METRIC_NAMES`].
             pub fn values(&self) -> [f64; N_METRICS] {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::evaluate::compare::{method_name, Comparison};
-use crate::evaluate::metrics::METRIC_NAMES;
+use crate::evaluate::metrics::{METRIC_DOCS, METRIC_NAMES};
 use crate::output::write_file;
 use crate::report::plot::{Figure, Panel, PlotError, Series, PALETTE};
 use crate::sim::controllers::{ControllerKind, L1_SIGMA_H, L1_SIGMA_V};
@@ -224,12 +224,12 @@ impl Comparison {
         );
         let _ = writeln!(
             h,
-            "<h2>Metrics</h2><p>Definitions: docs/metrics.md.</p><table><tr><th>metric</th>"
+            "<h2>Metrics</h2><p>Each metric's definition is in its row; the full definitions are in docs/metrics.md of the xrudder repository.</p><table><tr><th>metric</th>"
         );
         for (s, _, _) in &self.runs {
             let _ = write!(h, "<th>{}</th>", esc(&s.name));
         }
-        h.push_str("</tr>\n");
+        h.push_str("<th>definition</th></tr>\n");
         for (i, name) in METRIC_NAMES.iter().enumerate() {
             let _ = write!(h, "<tr><td>{name}</td>");
             for (_, run, m) in &self.runs {
@@ -242,7 +242,11 @@ impl Comparison {
                     h.push_str("<td>-</td>");
                 }
             }
-            h.push_str("</tr>\n");
+            let _ = writeln!(
+                h,
+                "<td style=\"text-align:left\">{}</td></tr>",
+                esc(METRIC_DOCS[i].trim())
+            );
         }
         h.push_str("</table>\n");
         let failures = self.failures();
