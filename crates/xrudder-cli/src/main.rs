@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
@@ -11,7 +11,9 @@ use xrudder::sim::controllers::{design_all, design_scenario, simulate_with, Cont
 use xrudder_core::allocation::Method;
 
 mod bench;
+mod outputs;
 mod report;
+mod signals;
 
 /// X-rudder AUV depth and heading control: from the vehicle file to a designed controller
 /// and a simulation on the nonlinear 6-DOF model.
@@ -241,6 +243,7 @@ fn file_name<T: serde::de::DeserializeOwned>(s: &str) -> std::result::Result<T, 
 
 fn main() -> ExitCode {
     restore_sigpipe();
+    signals::install();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -370,12 +373,10 @@ fn run(cli: Cli) -> Result<()> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
+            let mut st = outputs::begin(&out)?;
             let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
-            std::fs::create_dir_all(&out).with_context(|| {
-                format!("{}: cannot create the output directory", out.display())
-            })?;
-            let file =
-                xrudder::sim::log::write_file(&out.join("montecarlo.csv"), mc.csv().as_bytes())?;
+            let file = st.write("montecarlo.csv", mc.csv().as_bytes())?;
+            outputs::commit(st, "montecarlo")?;
             println!(
                 "scenario: {}, {} seeds from {seed} x {} controllers = {} runs in {:.2} s on {threads} threads",
                 scn.name,
@@ -394,8 +395,10 @@ fn run(cli: Cli) -> Result<()> {
             doc,
         } => {
             let t0 = std::time::Instant::now();
-            let r = xrudder::report::reproduce::reproduce(&scenarios, &out)?;
-            let files = r.write_markdown(&out, doc.as_deref(), "scripts/reproduce.sh")?;
+            let mut st = outputs::begin(&out)?;
+            let r = xrudder::report::reproduce::reproduce(&scenarios, &mut st)?;
+            let files = r.write_markdown(&mut st, doc.as_deref(), "scripts/reproduce.sh")?;
+            outputs::commit(st, "reproduce")?;
             println!(
                 "reproduced in {:.1} s; tables: {}",
                 t0.elapsed().as_secs_f64(),
@@ -442,6 +445,7 @@ fn simulate(
     tuning: &Tuning,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
+    let mut st = outputs::begin(out)?;
     let d = design_scenario(&scn)?;
     if kind == ControllerKind::Mrac {
         for m in [&d.mrac.0, &d.mrac.1] {
@@ -451,10 +455,8 @@ fn simulate(
         }
     }
     let run = simulate_with(&scn, &d, kind)?;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
-    let csv = out.join(format!("{}.csv", kind.name()));
-    run.log.write_csv(&csv)?;
+    let csv = st.write(&format!("{}.csv", kind.name()), run.log.to_csv().as_bytes())?;
+    outputs::commit(st, &format!("simulate {}", kind.name()))?;
     print!(
         "{}",
         report::summary_text(&scn, kind.name(), &run.summary, &csv)
@@ -500,9 +502,11 @@ fn compare(
         })?;
     }
     let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
+    let mut st = outputs::begin(out)?;
     let t0 = std::time::Instant::now();
     let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
-    let files = cmp.write(&scn, out, report)?;
+    cmp.write(&scn, &mut st, "", report)?;
+    let files = outputs::commit(st, "compare")?;
     println!(
         "scenario: {} ({}), vehicle {}{}, {} runs in {:.2} s",
         scn.name,
@@ -531,7 +535,9 @@ fn analyze(
     )?;
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
-    let files = a.write(&veh, out)?;
+    let mut st = outputs::begin(out)?;
+    a.write(&veh, &mut st, "")?;
+    let files = outputs::commit(st, "analyze")?;
     println!("vehicle: {}{}", veh.name, veh.preset_label());
     print!("{}", a.text());
     println!("wrote {} files to {}", files.len(), out.display());

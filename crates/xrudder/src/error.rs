@@ -69,6 +69,15 @@ pub enum Error {
         /// The operating-system error.
         error: std::io::Error,
     },
+    /// An output directory's list of outputs (`outputs.json`) cannot be used, or an output
+    /// path is not a plain relative path: nothing is written or removed on a guess.
+    #[error("{file}: {reason}")]
+    Outputs {
+        /// The list (or the output concerned).
+        file: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 /// Result alias of the std library.

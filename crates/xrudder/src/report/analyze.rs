@@ -2,15 +2,15 @@
 //! stability condition, written as PNG, SVG, CSV and `analysis.json`.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde_json::json;
 
 use crate::error::{Error, Result};
 use crate::evaluate::analysis::{analyze_plane, attenuation_db, BodeTable, PlaneAnalysis};
+use crate::output::Staging;
 use crate::report::plot::{Figure, Panel, Series};
 use crate::sim::controllers::Designs;
-use crate::sim::log::write_file;
 use crate::vehicle::params::Vehicle;
 
 /// Analysis of both planes of a vehicle.
@@ -137,16 +137,20 @@ impl VehicleAnalysis {
         Figure::new(title).panel(mag).panel(ph)
     }
 
-    /// Write `analysis.json`, `bode-<plane>.csv` and `bode-<plane>.png/.svg` to `dir`.
-    pub fn write(&self, veh: &Vehicle, dir: &Path) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(dir).map_err(|error| Error::Output {
-            file: dir.to_path_buf(),
-            error,
-        })?;
+    /// Stage `analysis.json`, `bode-<plane>.csv` and `bode-<plane>.png/.svg` in `st`, under
+    /// `dir` (relative to its output directory, `""` for the top). Returns the final paths.
+    pub fn write(&self, veh: &Vehicle, st: &mut Staging, dir: &str) -> Result<Vec<PathBuf>> {
+        let rel = |name: &str| {
+            if dir.is_empty() {
+                name.to_string()
+            } else {
+                format!("{dir}/{name}")
+            }
+        };
         let mut files = Vec::new();
         let j = serde_json::to_string_pretty(&self.json(veh))
             .map_err(|e| Error::Numerical(e.to_string()))?;
-        files.push(write_file(&dir.join("analysis.json"), j.as_bytes())?);
+        files.push(st.write(&rel("analysis.json"), j.as_bytes())?);
         for (i, (p, t)) in self.planes.iter().enumerate() {
             let mut csv = t
                 .iter()
@@ -160,10 +164,7 @@ impl VehicleAnalysis {
                 csv.push_str(&line.join(","));
                 csv.push('\n');
             }
-            files.push(write_file(
-                &dir.join(format!("bode-{}.csv", p.plane)),
-                csv.as_bytes(),
-            )?);
+            files.push(st.write(&rel(&format!("bode-{}.csv", p.plane)), csv.as_bytes())?);
             let title = format!(
                 "{}{}: G1, G2, Gd (paper Fig. 5), {}",
                 veh.name,
@@ -173,10 +174,9 @@ impl VehicleAnalysis {
                     .unwrap_or_default(),
                 p.filter
             );
-            let saved = self
-                .figure(i, &title)
-                .save(dir, &format!("bode-{}", p.plane))
-                .map_err(crate::report::compare::figure_error)?;
+            let saved =
+                self.figure(i, &title)
+                    .save_staged(st, dir, &format!("bode-{}", p.plane))?;
             files.push(saved.png_path);
             files.push(saved.svg_path);
         }

@@ -3,21 +3,16 @@
 //! `report.html`. The runs and their metrics are [`crate::evaluate::compare`]'s.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use crate::error::{Error, Result};
 use crate::evaluate::compare::{method_name, Comparison};
 use crate::evaluate::metrics::METRIC_NAMES;
-use crate::output::write_file;
-use crate::report::plot::{Figure, Panel, PlotError, Series, PALETTE};
+use crate::output::Staging;
+use crate::report::plot::{Figure, Panel, Series, PALETTE};
 use crate::sim::controllers::{ControllerKind, L1_SIGMA_H, L1_SIGMA_V};
 use crate::sim::record::Series as LogSeries;
 use crate::sim::scenario::Scenario;
-
-/// A figure that could not be drawn or written, as the crate's error.
-pub(crate) fn figure_error(e: PlotError) -> Error {
-    Error::Numerical(e.to_string())
-}
 
 impl Comparison {
     fn series(&self, i: usize) -> &LogSeries {
@@ -153,37 +148,44 @@ impl Comparison {
         figs
     }
 
-    /// Write every run's CSV, `metrics.json`, `metrics.csv` and the figures (PNG and SVG) to
-    /// `dir`; with `report`, also `report.html`. Returns the files written.
-    pub fn write(&self, scn: &Scenario, dir: &Path, report: bool) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(dir).map_err(|error| Error::Output {
-            file: dir.to_path_buf(),
-            error,
-        })?;
+    /// Stage every run's CSV, `metrics.json`, `metrics.csv` and the figures (PNG and SVG) in
+    /// `st`, under `dir` (relative to its output directory, `""` for the top); with
+    /// `report`, also `report.html`. Returns the files' final paths (they are in place once
+    /// `st` is committed).
+    pub fn write(
+        &self,
+        scn: &Scenario,
+        st: &mut Staging,
+        dir: &str,
+        report: bool,
+    ) -> Result<Vec<PathBuf>> {
+        let rel = |name: &str| {
+            if dir.is_empty() {
+                name.to_string()
+            } else {
+                format!("{dir}/{name}")
+            }
+        };
         let mut files = Vec::new();
         for (s, run, _) in &self.runs {
-            let p = dir.join(format!("{}.csv", s.name));
-            run.log.write_csv(&p)?;
-            files.push(p);
+            let csv = run.log.to_csv();
+            files.push(st.write(&rel(&format!("{}.csv", s.name)), csv.as_bytes())?);
         }
         let json = serde_json::to_string_pretty(&self.metrics_json())
             .map_err(|e| Error::Numerical(e.to_string()))?;
-        files.push(write_file(&dir.join("metrics.json"), json.as_bytes())?);
-        files.push(write_file(
-            &dir.join("metrics.csv"),
-            self.metrics_csv().as_bytes(),
-        )?);
+        files.push(st.write(&rel("metrics.json"), json.as_bytes())?);
+        files.push(st.write(&rel("metrics.csv"), self.metrics_csv().as_bytes())?);
         let figs = self.figures(scn);
         let mut rendered = Vec::with_capacity(figs.len());
         for (stem, f) in &figs {
-            let saved = f.save(dir, stem).map_err(figure_error)?;
+            let saved = f.save_staged(st, dir, stem)?;
             files.push(saved.png_path);
             files.push(saved.svg_path);
             rendered.push((stem.clone(), f.title.clone(), saved.png));
         }
         if report {
             let html = self.report_html(scn, &rendered)?;
-            files.push(write_file(&dir.join("report.html"), html.as_bytes())?);
+            files.push(st.write(&rel("report.html"), html.as_bytes())?);
         }
         Ok(files)
     }

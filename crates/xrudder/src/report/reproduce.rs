@@ -9,9 +9,9 @@ use xrudder_core::allocation::Method;
 
 use crate::error::Result;
 use crate::evaluate::compare::{compare, specs, Comparison};
+use crate::output::Staging;
 use crate::report::analyze::{analyze, VehicleAnalysis};
 use crate::sim::controllers::{design_scenario, ControllerKind, L1_SIGMA_H};
-use crate::sim::log::write_file;
 use crate::sim::record::Series;
 use crate::sim::scenario::Scenario;
 
@@ -76,8 +76,9 @@ fn crossing(t: &[f64], y: &[f64], t0: f64, level: f64) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// Run everything and write the figures and reports below `out`.
-pub fn reproduce(scenarios_dir: &Path, out: &Path) -> Result<Reproduction> {
+/// Run everything and stage the figures and reports in `st` (`<preset>/<scenario>/`,
+/// `<preset>/analysis/`); they are in place once `st` is committed.
+pub fn reproduce(scenarios_dir: &Path, st: &mut Staging) -> Result<Reproduction> {
     let all = [
         ControllerKind::Lqr,
         ControllerKind::L1ac,
@@ -86,12 +87,13 @@ pub fn reproduce(scenarios_dir: &Path, out: &Path) -> Result<Reproduction> {
     let mut presets = Vec::new();
     for p in PRESETS {
         let load = |name: &str| Scenario::from_file(&scenarios_dir.join(name), Some(p));
-        let run = |name: &str| -> Result<Comparison> {
+        let mut run = |name: &str| -> Result<Comparison> {
             let scn = load(name)?;
             let c = compare(&scn, &specs(&all, &[]))?;
             c.write(
                 &scn,
-                &out.join(p).join(name.trim_end_matches(".toml")),
+                st,
+                &format!("{p}/{}", name.trim_end_matches(".toml")),
                 true,
             )?;
             Ok(c)
@@ -103,7 +105,7 @@ pub fn reproduce(scenarios_dir: &Path, out: &Path) -> Result<Reproduction> {
         let scn = load("paper-heading.toml")?;
         let d = design_scenario(&scn)?;
         let analysis = analyze(&d, (0.1, 0.1))?;
-        analysis.write(&scn.vehicle, &out.join(p).join("analysis"))?;
+        analysis.write(&scn.vehicle, st, &format!("{p}/analysis"))?;
         presets.push(PresetResults {
             preset: p.to_string(),
             heading,
@@ -124,7 +126,7 @@ pub fn reproduce(scenarios_dir: &Path, out: &Path) -> Result<Reproduction> {
             &[Method::PseudoInverse, Method::FailureAware],
         ),
     )?;
-    fin_failure.write(&scn, &out.join("paper-corrected").join("fin-failure"), true)?;
+    fin_failure.write(&scn, st, "paper-corrected/fin-failure", true)?;
     Ok(Reproduction {
         presets,
         fin_failure,
@@ -319,20 +321,18 @@ impl Reproduction {
         s
     }
 
-    /// Write `paper-reproduction.md` to `out` (and to `doc`, if given).
+    /// Stage `paper-reproduction.md` in `st` (and `doc`, if given, replaced after the output
+    /// directory's files when `st` is committed).
     pub fn write_markdown(
         &self,
-        out: &Path,
+        st: &mut Staging,
         doc: Option<&Path>,
         command: &str,
     ) -> Result<Vec<PathBuf>> {
         let md = self.markdown(command);
-        let mut files = vec![write_file(
-            &out.join("paper-reproduction.md"),
-            md.as_bytes(),
-        )?];
+        let mut files = vec![st.write("paper-reproduction.md", md.as_bytes())?];
         if let Some(d) = doc {
-            files.push(write_file(d, md.as_bytes())?);
+            files.push(st.write_external(d, md.as_bytes())?);
         }
         Ok(files)
     }

@@ -1,7 +1,9 @@
 //! Output: a [`Figure`] as an SVG string, as PNG bytes, or saved as `<stem>.png` +
-//! `<stem>.svg`, each file written to `<name>.tmp` and renamed over the target (so a failure
-//! never leaves a half-written figure behind). The bitmap backend encodes PNG only into a
-//! file, so PNG bytes go through a uniquely named temporary file.
+//! `<stem>.svg`, through the crate's one writer ([`crate::output`]): into a command's
+//! staging directory ([`Figure::save_staged`]) or each file to `<name>.tmp` renamed over the
+//! target ([`Figure::save`]), so a failure never leaves a half-written figure behind. The
+//! bitmap backend encodes PNG only into a file, so PNG bytes go through a uniquely named
+//! temporary file, registered with the writer (removed on Ctrl-C too).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -13,6 +15,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::font::{ensure_font, font, TextSizes};
 use super::panel::draw_panel;
 use super::{stringify, Figure, Panel, PlotError};
+use crate::output::{Staging, TempPath};
 
 /// Smallest accepted figure width (below it the layout cannot fit).
 const MIN_WIDTH_PX: u32 = 300;
@@ -50,8 +53,44 @@ impl Figure {
 
         let svg = self.to_svg_string().map_err(|e| retarget(e, &svg_path))?;
         let png = self.to_png_bytes().map_err(|e| retarget(e, &png_path))?;
-        write_atomically(&svg_path, svg.as_bytes())?;
-        write_atomically(&png_path, &png)?;
+        for (path, bytes) in [(&svg_path, svg.as_bytes()), (&png_path, &png[..])] {
+            crate::output::write_file(path, bytes).map_err(|e| draw_err(path, e.to_string()))?;
+        }
+        Ok(Saved {
+            png_path,
+            svg_path,
+            png,
+        })
+    }
+
+    /// Stage `<dir>/<stem>.png` and `<dir>/<stem>.svg` (`dir` relative to the output
+    /// directory, `""` for its top) in a command's [`Staging`]. Returns both final paths and
+    /// the PNG bytes. A drawing error is [`crate::Error::Numerical`], a write error names the
+    /// file.
+    pub fn save_staged(&self, st: &mut Staging, dir: &str, stem: &str) -> crate::Result<Saved> {
+        let rel = |ext: &str| {
+            if dir.is_empty() {
+                format!("{stem}.{ext}")
+            } else {
+                format!("{dir}/{stem}.{ext}")
+            }
+        };
+        let (png_rel, svg_rel) = (rel("png"), rel("svg"));
+        let plot = |e: PlotError| crate::Error::Numerical(e.to_string());
+        if stem.is_empty() || stem.contains(['/', '\\']) {
+            return Err(plot(draw_err(
+                &st.final_path(&png_rel),
+                format!("invalid file stem {stem:?}"),
+            )));
+        }
+        let svg = self
+            .to_svg_string()
+            .map_err(|e| plot(retarget(e, &st.final_path(&svg_rel))))?;
+        let png = self
+            .to_png_bytes()
+            .map_err(|e| plot(retarget(e, &st.final_path(&png_rel))))?;
+        let svg_path = st.write(&svg_rel, svg.as_bytes())?;
+        let png_path = st.write(&png_rel, &png)?;
         Ok(Saved {
             png_path,
             svg_path,
@@ -81,14 +120,13 @@ impl Figure {
         let size = self
             .pixel_size()
             .map_err(|m| draw_err(Path::new("<png bytes>"), m))?;
-        let tmp = unique_temp_png();
-        let result = self.render_png_file(&tmp, size);
-        let bytes = result.and_then(|()| {
-            std::fs::read(&tmp).map_err(|e| draw_err(&tmp, format!("cannot read back: {e}")))
-        });
-        // Best effort: the file may not exist if rendering failed early.
-        let _ = std::fs::remove_file(&tmp);
-        bytes
+        // Registered with the writer, created under its lock, removed when dropped.
+        let tmp = TempPath::new(unique_temp_png());
+        let result = tmp.create_with(|p| self.render_png_file(p, size));
+        result.and_then(|()| {
+            std::fs::read(tmp.path())
+                .map_err(|e| draw_err(tmp.path(), format!("cannot read back: {e}")))
+        })
     }
 
     /// Render the PNG into `path` (which must end in `.png`).
@@ -169,13 +207,6 @@ fn retarget(e: PlotError, file: &Path) -> PlotError {
     match e {
         PlotError::Draw { message, .. } => draw_err(file, message),
     }
-}
-
-/// Write `bytes` through the crate's atomic writer ([`crate::output::write_file`]).
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), PlotError> {
-    crate::output::write_file(path, bytes)
-        .map(|_| ())
-        .map_err(|e| draw_err(path, e.to_string()))
 }
 
 /// A fresh temp-file path ending in `.png` (the encoder picks the format by extension).
