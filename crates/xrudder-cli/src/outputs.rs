@@ -20,11 +20,19 @@ pub fn commit(st: Staging, group: &str) -> Result<Vec<PathBuf>> {
         .skip(1)
         .map(|a| a.to_string_lossy().into_owned())
         .collect();
+    let out = st.out().to_path_buf();
     let done = st.commit(&Producer::new(group, args))?;
-    for f in &done.removed {
+    if !done.removed.is_empty() {
+        let names: Vec<String> = done
+            .removed
+            .iter()
+            .map(|f| f.strip_prefix(&out).unwrap_or(f).display().to_string())
+            .collect();
         eprintln!(
-            "removed {} (written by an earlier `{group}` here, not by this one)",
-            f.display()
+            "removed {} file(s) that an earlier `{group}` wrote to {} and this one did not: {}",
+            names.len(),
+            out.display(),
+            names.join(", ")
         );
     }
     Ok(done.files)

@@ -48,13 +48,18 @@ const MANIFEST_MAX_BYTES: u64 = 16 << 20;
 // -----------------------------------------------------------------------------------------
 
 struct Pending {
+    /// Staging directories.
     dirs: Vec<PathBuf>,
+    /// Temporary files.
     files: Vec<PathBuf>,
+    /// Output directories a staging created (outermost first): removed if left empty.
+    made: Vec<PathBuf>,
 }
 
 static PENDING: Mutex<Pending> = Mutex::new(Pending {
     dirs: Vec::new(),
     files: Vec::new(),
+    made: Vec::new(),
 });
 
 fn pending() -> MutexGuard<'static, Pending> {
@@ -63,7 +68,7 @@ fn pending() -> MutexGuard<'static, Pending> {
 
 fn forget(list: &mut Vec<PathBuf>, p: &Path) {
     if let Some(i) = list.iter().position(|q| q == p) {
-        list.swap_remove(i);
+        list.remove(i);
     }
 }
 
@@ -98,6 +103,7 @@ fn discard(p: &mut Pending) {
     for f in std::mem::take(&mut p.files) {
         let _ = std::fs::remove_file(f);
     }
+    remove_empty(&std::mem::take(&mut p.made));
 }
 
 // -----------------------------------------------------------------------------------------
@@ -504,6 +510,7 @@ impl Staging {
             return Err(Error::Output { file: dir, error });
         }
         g.dirs.push(dir.clone());
+        g.made.extend(created.iter().cloned());
         Ok(Staging {
             out: out.to_path_buf(),
             dir,
@@ -592,8 +599,9 @@ impl Staging {
     pub fn commit(mut self, producer: &Producer) -> Result<Committed> {
         let g = pending();
         let result = self.commit_locked(producer);
-        // Outcome known: the staging directory goes (with the replaced files kept in it).
-        self.close(g);
+        // Outcome known: the staging directory goes (with the replaced files kept in it),
+        // and the output directory stays if the files are in it.
+        self.close(g, result.is_ok());
         let committed = result?;
         for f in &mut self.externals {
             f.commit()?;
@@ -669,7 +677,6 @@ impl Staging {
                 }
             }
         }
-        self.created.clear();
         Ok(Committed {
             files: self.order.iter().map(|r| self.final_path(r)).collect(),
             removed,
@@ -677,12 +684,17 @@ impl Staging {
         })
     }
 
-    fn close(&mut self, mut g: MutexGuard<'static, Pending>) {
+    fn close(&mut self, mut g: MutexGuard<'static, Pending>, committed: bool) {
         if self.open {
             self.open = false;
             let _ = std::fs::remove_dir_all(&self.dir);
             forget(&mut g.dirs, &self.dir);
-            remove_empty(&self.created);
+            for d in &self.created {
+                forget(&mut g.made, d);
+            }
+            if !committed {
+                remove_empty(&self.created);
+            }
         }
     }
 }
@@ -691,7 +703,7 @@ impl Drop for Staging {
     fn drop(&mut self) {
         if self.open {
             let g = pending();
-            self.close(g);
+            self.close(g, false);
         }
     }
 }
@@ -1021,6 +1033,7 @@ mod tests {
         let mut mine = Pending {
             dirs: Vec::new(),
             files: Vec::new(),
+            made: Vec::new(),
         };
         {
             let g = pending();
@@ -1036,17 +1049,23 @@ mod tests {
                 .filter(|d| d.starts_with(&out))
                 .cloned()
                 .collect();
+            mine.made = g.made.iter().filter(|d| **d == out).cloned().collect();
         }
         assert_eq!(mine.dirs, [st.staging_dir().to_path_buf()]);
         assert_eq!(mine.files.len(), 2);
+        assert_eq!(mine.made, [out.clone()]);
         discard(&mut mine);
-        assert_eq!(names(&out), Vec::<String>::new());
-        drop((st, tmp, extra));
-        assert!(!pending().dirs.iter().any(|d| d.starts_with(&out)));
-        assert!(!pending().files.iter().any(|d| d.starts_with(&out)));
         assert!(
             !out.exists(),
             "the output directory it created and left empty is removed"
         );
+        drop((st, tmp, extra));
+        let g = pending();
+        assert!(!g
+            .dirs
+            .iter()
+            .chain(&g.files)
+            .chain(&g.made)
+            .any(|d| d.starts_with(&out)));
     }
 }
