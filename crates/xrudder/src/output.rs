@@ -1053,7 +1053,7 @@ mod tests {
         }
         assert_eq!(mine.dirs, [st.staging_dir().to_path_buf()]);
         assert_eq!(mine.files.len(), 2);
-        assert_eq!(mine.made, [out.clone()]);
+        assert_eq!(mine.made, std::slice::from_ref(&out));
         discard(&mut mine);
         assert!(
             !out.exists(),
