@@ -4,7 +4,10 @@
 //! Numbers are written in Rust's shortest round-trip form, so a CSV reproduces the run's
 //! values to the bit and the same run gives the same bytes, whichever sink wrote it. Every
 //! output file goes through [`AtomicFile`] (or [`write_file`]): a temporary file next to
-//! the target, renamed on success, so a failed write leaves any previous file intact.
+//! the target, renamed on success, so a failed write leaves any previous file intact. A
+//! command's log goes into its [`crate::output::Staging`] directory
+//! (`CsvSink::create(&staging.path("lqr.csv")?)`) and is put in place with the command's
+//! other files when it commits.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -289,6 +292,47 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"hello");
         assert!(!dir.join("x.txt.tmp").exists());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_stream_sink_writes_into_a_commands_staging_directory() {
+        use crate::output::{Producer, Staging};
+        let out = std::env::temp_dir().join(format!("xrudder-log-st-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let mut mem = Log::new();
+        two_rows(&mut mem);
+        // Finished and committed: in place, nothing else but the list of outputs.
+        let mut st = Staging::begin(&out).unwrap();
+        let mut csv = CsvSink::create(&st.path("lqr.csv").unwrap()).unwrap();
+        two_rows(&mut csv);
+        assert!(!out.join("lqr.csv").exists(), "in place before the commit");
+        let done = st.commit(&Producer::new("simulate lqr", vec![])).unwrap();
+        assert_eq!(done.files, [out.join("lqr.csv")]);
+        assert_eq!(
+            std::fs::read(out.join("lqr.csv")).unwrap(),
+            mem.to_csv().into_bytes()
+        );
+        let mut names: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["lqr.csv", "outputs.json"]);
+        // A run that never finished cannot be committed, and the earlier file stays.
+        let mut st = Staging::begin(&out).unwrap();
+        let mut csv = CsvSink::create(&st.path("lqr.csv").unwrap()).unwrap();
+        csv.start(&[], 1).unwrap();
+        drop(csv);
+        let e = st
+            .commit(&Producer::new("simulate lqr", vec![]))
+            .unwrap_err();
+        assert!(e.to_string().contains("lqr.csv"), "{e}");
+        assert_eq!(
+            std::fs::read(out.join("lqr.csv")).unwrap(),
+            mem.to_csv().into_bytes()
+        );
+        assert_eq!(std::fs::read_dir(&out).unwrap().count(), 2);
+        let _ = std::fs::remove_dir_all(&out);
     }
 
     #[test]
