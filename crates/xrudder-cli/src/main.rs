@@ -7,10 +7,12 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
-use xrudder::sim::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
+use xrudder::sim::controllers::{design_all, design_scenario, simulate_into, ControllerKind};
 use xrudder_core::allocation::Method;
 
 mod bench;
+mod disk;
+mod progress;
 mod report;
 
 /// X-rudder AUV depth and heading control: from the vehicle file to a designed controller
@@ -20,6 +22,21 @@ mod report;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress and no output-size notice on stderr (errors and warnings are still
+    /// printed).
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+/// Most rows `--log-every` may skip between two kept rows.
+const LOG_EVERY_MAX: usize = 1_000_000;
+
+/// `--log-every N`: 1 to [`LOG_EVERY_MAX`].
+fn check_log_every(n: usize) -> Result<usize> {
+    usage((1..=LOG_EVERY_MAX).contains(&n), || {
+        format!("--log-every must be within [1, {LOG_EVERY_MAX}], got {n}")
+    })?;
+    Ok(n)
 }
 
 /// Controller parameters that can be set on the command line (they override the scenario).
@@ -130,6 +147,10 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Keep one row in N in the CSV: rows 0, N, 2N, … and the last (1 to 1,000,000);
+        /// the summary comes from every row.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        log_every: usize,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -154,6 +175,10 @@ enum Command {
         /// Also write a self-contained report.html.
         #[arg(long)]
         report: bool,
+        /// Keep one row in N in the CSVs and figures: rows 0, N, 2N, … and the last (1 to
+        /// 1,000,000); the metrics come from every row.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        log_every: usize,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -295,6 +320,7 @@ fn usage(ok: bool, msg: impl FnOnce() -> String) -> Result<()> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    let quiet = cli.quiet;
     match cli.command {
         Command::Design {
             vehicle,
@@ -308,8 +334,19 @@ fn run(cli: Cli) -> Result<()> {
             controller,
             preset,
             out,
+            log_every,
             tuning,
-        } => simulate(&scenario, controller, preset.as_deref(), &out, &tuning),
+        } => simulate(
+            &scenario,
+            controller,
+            preset.as_deref(),
+            &out,
+            &tuning,
+            Long {
+                log_every: check_log_every(log_every)?,
+                quiet,
+            },
+        ),
         Command::Compare {
             scenario,
             controllers,
@@ -317,6 +354,7 @@ fn run(cli: Cli) -> Result<()> {
             preset,
             out,
             report,
+            log_every,
             tuning,
         } => compare(
             &scenario,
@@ -326,6 +364,10 @@ fn run(cli: Cli) -> Result<()> {
             &out,
             report,
             &tuning,
+            Long {
+                log_every: check_log_every(log_every)?,
+                quiet,
+            },
         ),
         Command::Analyze {
             vehicle,
@@ -370,7 +412,17 @@ fn run(cli: Cli) -> Result<()> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
-            let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
+            let bar = progress::Reporter::new("montecarlo", "runs", quiet);
+            let mc = xrudder::evaluate::montecarlo::monte_carlo_with_progress(
+                &scn,
+                &kinds,
+                runs,
+                seed,
+                threads,
+                &|done, total| bar.update(done, total),
+            );
+            bar.finish();
+            let mc = mc?;
             std::fs::create_dir_all(&out).with_context(|| {
                 format!("{}: cannot create the output directory", out.display())
             })?;
@@ -434,14 +486,53 @@ fn design(
     Ok(())
 }
 
+/// The long-run options of `simulate` and `compare`.
+#[derive(Debug, Clone, Copy)]
+struct Long {
+    /// `--log-every`, checked.
+    log_every: usize,
+    /// `--quiet`.
+    quiet: bool,
+}
+
+/// The size check before writing `csvs` (the extra column names of each) of `rows` rows
+/// each, one kept in `log_every`, into `out`: a notice on stderr when large (not with
+/// `--quiet`), an error (exit 1, naming `out`) when larger than the free space.
+fn check_output_size(
+    command: &str,
+    out: &Path,
+    rows: usize,
+    csvs: &[Vec<String>],
+    long: Long,
+) -> Result<()> {
+    use xrudder::sim::log::{csv_size_estimate, decimated_rows};
+    let kept = decimated_rows(rows, long.log_every);
+    let expected = csvs.iter().fold(0u64, |sum, extra| {
+        let names: Vec<&str> = extra.iter().map(String::as_str).collect();
+        sum.saturating_add(csv_size_estimate(kept, &names))
+    });
+    match disk::check(command, out, expected, disk::free_bytes(out)) {
+        Err(e) => Err(anyhow::anyhow!(e)),
+        Ok(Some(notice)) if !long.quiet => {
+            eprintln!("{notice}");
+            Ok(())
+        }
+        Ok(_) => Ok(()),
+    }
+}
+
 fn simulate(
     path: &Path,
     kind: ControllerKind,
     preset: Option<&str>,
     out: &Path,
     tuning: &Tuning,
+    long: Long,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
+    let rows = scn.timing.periods().saturating_add(1);
+    let extra = xrudder::sim::controllers::extra_columns(kind);
+    check_output_size("simulate", out, rows, &[extra], long)?;
     let d = design_scenario(&scn)?;
     if kind == ControllerKind::Mrac {
         for m in [&d.mrac.0, &d.mrac.1] {
@@ -450,16 +541,45 @@ fn simulate(
             }
         }
     }
-    let run = simulate_with(&scn, &d, kind)?;
+    // The rows stream to the CSV's temporary file as the run goes (memory stays flat); it
+    // replaces the CSV only when the run completed.
+    let created = missing_dirs(out);
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     let csv = out.join(format!("{}.csv", kind.name()));
-    run.log.write_csv(&csv)?;
+    let bar = progress::Reporter::new("simulate", "rows", long.quiet);
+    let summary = xrudder::sim::log::CsvSink::create(&csv)
+        .map_err(anyhow::Error::from)
+        .and_then(|file| {
+            let mut sink = xrudder::sim::log::Progress::new(
+                xrudder::sim::log::Decimate::new(file, long.log_every),
+                |k, n| bar.update(k, n),
+            );
+            Ok(simulate_into(&scn, &d, kind, &mut sink)?)
+        });
+    bar.finish();
+    let summary = summary.inspect_err(|_| {
+        // A failed run leaves no directory it created (only empty ones are removed).
+        for dir in created.iter().rev() {
+            let _ = std::fs::remove_dir(dir);
+        }
+    })?;
     print!(
         "{}",
-        report::summary_text(&scn, kind.name(), &run.summary, &csv)
+        report::summary_text(&scn, kind.name(), &summary, &csv)
     );
     Ok(())
+}
+
+/// The directories `create_dir_all(out)` would create, outermost first.
+fn missing_dirs(out: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = out
+        .ancestors()
+        .take_while(|p| !p.as_os_str().is_empty() && !p.exists())
+        .map(Path::to_path_buf)
+        .collect();
+    v.reverse();
+    v
 }
 
 fn load_scenario(
@@ -482,6 +602,7 @@ fn load_scenario(
     Ok(scn)
 }
 
+#[allow(clippy::too_many_arguments)] // one per flag group of the subcommand
 fn compare(
     path: &Path,
     controllers: &[ControllerKind],
@@ -490,6 +611,7 @@ fn compare(
     out: &Path,
     report: bool,
     tuning: &Tuning,
+    long: Long,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
     let kinds = check_kinds(controllers)?;
@@ -500,8 +622,20 @@ fn compare(
         })?;
     }
     let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
+    let rows = scn.timing.periods().saturating_add(1);
+    let extras: Vec<Vec<String>> = specs
+        .iter()
+        .map(|s| xrudder::sim::controllers::extra_columns(s.kind))
+        .collect();
+    check_output_size("compare", out, rows, &extras, long)?;
     let t0 = std::time::Instant::now();
-    let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
+    let bar = progress::Reporter::new("compare", "rows", long.quiet);
+    let cmp =
+        xrudder::evaluate::compare::compare_with(&scn, &specs, long.log_every, &|done, total| {
+            bar.update(done, total)
+        });
+    bar.finish();
+    let cmp = cmp?;
     let files = cmp.write(&scn, out, report)?;
     println!(
         "scenario: {} ({}), vehicle {}{}, {} runs in {:.2} s",

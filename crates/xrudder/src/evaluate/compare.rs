@@ -6,8 +6,9 @@ use std::fmt::Write as _;
 use xrudder_core::allocation::Method;
 
 use crate::error::Result;
-use crate::evaluate::metrics::{metrics, Metrics, METRIC_NAMES};
-use crate::sim::controllers::{design_scenario, simulate_with, ControllerKind};
+use crate::evaluate::metrics::{Metrics, MetricsSink, METRIC_NAMES};
+use crate::sim::controllers::{design_scenario, simulate_into, ControllerKind, Designs};
+use crate::sim::log::{Decimate, Log, Progress, Tee};
 use crate::sim::runner::Run;
 use crate::sim::scenario::Scenario;
 
@@ -69,19 +70,52 @@ pub struct Comparison {
 
 /// Run every spec on `scn` (same scenario, same seed, same designs).
 pub fn compare(scn: &Scenario, specs: &[RunSpec]) -> Result<Comparison> {
+    compare_with(scn, specs, 1, &|_, _| {})
+}
+
+/// [`compare`] keeping one row in `log_every` of each run's log (rows 0, N, 2N, … and the
+/// last, as [`Decimate`] does; the CSVs and figures are drawn from it) while the metrics come
+/// from every row, so they do not depend on `log_every`. `progress(done, total)` is called
+/// as the rows of all runs go by (`total` = rows per run × runs).
+pub fn compare_with(
+    scn: &Scenario,
+    specs: &[RunSpec],
+    log_every: usize,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Comparison> {
     let d = design_scenario(scn)?;
+    let per_run = scn.timing.periods().saturating_add(1);
+    let total = per_run.saturating_mul(specs.len());
     let fault = scn.faults.first().map(|f| f.time_s);
     let mut runs = Vec::with_capacity(specs.len());
-    for s in specs {
+    for (i, s) in specs.iter().enumerate() {
         let mut sc = scn.clone();
         if let Some(m) = s.method {
             sc.allocation.method = m;
         }
-        let run = simulate_with(&sc, &d, s.kind)?;
-        let m = metrics(&run.log, fault);
+        let (run, m) = run_logged(&sc, &d, s.kind, fault, log_every, &|k| {
+            progress(per_run.saturating_mul(i).saturating_add(k), total)
+        })?;
         runs.push((s.clone(), run, m));
     }
     Ok(Comparison { runs })
+}
+
+/// One run of a comparison: its log (one row in `log_every`) and the metrics of every row.
+fn run_logged(
+    scn: &Scenario,
+    d: &Designs,
+    kind: ControllerKind,
+    fault: Option<f64>,
+    log_every: usize,
+    progress: &dyn Fn(usize),
+) -> Result<(Run, Metrics)> {
+    let mut log = Decimate::new(Log::new(), log_every);
+    let mut m = MetricsSink::new(fault);
+    let mut sink = Progress::new(Tee(&mut log, &mut m), |k, _| progress(k));
+    let summary = simulate_into(scn, d, kind, &mut sink)?;
+    let log = log.into_inner();
+    Ok((Run { log, summary }, m.metrics()))
 }
 
 fn json_number(v: f64) -> serde_json::Value {

@@ -370,7 +370,7 @@ impl LogSink for MetricsSink {
             &mut self.d,
             &mut self.dc,
         ] {
-            v.reserve(rows);
+            v.reserve(crate::sim::log::reserve_rows(rows));
         }
         Ok(())
     }
@@ -621,6 +621,15 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_huge_row_hint_does_not_reserve_it() {
+        // Reserving the hint itself would abort ("capacity overflow").
+        let mut sink = MetricsSink::new(None);
+        sink.start(&[], usize::MAX).unwrap();
+        sink.push(&Record::default(), &[]).unwrap();
+        assert_eq!(sink.metrics().pitch_max_deg, 0.0);
     }
 
     #[test]

@@ -58,6 +58,24 @@ pub fn monte_carlo(
     base_seed: u64,
     threads: usize,
 ) -> Result<MonteCarlo> {
+    monte_carlo_with_progress(scn, kinds, runs, base_seed, threads, &|_, _| {})
+}
+
+/// [`monte_carlo`], calling `progress(done, total)` from the worker threads each time a case
+/// has finished (`total` = runs × controllers; `done` counts up to it, in any order of the
+/// cases).
+///
+/// # Errors
+///
+/// As [`monte_carlo`].
+pub fn monte_carlo_with_progress(
+    scn: &Scenario,
+    kinds: &[ControllerKind],
+    runs: usize,
+    base_seed: u64,
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<MonteCarlo> {
     if runs > MAX_RUNS {
         return Err(Error::Numerical(format!(
             "monte carlo: {runs} runs is more than the {MAX_RUNS} allowed"
@@ -71,6 +89,7 @@ pub fn monte_carlo(
     let slots: Vec<Mutex<Option<Result<Metrics>>>> =
         jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let t0 = std::time::Instant::now();
     let spawned = std::thread::scope(|s| -> std::io::Result<()> {
@@ -94,6 +113,7 @@ pub fn monte_carlo(
                 if let Ok(mut slot) = slots[i].lock() {
                     *slot = Some(r);
                 }
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len());
             });
             if let Err(e) = worker {
                 // The workers already started stop at their next case.

@@ -5,6 +5,11 @@
 //! values to the bit and the same run gives the same bytes, whichever sink wrote it. Every
 //! output file goes through [`AtomicFile`] (or [`write_file`]): a temporary file next to
 //! the target, renamed on success, so a failed write leaves any previous file intact.
+//!
+//! Long runs: a sink reserves at most [`RESERVE_ROWS_MAX`] rows up front, whatever the
+//! runner's hint (a 10⁶ s run must not reserve gigabytes before its first row);
+//! [`Decimate`] keeps one row in N (and the last), [`Progress`] reports row k of n, [`Tee`]
+//! hands every row to two sinks, and [`csv_size_estimate`] tells how large a CSV will be.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -22,6 +27,28 @@ pub trait LogSink {
     fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()>;
     /// Called once after the last row of a run that completed.
     fn finish(&mut self) -> Result<()>;
+}
+
+/// Most rows a sink reserves from the runner's hint: the rest grow as the rows come.
+pub const RESERVE_ROWS_MAX: usize = 1 << 16;
+
+/// The rows to reserve for a hint of `rows`: at most [`RESERVE_ROWS_MAX`].
+pub fn reserve_rows(rows: usize) -> usize {
+    rows.min(RESERVE_ROWS_MAX)
+}
+
+impl<S: LogSink + ?Sized> LogSink for &mut S {
+    fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
+        (**self).start(extra_names, rows)
+    }
+
+    fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()> {
+        (**self).push(record, extra)
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        (**self).finish()
+    }
 }
 
 /// Append one CSV line of `values` (shortest round-trip form, comma-separated).
@@ -143,6 +170,7 @@ impl Log {
 
 impl LogSink for Log {
     fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
+        let rows = reserve_rows(rows);
         self.series = Series::default();
         self.series.reserve(rows);
         self.extra_names = extra_names.to_vec();
@@ -211,6 +239,188 @@ impl LogSink for CsvSink {
     fn finish(&mut self) -> Result<()> {
         self.file.commit().map(|_| ())
     }
+}
+
+/// The rows [`Decimate`] keeps of `rows`, one in `every`: rows 0, N, 2N, … and the last.
+pub fn decimated_rows(rows: usize, every: usize) -> usize {
+    let every = every.max(1);
+    match rows {
+        0 => 0,
+        n => (n - 1) / every + 1 + usize::from((n - 1) % every != 0),
+    }
+}
+
+/// A sink that hands one row in `every` to its inner sink: rows 0, N, 2N, … and always the
+/// last row of a run that finished (so the log ends at the run's final state), kept when
+/// [`LogSink::finish`] is called. `every = 1` passes every row.
+#[derive(Debug)]
+pub struct Decimate<S> {
+    inner: S,
+    every: usize,
+    k: usize,
+    held: Option<Record>,
+    held_extra: Vec<f64>,
+}
+
+impl<S: LogSink> Decimate<S> {
+    /// Keep one row in `every` (at least 1) of the rows for `inner`.
+    pub fn new(inner: S, every: usize) -> Self {
+        Decimate {
+            inner,
+            every: every.max(1),
+            k: 0,
+            held: None,
+            held_extra: Vec::new(),
+        }
+    }
+
+    /// The inner sink.
+    pub fn inner(&self) -> &S {
+        &self.inner
+    }
+
+    /// The inner sink, taken out.
+    pub fn into_inner(self) -> S {
+        self.inner
+    }
+}
+
+impl<S: LogSink> LogSink for Decimate<S> {
+    fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
+        self.k = 0;
+        self.held = None;
+        self.inner
+            .start(extra_names, decimated_rows(rows, self.every))
+    }
+
+    fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()> {
+        let keep = self.k.is_multiple_of(self.every);
+        self.k += 1;
+        if keep {
+            self.held = None;
+            self.inner.push(record, extra)
+        } else {
+            self.held = Some(*record);
+            self.held_extra.clear();
+            self.held_extra.extend_from_slice(extra);
+            Ok(())
+        }
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        if let Some(r) = self.held.take() {
+            self.inner.push(&r, &self.held_extra)?;
+        }
+        self.inner.finish()
+    }
+}
+
+/// Rows between two calls of a [`Progress`] sink's callback.
+pub const PROGRESS_STRIDE: usize = 1024;
+
+/// A sink that passes every row to its inner sink and calls `report(k, n)` after row k
+/// (1-based) of the n the runner announced, every [`PROGRESS_STRIDE`] rows and after the
+/// last: the progress of a single run without touching the runner.
+pub struct Progress<S, F> {
+    inner: S,
+    report: F,
+    k: usize,
+    n: usize,
+}
+
+impl<S: LogSink, F: FnMut(usize, usize)> Progress<S, F> {
+    /// Report the progress of the rows going to `inner` through `report(done, total)`.
+    pub fn new(inner: S, report: F) -> Self {
+        Progress {
+            inner,
+            report,
+            k: 0,
+            n: 0,
+        }
+    }
+
+    /// The inner sink, taken out.
+    pub fn into_inner(self) -> S {
+        self.inner
+    }
+}
+
+impl<S: std::fmt::Debug, F> std::fmt::Debug for Progress<S, F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Progress")
+            .field("inner", &self.inner)
+            .field("k", &self.k)
+            .field("n", &self.n)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<S: LogSink, F: FnMut(usize, usize)> LogSink for Progress<S, F> {
+    fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
+        (self.k, self.n) = (0, rows);
+        self.inner.start(extra_names, rows)
+    }
+
+    fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()> {
+        self.inner.push(record, extra)?;
+        self.k += 1;
+        if self.k.is_multiple_of(PROGRESS_STRIDE) || self.k == self.n {
+            (self.report)(self.k, self.n);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.inner.finish()
+    }
+}
+
+/// A sink that hands every row to two sinks (e.g. a decimated log and the full-rate
+/// metrics).
+#[derive(Debug)]
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: LogSink, B: LogSink> LogSink for Tee<A, B> {
+    fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
+        self.0.start(extra_names, rows)?;
+        self.1.start(extra_names, rows)
+    }
+
+    fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()> {
+        self.0.push(record, extra)?;
+        self.1.push(record, extra)
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.0.finish()?;
+        self.1.finish()
+    }
+}
+
+/// Bytes per value in [`csv_size_estimate`]: 21 characters and the comma. A full-precision
+/// value is 16–20 characters, a zero 1, and a value decaying towards zero many more (the
+/// positional form writes 1e-15 with 15 zeros): the shipped scenarios' CSVs are 0.67 to 1.06
+/// of the estimate, that of a 600 s heading run which settles 1.0.
+pub const CSV_BYTES_PER_VALUE: u64 = 22;
+
+/// Bytes per value of the 0/1 and count columns (`saturated`, `input_rejected`,
+/// `fins_failed_known`).
+const CSV_BYTES_PER_FLAG: u64 = 2;
+
+/// The expected size in bytes of a CSV of `rows` rows with the base columns and
+/// `extra_names`: the exact header plus [`CSV_BYTES_PER_VALUE`] per value (2 for the flag
+/// and count columns). An estimate of typical rows, not a bound (saturating, never
+/// overflowing).
+pub fn csv_size_estimate(rows: usize, extra_names: &[&str]) -> u64 {
+    let mut header = String::new();
+    csv_header(&mut header, extra_names);
+    const FLAGS: [&str; 3] = ["saturated", "input_rejected", "fins_failed_known"];
+    let flags = COLUMNS.iter().filter(|c| FLAGS.contains(&c.name)).count() as u64;
+    let values = (N_COLUMNS + extra_names.len()) as u64 - flags;
+    let per_row = values * CSV_BYTES_PER_VALUE + flags * CSV_BYTES_PER_FLAG;
+    (rows as u64)
+        .saturating_mul(per_row)
+        .saturating_add(header.len() as u64)
 }
 
 #[cfg(test)]
@@ -288,6 +498,153 @@ mod tests {
         let p = write_file(&dir.join("x.txt"), b"hello").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"hello");
         assert!(!dir.join("x.txt.tmp").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// `n` rows numbered by their time (0, 1, …) with one extra column holding −time.
+    fn numbered(sink: &mut dyn LogSink, n: usize) {
+        sink.start(&["neg"], n).unwrap();
+        for i in 0..n {
+            let r = Record {
+                time_s: i as f64,
+                ..Record::default()
+            };
+            sink.push(&r, &[-(i as f64)]).unwrap();
+        }
+        sink.finish().unwrap();
+    }
+
+    #[test]
+    fn decimation_keeps_rows_0_n_2n_and_the_last() {
+        for (n, every, want) in [
+            (10usize, 3usize, vec![0, 3, 6, 9]),
+            (10, 4, vec![0, 4, 8, 9]),
+            (10, 1, (0..10).collect()),
+            (10, 20, vec![0, 9]),
+            (10, 0, (0..10).collect()),
+            (1, 5, vec![0]),
+            (2, 5, vec![0, 1]),
+            (0, 5, vec![]),
+        ] {
+            let mut d = Decimate::new(Log::new(), every);
+            numbered(&mut d, n);
+            let log = d.into_inner();
+            let t: Vec<usize> = log.series().time_s().iter().map(|t| *t as usize).collect();
+            assert_eq!(t, want, "{n} rows, every {every}");
+            let neg: Vec<f64> = want.iter().map(|i| -(*i as f64)).collect();
+            assert_eq!(log.extra("neg"), Some(neg.as_slice()));
+            assert_eq!(
+                decimated_rows(n, every),
+                want.len(),
+                "{n} rows, every {every}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_run_that_does_not_finish_keeps_no_held_row() {
+        let mut d = Decimate::new(Log::new(), 4);
+        d.start(&[], 6).unwrap();
+        for i in 0..6 {
+            let r = Record {
+                time_s: i as f64,
+                ..Record::default()
+            };
+            d.push(&r, &[]).unwrap();
+        }
+        assert_eq!(d.inner().series().time_s(), &[0.0, 4.0]);
+    }
+
+    #[test]
+    fn progress_is_reported_every_stride_and_after_the_last_row() {
+        let calls = std::cell::RefCell::new(Vec::new());
+        let n = 2 * PROGRESS_STRIDE + 5;
+        let mut p = Progress::new(Log::new(), |k, n| calls.borrow_mut().push((k, n)));
+        numbered(&mut p, n);
+        assert_eq!(p.into_inner().len(), n);
+        assert_eq!(
+            calls.into_inner(),
+            vec![(PROGRESS_STRIDE, n), (2 * PROGRESS_STRIDE, n), (n, n)]
+        );
+    }
+
+    #[test]
+    fn tee_hands_every_row_to_both() {
+        let (mut a, mut b) = (Log::new(), Log::new());
+        numbered(&mut Tee(&mut a, Decimate::new(&mut b, 2)), 5);
+        assert_eq!(a.len(), 5);
+        assert_eq!(b.series().time_s(), &[0.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn a_huge_row_hint_reserves_a_bounded_amount() {
+        // Reserving the hint itself would abort ("capacity overflow") or take gigabytes.
+        assert_eq!(reserve_rows(usize::MAX), RESERVE_ROWS_MAX);
+        assert_eq!(reserve_rows(601), 601);
+        let mut l = Log::new();
+        l.start(&["a", "b"], usize::MAX).unwrap();
+        l.push(&Record::default(), &[1.0, 2.0]).unwrap();
+        assert_eq!(l.len(), 1);
+        let mut d = Decimate::new(Log::new(), 3);
+        d.start(&[], usize::MAX).unwrap();
+    }
+
+    #[test]
+    fn the_size_estimate_is_the_header_plus_a_figure_per_value() {
+        let mut header = String::new();
+        csv_header(&mut header, &["a", "b"]);
+        assert_eq!(csv_size_estimate(0, &["a", "b"]), header.len() as u64);
+        let per_row = (N_COLUMNS as u64 - 3 + 2) * CSV_BYTES_PER_VALUE + 3 * CSV_BYTES_PER_FLAG;
+        assert_eq!(
+            csv_size_estimate(1000, &["a", "b"]),
+            1000 * per_row + header.len() as u64
+        );
+        assert_eq!(csv_size_estimate(usize::MAX, &[]), u64::MAX);
+    }
+
+    #[test]
+    fn the_size_estimate_of_shipped_runs_and_streaming_against_memory() {
+        use crate::sim::controllers::{design_scenario, simulate_into, simulate_with};
+        use crate::sim::controllers::{extra_columns, ControllerKind};
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        let dir = std::env::temp_dir().join(format!("xrudder-est-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (file, kind) in [
+            ("paper-heading.toml", ControllerKind::Lqr),
+            ("fin-failure.toml", ControllerKind::L1ac),
+            ("paper-depth.toml", ControllerKind::Mrac),
+            ("remus-depth-heading.toml", ControllerKind::Mrac),
+        ] {
+            let mut scn = crate::sim::scenario::Scenario::from_file(&p.join(file), None).unwrap();
+            let d = design_scenario(&scn).unwrap();
+            // The whole shipped run against the estimate: measured 0.67 (remus-depth-heading,
+            // MRAC) to 1.06 (paper-depth, L1AC) over every shipped scenario and controller.
+            let run = simulate_with(&scn, &d, kind).unwrap();
+            let extra = extra_columns(kind);
+            let names: Vec<&str> = extra.iter().map(String::as_str).collect();
+            let est = csv_size_estimate(run.log.len(), &names);
+            let ratio = run.log.to_csv().len() as f64 / est as f64;
+            assert!((0.6..=1.1).contains(&ratio), "{file}: {ratio}");
+
+            // Streamed (whole and one row in 7): the bytes of the memory log.
+            scn.timing.duration_s = 20.0;
+            let csv = simulate_with(&scn, &d, kind).unwrap().log.to_csv();
+            let path = dir.join("run.csv");
+            let mut sink = CsvSink::create(&path).unwrap();
+            simulate_into(&scn, &d, kind, &mut sink).unwrap();
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), csv, "{file}");
+            let mut sink = Decimate::new(CsvSink::create(&path).unwrap(), 7);
+            simulate_into(&scn, &d, kind, &mut sink).unwrap();
+            let mut mem = Decimate::new(Log::new(), 7);
+            simulate_into(&scn, &d, kind, &mut mem).unwrap();
+            let mem = mem.into_inner();
+            assert_eq!(mem.len(), decimated_rows(201, 7));
+            assert_eq!(
+                std::fs::read_to_string(&path).unwrap(),
+                mem.to_csv(),
+                "{file}"
+            );
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 
