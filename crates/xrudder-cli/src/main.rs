@@ -412,7 +412,8 @@ fn run(cli: Cli) -> Result<()> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
-            let bar = progress::Reporter::new("montecarlo", "runs", quiet);
+            let steps = plant_steps(&scn, runs.saturating_mul(kinds.len()));
+            let bar = progress::Reporter::new("montecarlo", "runs", quiet, steps);
             let mc = xrudder::evaluate::montecarlo::monte_carlo_with_progress(
                 &scn,
                 &kinds,
@@ -547,7 +548,7 @@ fn simulate(
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     let csv = out.join(format!("{}.csv", kind.name()));
-    let bar = progress::Reporter::new("simulate", "rows", long.quiet);
+    let bar = progress::Reporter::new("simulate", "rows", long.quiet, plant_steps(&scn, 1));
     let summary = xrudder::sim::log::CsvSink::create(&csv)
         .map_err(anyhow::Error::from)
         .and_then(|file| {
@@ -569,6 +570,13 @@ fn simulate(
         report::summary_text(&scn, kind.name(), &summary, &csv)
     );
     Ok(())
+}
+
+/// The plant (RK4) steps of `runs` runs of `scn`: the size of the work, for progress.
+fn plant_steps(scn: &xrudder::sim::scenario::Scenario, runs: usize) -> u64 {
+    let per_run =
+        (scn.timing.periods() as u64).saturating_mul(scn.timing.plant_steps_per_period() as u64);
+    per_run.saturating_mul(runs as u64)
 }
 
 /// The directories `create_dir_all(out)` would create, outermost first.
@@ -629,7 +637,8 @@ fn compare(
         .collect();
     check_output_size("compare", out, rows, &extras, long)?;
     let t0 = std::time::Instant::now();
-    let bar = progress::Reporter::new("compare", "rows", long.quiet);
+    let steps = plant_steps(&scn, specs.len());
+    let bar = progress::Reporter::new("compare", "rows", long.quiet, steps);
     let cmp =
         xrudder::evaluate::compare::compare_with(&scn, &specs, long.log_every, &|done, total| {
             bar.update(done, total)

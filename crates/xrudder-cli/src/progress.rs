@@ -1,11 +1,14 @@
 //! Progress of long work on stderr: an indicatif bar with an ETA when stderr is a terminal,
 //! plain lines otherwise (`simulate: 1200/6001 rows, 20 %, ETA 12 s`), nothing with `--quiet`.
 //!
-//! Nothing is shown before the work has run for [`DELAY_S`] seconds, so short runs (the
-//! shipped scenarios) print nothing extra; plain lines come at most every [`INTERVAL_S`]
-//! seconds and only when the percentage moved. The environment variable
-//! `XRUDDER_PROGRESS_S` sets both figures (seconds, e.g. `0` in the tests, which must see
-//! progress on runs that are short on a fast machine and must not depend on wall time).
+//! Progress is shown for work of at least [`MIN_WORK`] plant steps (about a second of an
+//! optimised build), and only once it has run for [`DELAY_S`] seconds: short runs (the
+//! shipped scenarios) print nothing extra, however slow the machine or the build (the tests
+//! run unoptimised builds and compare stderr). Plain lines come at most every
+//! [`INTERVAL_S`] seconds and only when the percentage moved. The environment variable
+//! `XRUDDER_PROGRESS_S` sets the delay and the interval (seconds) and lifts the size rule
+//! (`0` in the tests, which must see progress on small runs and must not depend on wall
+//! time).
 
 use std::io::{IsTerminal as _, Write as _};
 use std::sync::Mutex;
@@ -17,6 +20,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 pub const DELAY_S: f64 = 3.0;
 /// Least seconds between two plain progress lines.
 pub const INTERVAL_S: f64 = 5.0;
+/// Least work, in plant (RK4) steps, for progress to be shown (lifted by
+/// `XRUDDER_PROGRESS_S`).
+pub const MIN_WORK: u64 = 2_000_000;
 
 /// How the progress is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,19 +53,32 @@ pub struct Reporter {
     state: Mutex<State>,
 }
 
-/// The delay and the interval: [`DELAY_S`] and [`INTERVAL_S`], or both from
-/// `XRUDDER_PROGRESS_S`.
-fn timing() -> (Duration, Duration) {
+/// The delay, the interval and the least work: [`DELAY_S`], [`INTERVAL_S`] and
+/// [`MIN_WORK`], or the first two from `XRUDDER_PROGRESS_S` and no least work.
+fn timing() -> (Duration, Duration, u64) {
     let from_env = std::env::var("XRUDDER_PROGRESS_S")
         .ok()
         .and_then(|v| v.trim().parse::<f64>().ok())
         .filter(|v| v.is_finite() && *v >= 0.0 && *v <= 1e6);
     match from_env {
-        Some(s) => (Duration::from_secs_f64(s), Duration::from_secs_f64(s)),
+        Some(s) => (Duration::from_secs_f64(s), Duration::from_secs_f64(s), 0),
         None => (
             Duration::from_secs_f64(DELAY_S),
             Duration::from_secs_f64(INTERVAL_S),
+            MIN_WORK,
         ),
+    }
+}
+
+/// How progress is shown: not at all when `quiet` or for less than `min_work` plant steps; a
+/// bar on a terminal; plain lines otherwise.
+fn mode(quiet: bool, plant_steps: u64, min_work: u64, terminal: bool) -> Mode {
+    if quiet || plant_steps < min_work {
+        Mode::Quiet
+    } else if terminal {
+        Mode::Bar
+    } else {
+        Mode::Plain
     }
 }
 
@@ -77,17 +96,17 @@ pub fn short_duration(s: f64) -> String {
 }
 
 impl Reporter {
-    /// A reporter for `label` (the command) counting `unit`s (`rows`, `runs`); quiet with
-    /// `quiet`, a bar when stderr is a terminal, plain lines otherwise.
-    pub fn new(label: &'static str, unit: &'static str, quiet: bool) -> Self {
-        let mode = if quiet {
-            Mode::Quiet
-        } else if std::io::stderr().is_terminal() {
-            Mode::Bar
-        } else {
-            Mode::Plain
-        };
-        let (delay, interval) = timing();
+    /// A reporter for `label` (the command) counting `unit`s (`rows`, `runs`) of work that
+    /// takes `plant_steps` RK4 steps in all; quiet with `quiet` or for less than
+    /// [`MIN_WORK`], a bar when stderr is a terminal, plain lines otherwise.
+    pub fn new(label: &'static str, unit: &'static str, quiet: bool, plant_steps: u64) -> Self {
+        let (delay, interval, min_work) = timing();
+        let mode = mode(
+            quiet,
+            plant_steps,
+            min_work,
+            std::io::stderr().is_terminal(),
+        );
         Reporter {
             label,
             unit,
@@ -192,7 +211,19 @@ impl Drop for Reporter {
 
 #[cfg(test)]
 mod tests {
-    use super::short_duration;
+    use super::{mode, short_duration, Mode, MIN_WORK};
+
+    #[test]
+    fn small_work_and_quiet_show_nothing_a_terminal_gets_a_bar() {
+        // The shipped scenarios: 6,000 (60 s) to 9,000 (90 s) plant steps per run; a
+        // compare of three and a 20-seed Monte Carlo of the lake scenario stay below too.
+        const { assert!(3 * 9_000 < MIN_WORK && 60 * 9_000 < MIN_WORK) };
+        assert_eq!(mode(false, MIN_WORK - 1, MIN_WORK, false), Mode::Quiet);
+        assert_eq!(mode(false, MIN_WORK, MIN_WORK, false), Mode::Plain);
+        assert_eq!(mode(false, MIN_WORK, MIN_WORK, true), Mode::Bar);
+        assert_eq!(mode(true, u64::MAX, MIN_WORK, true), Mode::Quiet);
+        assert_eq!(mode(false, 0, 0, false), Mode::Plain);
+    }
 
     #[test]
     fn durations_for_people() {
