@@ -40,7 +40,8 @@ pub struct Summary {
     pub max_roll_deg: f64,
     /// Simulated time, s.
     pub simulated_s: f64,
-    /// Wall-clock time of the run (without writing files), s.
+    /// Wall-clock time of the run, s (with the sink's work: a streamed CSV is written during
+    /// the run).
     pub wall_s: f64,
     /// Simulated seconds per wall second.
     pub real_time_factor: f64,
