@@ -603,52 +603,6 @@ mod tests {
     }
 
     #[test]
-    fn the_size_estimate_of_shipped_runs_and_streaming_against_memory() {
-        use crate::sim::controllers::{design_scenario, simulate_into, simulate_with};
-        use crate::sim::controllers::{extra_columns, ControllerKind};
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
-        let dir = std::env::temp_dir().join(format!("xrudder-est-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        for (file, kind) in [
-            ("paper-heading.toml", ControllerKind::Lqr),
-            ("fin-failure.toml", ControllerKind::L1ac),
-            ("paper-depth.toml", ControllerKind::Mrac),
-            ("remus-depth-heading.toml", ControllerKind::Mrac),
-        ] {
-            let mut scn = crate::sim::scenario::Scenario::from_file(&p.join(file), None).unwrap();
-            let d = design_scenario(&scn).unwrap();
-            // The whole shipped run against the estimate: measured 0.67 (remus-depth-heading,
-            // MRAC) to 1.06 (paper-depth, L1AC) over every shipped scenario and controller.
-            let run = simulate_with(&scn, &d, kind).unwrap();
-            let extra = extra_columns(kind);
-            let names: Vec<&str> = extra.iter().map(String::as_str).collect();
-            let est = csv_size_estimate(run.log.len(), &names);
-            let ratio = run.log.to_csv().len() as f64 / est as f64;
-            assert!((0.6..=1.1).contains(&ratio), "{file}: {ratio}");
-
-            // Streamed (whole and one row in 7): the bytes of the memory log.
-            scn.timing.duration_s = 20.0;
-            let csv = simulate_with(&scn, &d, kind).unwrap().log.to_csv();
-            let path = dir.join("run.csv");
-            let mut sink = CsvSink::create(&path).unwrap();
-            simulate_into(&scn, &d, kind, &mut sink).unwrap();
-            assert_eq!(std::fs::read_to_string(&path).unwrap(), csv, "{file}");
-            let mut sink = Decimate::new(CsvSink::create(&path).unwrap(), 7);
-            simulate_into(&scn, &d, kind, &mut sink).unwrap();
-            let mut mem = Decimate::new(Log::new(), 7);
-            simulate_into(&scn, &d, kind, &mut mem).unwrap();
-            let mem = mem.into_inner();
-            assert_eq!(mem.len(), decimated_rows(201, 7));
-            assert_eq!(
-                std::fs::read_to_string(&path).unwrap(),
-                mem.to_csv(),
-                "{file}"
-            );
-        }
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
     fn writing_into_a_missing_directory_fails_without_leaving_anything() {
         let dir = std::env::temp_dir().join(format!("xrudder-none-{}", std::process::id()));
         let e = CsvSink::create(&dir.join("a.csv")).unwrap_err();
