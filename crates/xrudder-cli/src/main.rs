@@ -12,6 +12,7 @@ use xrudder_core::allocation::Method;
 
 mod bench;
 mod disk;
+mod memory;
 mod progress;
 mod report;
 
@@ -412,6 +413,14 @@ fn run(cli: Cli) -> Result<()> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
+            let rows = scn.timing.periods().saturating_add(1);
+            memory::check(
+                memory::montecarlo_bytes(rows, threads),
+                memory::physical_bytes(),
+                &format!("montecarlo: the metrics of {threads} runs of {rows} rows at a time"),
+                "shorten duration_s or use fewer --threads",
+            )
+            .map_err(|e| anyhow::anyhow!(e))?;
             let steps = plant_steps(&scn, runs.saturating_mul(kinds.len()));
             let bar = progress::Reporter::new("montecarlo", "runs", quiet, steps);
             let mc = xrudder::evaluate::montecarlo::monte_carlo_with_progress(
@@ -635,6 +644,19 @@ fn compare(
         .iter()
         .map(|s| xrudder::sim::controllers::extra_columns(s.kind))
         .collect();
+    let widths: Vec<usize> = extras
+        .iter()
+        .map(|e| xrudder::sim::record::N_COLUMNS + e.len())
+        .collect();
+    let kept = xrudder::sim::log::decimated_rows(rows, long.log_every);
+    memory::check(
+        memory::compare_bytes(rows, kept, &widths),
+        memory::physical_bytes(),
+        &format!("compare: the {} runs of {rows} rows", specs.len()),
+        "keep fewer rows with --log-every N or shorten duration_s (the metrics keep 40 bytes \
+         of every row, whatever N)",
+    )
+    .map_err(|e| anyhow::anyhow!(e))?;
     check_output_size("compare", out, rows, &extras, long)?;
     let t0 = std::time::Instant::now();
     let steps = plant_steps(&scn, specs.len());

@@ -524,3 +524,47 @@ fn log_every_out_of_range_is_a_usage_error() {
         }
     }
 }
+
+#[test]
+fn work_that_would_keep_more_than_half_the_memory_is_refused() {
+    // 10¹¹ rows: even one row in a million of the logs is small, but the metrics keep 40
+    // bytes of every row (4 TB a run), and every Monte Carlo thread as much.
+    let t = Tmp::new("mem");
+    let scn = huge(&t.0);
+    let out = t.path("out");
+    for (args, want) in [
+        (
+            vec![
+                "compare",
+                s(&scn),
+                "--log-every",
+                "1000000",
+                "--out",
+                s(&out),
+            ],
+            "error: compare: the 3 runs of 100000000001 rows would keep about 4.0 TB in memory, \
+             more than half of the ",
+        ),
+        (
+            vec![
+                "montecarlo",
+                s(&scn),
+                "--runs",
+                "2",
+                "--threads",
+                "2",
+                "--out",
+                s(&out),
+            ],
+            "error: montecarlo: the metrics of 2 runs of 100000000001 rows at a time would keep \
+             about 8.0 TB in memory, more than half of the ",
+        ),
+    ] {
+        let o = output(xrudder(&args));
+        assert_eq!(o.status.code(), Some(1), "{args:?}\n{}", describe(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.starts_with(want), "{err}");
+        assert!(!out.exists(), "{args:?}");
+        assert!(o.stdout.is_empty(), "{}", describe(&o));
+    }
+}

@@ -327,6 +327,9 @@ pub fn metrics(log: &Log, fault_time_s: Option<f64>) -> Metrics {
     )
 }
 
+/// Bytes per row a [`MetricsSink`] keeps (its five series of `f64`).
+pub const METRICS_SINK_BYTES_PER_ROW: u64 = 5 * 8;
+
 /// A [`LogSink`] that computes a run's [`Metrics`] as the rows come, keeping only the
 /// five series the step metrics need (time, heading and depth with their commands):
 /// for runs whose log is not needed (Monte Carlo). Same bits as [`metrics`] of the log.
