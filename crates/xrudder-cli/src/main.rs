@@ -10,8 +10,11 @@ use xrudder::design::mrac::MracConfig;
 use xrudder::sim::controllers::{design_all, design_scenario, simulate_into, ControllerKind};
 use xrudder_core::allocation::Method;
 
+use long_run::Long;
+
 mod bench;
 mod disk;
+mod long_run;
 mod memory;
 mod progress;
 mod report;
@@ -27,17 +30,6 @@ struct Cli {
     /// printed).
     #[arg(long, global = true)]
     quiet: bool,
-}
-
-/// Most rows `--log-every` may skip between two kept rows.
-const LOG_EVERY_MAX: usize = 1_000_000;
-
-/// `--log-every N`: 1 to [`LOG_EVERY_MAX`].
-fn check_log_every(n: usize) -> Result<usize> {
-    usage((1..=LOG_EVERY_MAX).contains(&n), || {
-        format!("--log-every must be within [1, {LOG_EVERY_MAX}], got {n}")
-    })?;
-    Ok(n)
 }
 
 /// Controller parameters that can be set on the command line (they override the scenario).
@@ -343,10 +335,7 @@ fn run(cli: Cli) -> Result<()> {
             preset.as_deref(),
             &out,
             &tuning,
-            Long {
-                log_every: check_log_every(log_every)?,
-                quiet,
-            },
+            Long::new(log_every, quiet)?,
         ),
         Command::Compare {
             scenario,
@@ -365,10 +354,7 @@ fn run(cli: Cli) -> Result<()> {
             &out,
             report,
             &tuning,
-            Long {
-                log_every: check_log_every(log_every)?,
-                quiet,
-            },
+            Long::new(log_every, quiet)?,
         ),
         Command::Analyze {
             vehicle,
@@ -413,15 +399,8 @@ fn run(cli: Cli) -> Result<()> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
-            let rows = scn.timing.periods().saturating_add(1);
-            memory::check(
-                memory::montecarlo_bytes(rows, threads),
-                memory::physical_bytes(),
-                &format!("montecarlo: the metrics of {threads} runs of {rows} rows at a time"),
-                "shorten duration_s or use fewer --threads",
-            )
-            .map_err(|e| anyhow::anyhow!(e))?;
-            let steps = plant_steps(&scn, runs.saturating_mul(kinds.len()));
+            long_run::check_montecarlo(&scn, threads)?;
+            let steps = long_run::plant_steps(&scn, runs.saturating_mul(kinds.len()));
             let bar = progress::Reporter::new("montecarlo", "runs", quiet, steps);
             let mc = xrudder::evaluate::montecarlo::monte_carlo_with_progress(
                 &scn,
@@ -496,41 +475,6 @@ fn design(
     Ok(())
 }
 
-/// The long-run options of `simulate` and `compare`.
-#[derive(Debug, Clone, Copy)]
-struct Long {
-    /// `--log-every`, checked.
-    log_every: usize,
-    /// `--quiet`.
-    quiet: bool,
-}
-
-/// The size check before writing `csvs` (the extra column names of each) of `rows` rows
-/// each, one kept in `log_every`, into `out`: a notice on stderr when large (not with
-/// `--quiet`), an error (exit 1, naming `out`) when larger than the free space.
-fn check_output_size(
-    command: &str,
-    out: &Path,
-    rows: usize,
-    csvs: &[Vec<String>],
-    long: Long,
-) -> Result<()> {
-    use xrudder::sim::log::{csv_size_estimate, decimated_rows};
-    let kept = decimated_rows(rows, long.log_every);
-    let expected = csvs.iter().fold(0u64, |sum, extra| {
-        let names: Vec<&str> = extra.iter().map(String::as_str).collect();
-        sum.saturating_add(csv_size_estimate(kept, &names))
-    });
-    match disk::check(command, out, expected, disk::free_bytes(out)) {
-        Err(e) => Err(anyhow::anyhow!(e)),
-        Ok(Some(notice)) if !long.quiet => {
-            eprintln!("{notice}");
-            Ok(())
-        }
-        Ok(_) => Ok(()),
-    }
-}
-
 fn simulate(
     path: &Path,
     kind: ControllerKind,
@@ -540,9 +484,7 @@ fn simulate(
     long: Long,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
-    let rows = scn.timing.periods().saturating_add(1);
-    let extra = xrudder::sim::controllers::extra_columns(kind);
-    check_output_size("simulate", out, rows, &[extra], long)?;
+    long_run::check_simulate(&scn, kind, out, long)?;
     let d = design_scenario(&scn)?;
     if kind == ControllerKind::Mrac {
         for m in [&d.mrac.0, &d.mrac.1] {
@@ -553,11 +495,12 @@ fn simulate(
     }
     // The rows stream to the CSV's temporary file as the run goes (memory stays flat); it
     // replaces the CSV only when the run completed.
-    let created = missing_dirs(out);
+    let created = long_run::missing_dirs(out);
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     let csv = out.join(format!("{}.csv", kind.name()));
-    let bar = progress::Reporter::new("simulate", "rows", long.quiet, plant_steps(&scn, 1));
+    let steps = long_run::plant_steps(&scn, 1);
+    let bar = progress::Reporter::new("simulate", "rows", long.quiet, steps);
     let summary = xrudder::sim::log::CsvSink::create(&csv)
         .map_err(anyhow::Error::from)
         .and_then(|file| {
@@ -579,24 +522,6 @@ fn simulate(
         report::summary_text(&scn, kind.name(), &summary, &csv)
     );
     Ok(())
-}
-
-/// The plant (RK4) steps of `runs` runs of `scn`: the size of the work, for progress.
-fn plant_steps(scn: &xrudder::sim::scenario::Scenario, runs: usize) -> u64 {
-    let per_run =
-        (scn.timing.periods() as u64).saturating_mul(scn.timing.plant_steps_per_period() as u64);
-    per_run.saturating_mul(runs as u64)
-}
-
-/// The directories `create_dir_all(out)` would create, outermost first.
-fn missing_dirs(out: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = out
-        .ancestors()
-        .take_while(|p| !p.as_os_str().is_empty() && !p.exists())
-        .map(Path::to_path_buf)
-        .collect();
-    v.reverse();
-    v
 }
 
 fn load_scenario(
@@ -639,27 +564,9 @@ fn compare(
         })?;
     }
     let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
-    let rows = scn.timing.periods().saturating_add(1);
-    let extras: Vec<Vec<String>> = specs
-        .iter()
-        .map(|s| xrudder::sim::controllers::extra_columns(s.kind))
-        .collect();
-    let widths: Vec<usize> = extras
-        .iter()
-        .map(|e| xrudder::sim::record::N_COLUMNS + e.len())
-        .collect();
-    let kept = xrudder::sim::log::decimated_rows(rows, long.log_every);
-    memory::check(
-        memory::compare_bytes(rows, kept, &widths),
-        memory::physical_bytes(),
-        &format!("compare: the {} runs of {rows} rows", specs.len()),
-        "keep fewer rows with --log-every N or shorten duration_s (the metrics keep 40 bytes \
-         of every row, whatever N)",
-    )
-    .map_err(|e| anyhow::anyhow!(e))?;
-    check_output_size("compare", out, rows, &extras, long)?;
+    long_run::check_compare(&scn, &specs, out, long)?;
     let t0 = std::time::Instant::now();
-    let steps = plant_steps(&scn, specs.len());
+    let steps = long_run::plant_steps(&scn, specs.len());
     let bar = progress::Reporter::new("compare", "rows", long.quiet, steps);
     let cmp =
         xrudder::evaluate::compare::compare_with(&scn, &specs, long.log_every, &|done, total| {
