@@ -568,3 +568,30 @@ fn work_that_would_keep_more_than_half_the_memory_is_refused() {
         assert!(o.stdout.is_empty(), "{}", describe(&o));
     }
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_disk_that_fills_during_the_run_fails_it_and_keeps_the_earlier_csv() {
+    // The temporary CSV is /dev/full: the first buffered write fails with ENOSPC mid-run.
+    let t = Tmp::new("full");
+    let out = t.path("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("lqr.csv"), "earlier").unwrap();
+    std::os::unix::fs::symlink("/dev/full", out.join("lqr.csv.tmp")).unwrap();
+    let o = output(xrudder(&[
+        "simulate",
+        "scenarios/paper-heading.toml",
+        "--out",
+        s(&out),
+    ]));
+    assert_eq!(o.status.code(), Some(1), "{}", describe(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with("error: ") && err.contains(s(&out.join("lqr.csv"))),
+        "{err}"
+    );
+    assert!(err.contains("No space left on device"), "{err}");
+    assert_eq!(read(&out.join("lqr.csv")), "earlier");
+    assert_eq!(listing(&out), vec!["lqr.csv".to_string()]);
+    assert!(o.stdout.is_empty(), "{}", describe(&o));
+}
