@@ -7,11 +7,17 @@ use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
-use xrudder::sim::controllers::{design_all, run_design, ControllerDesigns, ControllerKind};
+use xrudder::sim::controllers::{design_all, run_design_into, ControllerDesigns, ControllerKind};
 use xrudder_core::allocation::Method;
 
+use long_run::Long;
+
 mod bench;
+mod disk;
+mod long_run;
+mod memory;
 mod outputs;
+mod progress;
 mod report;
 mod signals;
 
@@ -27,6 +33,10 @@ struct Cli {
     strict: bool,
     #[command(subcommand)]
     command: Command,
+    /// No progress and no output-size notice on stderr (errors and warnings are still
+    /// printed).
+    #[arg(long, global = true)]
+    quiet: bool,
 }
 
 /// Controller parameters that can be set on the command line (they override the scenario).
@@ -137,6 +147,10 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Keep one row in N in the CSV: rows 0, N, 2N, … and the last (1 to 1,000,000);
+        /// the summary comes from every row.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        log_every: usize,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -161,6 +175,10 @@ enum Command {
         /// Also write a self-contained report.html.
         #[arg(long)]
         report: bool,
+        /// Keep one row in N in the CSVs and figures: rows 0, N, 2N, … and the last (1 to
+        /// 1,000,000); the metrics come from every row.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        log_every: usize,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -314,6 +332,7 @@ fn usage(ok: bool, msg: impl FnOnce() -> String) -> Result<()> {
 /// Run a command; returns the number of runs that failed (0 for commands that do not run
 /// simulations), which `--strict` turns into exit status 3.
 fn run(cli: Cli) -> Result<usize> {
+    let quiet = cli.quiet;
     match cli.command {
         Command::Design {
             vehicle,
@@ -327,8 +346,16 @@ fn run(cli: Cli) -> Result<usize> {
             controller,
             preset,
             out,
+            log_every,
             tuning,
-        } => simulate(&scenario, controller, preset.as_deref(), &out, &tuning),
+        } => simulate(
+            &scenario,
+            controller,
+            preset.as_deref(),
+            &out,
+            &tuning,
+            Long::new(log_every, quiet)?,
+        ),
         Command::Compare {
             scenario,
             controllers,
@@ -336,6 +363,7 @@ fn run(cli: Cli) -> Result<usize> {
             preset,
             out,
             report,
+            log_every,
             tuning,
         } => compare(
             &scenario,
@@ -345,6 +373,7 @@ fn run(cli: Cli) -> Result<usize> {
             &out,
             report,
             &tuning,
+            Long::new(log_every, quiet)?,
         ),
         Command::Analyze {
             vehicle,
@@ -390,8 +419,20 @@ fn run(cli: Cli) -> Result<usize> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
+            long_run::check_montecarlo(&scn, threads)?;
             let mut st = outputs::begin(&out)?;
-            let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
+            let steps = long_run::plant_steps(&scn, runs.saturating_mul(kinds.len()));
+            let bar = progress::Reporter::new("montecarlo", "runs", quiet, steps);
+            let mc = xrudder::evaluate::montecarlo::monte_carlo_with_progress(
+                &scn,
+                &kinds,
+                runs,
+                seed,
+                threads,
+                &|done, total| bar.update(done, total),
+            );
+            bar.finish();
+            let mc = mc?;
             let file = st.write("montecarlo.csv", mc.csv().as_bytes())?;
             outputs::commit(st, "montecarlo")?;
             println!(
@@ -460,8 +501,10 @@ fn simulate(
     preset: Option<&str>,
     out: &Path,
     tuning: &Tuning,
+    long: Long,
 ) -> Result<usize> {
     let scn = load_scenario(path, preset, tuning)?;
+    long_run::check_simulate(&scn, kind, out, long)?;
     let mut st = outputs::begin(out)?;
     // Only this controller's designs: another controller's refusal does not stop it.
     let d = ControllerDesigns::new(&scn, &[kind]);
@@ -479,14 +522,30 @@ fn simulate(
             kind.name()
         )
     })?;
-    let run = run_design(&scn, design)?;
-    let csv = st.write(&format!("{}.csv", kind.name()), run.log.to_csv().as_bytes())?;
+    // The rows stream to the CSV in the staging directory as the run goes (memory stays
+    // flat); it replaces an earlier CSV when the command commits.
+    let name = format!("{}.csv", kind.name());
+    let staged = st.path(&name)?;
+    let csv = out.join(&name);
+    let steps = long_run::plant_steps(&scn, 1);
+    let bar = progress::Reporter::new("simulate", "rows", long.quiet, steps);
+    let summary = xrudder::sim::log::CsvSink::create(&staged)
+        .map_err(anyhow::Error::from)
+        .and_then(|file| {
+            let mut sink = xrudder::sim::log::Progress::new(
+                xrudder::sim::log::Decimate::new(file, long.log_every),
+                |k, n| bar.update(k, n),
+            );
+            Ok(run_design_into(&scn, design, &mut sink)?)
+        });
+    bar.finish();
+    let summary = summary?;
     outputs::commit(st, &format!("simulate {}", kind.name()))?;
     print!(
         "{}",
-        report::summary_text(&scn, kind.name(), &run.summary, &csv)
+        report::summary_text(&scn, kind.name(), &summary, &csv)
     );
-    Ok(usize::from(run.summary.status.failed()))
+    Ok(usize::from(summary.status.failed()))
 }
 
 fn load_scenario(
@@ -509,6 +568,7 @@ fn load_scenario(
     Ok(scn)
 }
 
+#[allow(clippy::too_many_arguments)] // one per flag group of the subcommand
 fn compare(
     path: &Path,
     controllers: &[ControllerKind],
@@ -517,6 +577,7 @@ fn compare(
     out: &Path,
     report: bool,
     tuning: &Tuning,
+    long: Long,
 ) -> Result<usize> {
     let scn = load_scenario(path, preset, tuning)?;
     let kinds = check_kinds(controllers)?;
@@ -527,9 +588,17 @@ fn compare(
         })?;
     }
     let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
+    long_run::check_compare(&scn, &specs, out, long)?;
     let mut st = outputs::begin(out)?;
     let t0 = std::time::Instant::now();
-    let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
+    let steps = long_run::plant_steps(&scn, specs.len());
+    let bar = progress::Reporter::new("compare", "rows", long.quiet, steps);
+    let cmp =
+        xrudder::evaluate::compare::compare_with(&scn, &specs, long.log_every, &|done, total| {
+            bar.update(done, total)
+        });
+    bar.finish();
+    let cmp = cmp?;
     cmp.write(&scn, &mut st, "", report)?;
     let files = outputs::commit(st, "compare")?;
     println!(

@@ -6,8 +6,9 @@ use std::fmt::Write as _;
 use xrudder_core::allocation::Method;
 
 use crate::error::Result;
-use crate::evaluate::metrics::{csv_field, metrics, push_metric, Metrics, METRIC_NAMES};
-use crate::sim::controllers::{run_design, ControllerDesigns, ControllerKind};
+use crate::evaluate::metrics::{csv_field, push_metric, Metrics, MetricsSink, METRIC_NAMES};
+use crate::sim::controllers::{run_design_into, ControllerDesigns, ControllerKind, Design};
+use crate::sim::log::{Decimate, Log, Progress, Tee};
 use crate::sim::runner::Run;
 use crate::sim::scenario::Scenario;
 
@@ -80,12 +81,27 @@ pub struct Comparison {
 /// Only what stops the whole comparison: a run that cannot start (trim, sensors, waves) or
 /// a failing log sink.
 pub fn compare(scn: &Scenario, specs: &[RunSpec]) -> Result<Comparison> {
+    compare_with(scn, specs, 1, &|_, _| {})
+}
+
+/// [`compare`] keeping one row in `log_every` of each run's log (rows 0, N, 2N, … and the
+/// last, as [`Decimate`] does; the CSVs and figures are drawn from it) while the metrics come
+/// from every row, so they do not depend on `log_every`. `progress(done, total)` is called
+/// as the rows of all runs go by (`total` = rows per run × runs).
+pub fn compare_with(
+    scn: &Scenario,
+    specs: &[RunSpec],
+    log_every: usize,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Comparison> {
     let kinds: Vec<ControllerKind> = specs.iter().map(|s| s.kind).collect();
     let d = ControllerDesigns::new(scn, &kinds);
+    let per_run = scn.timing.periods().saturating_add(1);
+    let total = per_run.saturating_mul(specs.len());
     let fault = scn.faults.first().map(|f| f.time_s);
     let mut runs = Vec::with_capacity(specs.len());
     let mut refused = Vec::new();
-    for s in specs {
+    for (i, s) in specs.iter().enumerate() {
         let mut sc = scn.clone();
         if let Some(m) = s.method {
             sc.allocation.method = m;
@@ -97,11 +113,28 @@ pub fn compare(scn: &Scenario, specs: &[RunSpec]) -> Result<Comparison> {
                 continue;
             }
         };
-        let run = run_design(&sc, design)?;
-        let m = metrics(&run.log, fault);
+        let (run, m) = run_logged(&sc, design, fault, log_every, &|k| {
+            progress(per_run.saturating_mul(i).saturating_add(k), total)
+        })?;
         runs.push((s.clone(), run, m));
     }
     Ok(Comparison { runs, refused })
+}
+
+/// One run of a comparison: its log (one row in `log_every`) and the metrics of every row.
+fn run_logged(
+    scn: &Scenario,
+    design: Design<'_>,
+    fault: Option<f64>,
+    log_every: usize,
+    progress: &dyn Fn(usize),
+) -> Result<(Run, Metrics)> {
+    let mut log = Decimate::new(Log::new(), log_every);
+    let mut m = MetricsSink::new(fault);
+    let mut sink = Progress::new(Tee(&mut log, &mut m), |k, _| progress(k));
+    let summary = run_design_into(scn, design, &mut sink)?;
+    let log = log.into_inner();
+    Ok((Run { log, summary }, m.metrics()))
 }
 
 fn json_number(v: f64) -> serde_json::Value {

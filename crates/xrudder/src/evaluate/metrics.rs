@@ -343,6 +343,9 @@ pub fn metrics(log: &Log, fault_time_s: Option<f64>) -> Metrics {
     )
 }
 
+/// Bytes per row a [`MetricsSink`] keeps (its five series of `f64`).
+pub const METRICS_SINK_BYTES_PER_ROW: u64 = 5 * 8;
+
 /// A [`LogSink`] that computes a run's [`Metrics`] as the rows come, keeping only the
 /// five series the step metrics need (time, heading and depth with their commands):
 /// for runs whose log is not needed (Monte Carlo). Same bits as [`metrics`] of the log.
@@ -386,7 +389,7 @@ impl LogSink for MetricsSink {
             &mut self.d,
             &mut self.dc,
         ] {
-            v.reserve(rows);
+            v.reserve(crate::sim::log::reserve_rows(rows));
         }
         Ok(())
     }
@@ -657,6 +660,15 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_huge_row_hint_does_not_reserve_it() {
+        // Reserving the hint itself would abort ("capacity overflow").
+        let mut sink = MetricsSink::new(None);
+        sink.start(&[], usize::MAX).unwrap();
+        sink.push(&Record::default(), &[]).unwrap();
+        assert_eq!(sink.metrics().pitch_max_deg, 0.0);
     }
 
     #[test]
