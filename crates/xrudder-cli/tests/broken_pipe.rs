@@ -14,9 +14,8 @@ mod common;
 
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 
-use common::{workspace_root, BIN};
+use common::workspace_root;
 
 /// SIGPIPE's number on Linux and the BSDs.
 const SIGPIPE: i32 = 13;
@@ -24,14 +23,7 @@ const SIGPIPE: i32 = 13;
 /// Runs the binary with `args` from the workspace root, its stdout a pipe closed at once, and
 /// checks it was ended by SIGPIPE with nothing on stderr.
 fn assert_quiet_on_closed_pipe(args: &[&str]) {
-    let mut child = Command::new(BIN)
-        .args(args)
-        .current_dir(workspace_root())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn xrudder");
+    let mut child = common::spawn(args);
     // Close the read end before the child writes anything.
     drop(child.stdout.take());
     let out = child.wait_with_output().expect("wait for xrudder");

@@ -339,15 +339,7 @@ fn a_malformed_outputs_json_is_refused_with_exit_1_naming_it_and_nothing_is_touc
 /// `signal` and return the output.
 #[cfg(unix)]
 fn interrupt(args: &[&str], out: &Path, signal: libc::c_int) -> std::process::Output {
-    use std::process::{Command, Stdio};
-    let mut child = Command::new(common::BIN)
-        .args(args)
-        .current_dir(workspace_root())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn xrudder");
+    let mut child = common::spawn(args);
     let t0 = std::time::Instant::now();
     let staging = || {
         std::fs::read_dir(out).is_ok_and(|d| {

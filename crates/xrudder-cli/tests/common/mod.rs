@@ -73,6 +73,24 @@ pub fn describe(out: &Output) -> String {
     )
 }
 
+/// Starts the binary with `args` from the workspace root: stdin empty, stdout and stderr
+/// piped.
+pub fn spawn<I, S>(args: I) -> std::process::Child
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    use std::process::Stdio;
+    Command::new(BIN)
+        .args(args)
+        .current_dir(workspace_root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn xrudder")
+}
+
 /// Runs the binary with `args` from the workspace root like [`run`], but kills it and fails
 /// the test if it has not ended after `limit` (for inputs that could make it hang).
 pub fn run_within<I, S>(args: I, limit: std::time::Duration) -> Output
@@ -80,15 +98,7 @@ where
     I: IntoIterator<Item = S>,
     S: AsRef<OsStr>,
 {
-    use std::process::Stdio;
-    let mut child = Command::new(BIN)
-        .args(args)
-        .current_dir(workspace_root())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn xrudder");
+    let mut child = spawn(args);
     let t0 = std::time::Instant::now();
     loop {
         if child.try_wait().expect("poll xrudder").is_some() {
