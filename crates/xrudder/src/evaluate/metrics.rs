@@ -196,9 +196,9 @@ metrics_list! {
     mean_speed_mps,
     /// Lowest speed, m/s.
     min_speed_mps,
-    /// Largest |depth error| from the first fin fault on (NaN without faults), m.
+    /// Largest |depth error| from the first fin fault on (undefined without faults), m.
     depth_max_deviation_after_fault_m,
-    /// Largest |heading error| from the first fin fault on (NaN without faults), deg.
+    /// Largest |heading error| from the first fin fault on (undefined without faults), deg.
     heading_max_deviation_after_fault_deg,
     /// Share of the control steps at which a controller or the allocator saturated, 0 to 1.
     saturated_fraction,

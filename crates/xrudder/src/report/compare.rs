@@ -231,7 +231,7 @@ impl Comparison {
         for (s, _, _) in &self.runs {
             let _ = write!(h, "<th>{}</th>", esc(&s.name));
         }
-        h.push_str("<th>definition</th></tr>\n");
+        h.push_str("<th style=\"text-align:left\">definition</th></tr>\n");
         for (i, name) in METRIC_NAMES.iter().enumerate() {
             let _ = write!(h, "<tr><td>{name}</td>");
             for (_, run, m) in &self.runs {
