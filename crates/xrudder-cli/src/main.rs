@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
+use xrudder::input::short;
 use xrudder::sim::controllers::{design_all, design_scenario, simulate_with, ControllerKind};
 use xrudder_core::allocation::Method;
 
@@ -62,7 +63,10 @@ impl Tuning {
         if let Some(v) = self.l1_bandwidth {
             use xrudder::design::l1::{BANDWIDTH_MAX_RADPS as HI, BANDWIDTH_MIN_RADPS as LO};
             usage((LO..=HI).contains(&v), || {
-                format!("--l1-bandwidth must be within [{LO}, {HI}] rad/s, got {v}")
+                format!(
+                    "--l1-bandwidth must be within [{LO}, {HI}] rad/s, got {}",
+                    short(v)
+                )
             })?;
             l1.bandwidth_radps = v;
         }
@@ -84,13 +88,17 @@ impl Tuning {
         if let Some(v) = self.mrac_gamma {
             use xrudder::design::mrac::GAMMA_MAX;
             usage((0.0..=GAMMA_MAX).contains(&v), || {
-                format!("--mrac-gamma must be within [0, {GAMMA_MAX}], got {v}")
+                format!(
+                    "--mrac-gamma must be within [0, {}], got {}",
+                    short(GAMMA_MAX),
+                    short(v)
+                )
             })?;
             mrac.gamma = v;
         }
         if let Some(v) = self.mrac_theta_max {
             usage(v.is_finite() && v > 0.0, || {
-                format!("--mrac-theta-max must be positive, got {v}")
+                format!("--mrac-theta-max must be positive, got {}", short(v))
             })?;
             mrac.theta_max = v;
         }
@@ -370,7 +378,8 @@ fn run(cli: Cli) -> Result<()> {
             });
             // As many as are started: no more than there are cases.
             let threads = worker_threads(threads, runs.saturating_mul(kinds.len()));
-            let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)?;
+            let mc = xrudder::evaluate::montecarlo::monte_carlo(&scn, &kinds, runs, seed, threads)
+                .with_context(|| in_file(&scn))?;
             std::fs::create_dir_all(&out).with_context(|| {
                 format!("{}: cannot create the output directory", out.display())
             })?;
@@ -442,7 +451,7 @@ fn simulate(
     tuning: &Tuning,
 ) -> Result<()> {
     let scn = load_scenario(path, preset, tuning)?;
-    let d = design_scenario(&scn)?;
+    let d = design_scenario(&scn).with_context(|| in_file(&scn))?;
     if kind == ControllerKind::Mrac {
         for m in [&d.mrac.0, &d.mrac.1] {
             if let Some(r) = &m.risk {
@@ -450,7 +459,7 @@ fn simulate(
             }
         }
     }
-    let run = simulate_with(&scn, &d, kind)?;
+    let run = simulate_with(&scn, &d, kind).with_context(|| in_file(&scn))?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     let csv = out.join(format!("{}.csv", kind.name()));
@@ -467,7 +476,8 @@ fn load_scenario(
     preset: Option<&str>,
     tuning: &Tuning,
 ) -> Result<xrudder::sim::scenario::Scenario> {
-    let mut scn = xrudder::sim::scenario::Scenario::from_file(path, preset)?;
+    let mut scn = xrudder::sim::scenario::Scenario::from_file(path, preset)
+        .map_err(|e| preset_flag(e, preset))?;
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
     if let Some(ts) = tuning.l1_ts {
         scn.timing = scn
@@ -501,7 +511,7 @@ fn compare(
     }
     let specs = xrudder::evaluate::compare::specs(&kinds, allocations);
     let t0 = std::time::Instant::now();
-    let cmp = xrudder::evaluate::compare::compare(&scn, &specs)?;
+    let cmp = xrudder::evaluate::compare::compare(&scn, &specs).with_context(|| in_file(&scn))?;
     let files = cmp.write(&scn, out, report)?;
     println!(
         "scenario: {} ({}), vehicle {}{}, {} runs in {:.2} s",
@@ -549,13 +559,15 @@ fn design_vehicle(
     xrudder::sim::controllers::Designs,
 )> {
     usage(control_dt.is_finite() && control_dt > 0.0, || {
-        format!("--control-dt must be positive, got {control_dt}")
+        format!("--control-dt must be positive, got {}", short(control_dt))
     })?;
-    let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)?;
+    let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)
+        .map_err(|e| preset_flag(e, preset))?;
     let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
     tuning.apply(&mut l1, &mut mrac)?;
     l1.ts_s = adaptation_period(control_dt, tuning.l1_ts)?;
-    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
+    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)
+        .with_context(|| format!("{}", path.display()))?;
     Ok((veh, d))
 }
 
@@ -566,6 +578,27 @@ fn adaptation_period(control_dt: f64, l1_ts: Option<f64>) -> Result<f64> {
     xrudder::timing::check_adaptation(control_dt, ts)
         .map_err(|e| Usage(format!("--l1-ts: {e}")))?;
     Ok(ts)
+}
+
+/// The scenario and its vehicle, for the context of a refusal that needs the built model.
+fn in_file(scn: &xrudder::sim::scenario::Scenario) -> String {
+    format!(
+        "{} (vehicle {})",
+        scn.source.display(),
+        scn.vehicle.source.display()
+    )
+}
+
+/// A refused preset that `--preset` asked for names the flag.
+fn preset_flag(e: xrudder::Error, preset: Option<&str>) -> anyhow::Error {
+    let about_preset = matches!(
+        &e,
+        xrudder::Error::Input(xrudder::InputError::Invalid { key, .. }) if key == "linear_model.preset"
+    );
+    match preset {
+        Some(p) if about_preset => anyhow::Error::new(e).context(format!("--preset {p:?}")),
+        _ => e.into(),
+    }
 }
 
 /// The `--controllers` list: at least one, each once.

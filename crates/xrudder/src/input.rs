@@ -20,10 +20,12 @@ impl<'a> Checker<'a> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(
-                InputError::invalid(self.file, key, format!("must be a finite number, got {v}"))
-                    .into(),
+            Err(InputError::invalid(
+                self.file,
+                key,
+                format!("must be a finite number, got {}", short(v)),
             )
+            .into())
         }
     }
     pub(crate) fn positive(&self, key: &str, v: f64) -> Result<f64> {
@@ -31,7 +33,12 @@ impl<'a> Checker<'a> {
         if v > 0.0 {
             Ok(v)
         } else {
-            Err(InputError::invalid(self.file, key, format!("must be positive, got {v}")).into())
+            Err(InputError::invalid(
+                self.file,
+                key,
+                format!("must be positive, got {}", short(v)),
+            )
+            .into())
         }
     }
     pub(crate) fn nonpositive(&self, key: &str, v: f64) -> Result<f64> {
@@ -42,7 +49,7 @@ impl<'a> Checker<'a> {
             Err(InputError::invalid(
                 self.file,
                 key,
-                format!("must be zero or negative (added-mass and damping derivatives are negative in the SNAME convention), got {v}"),
+                format!("must be zero or negative (added-mass and damping derivatives are negative in the SNAME convention), got {}", short(v)),
             )
             .into())
         }
@@ -55,7 +62,12 @@ impl<'a> Checker<'a> {
             Err(InputError::invalid(
                 self.file,
                 key,
-                format!("must be within [{lo}, {hi}], got {v}"),
+                format!(
+                    "must be within [{}, {}], got {}",
+                    short(lo),
+                    short(hi),
+                    short(v)
+                ),
             )
             .into())
         }
@@ -151,9 +163,10 @@ pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T
         let key = e
             .span()
             .and_then(|sp| dotted_key(&text, sp.start, e.message()));
+        let text = shorten_numbers(e.to_string().trim_end());
         let message = match key {
-            Some(k) => format!("key `{k}`: {}", e.to_string().trim_end()),
-            None => e.to_string().trim_end().to_string(),
+            Some(k) => format!("key `{k}`: {text}"),
+            None => text,
         };
         InputError::Parse {
             file: path.to_path_buf(),
@@ -163,50 +176,288 @@ pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T
     })
 }
 
-/// The dotted key a TOML error is about: the table header above the error's position
-/// joined with the field named in the message (`missing field \`x\``) or the key on the
-/// error's line.
+/// The dotted path of the key a TOML error is about, from the error's position in the
+/// parsed document (never from the text of a value): the key or value that contains the
+/// position, with the missing field's name appended for a `missing field` error. Tables are
+/// joined by dots, entries of arrays (of scalars or of tables) by `[i]`, 0-based:
+/// `commands[1].time_s`, `fins.roll_angles_deg[2]`. When the document does not parse (a
+/// duplicate key, a syntax error) the position is placed by the table header above it.
 fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
-    let before = &text[..pos.min(text.len())];
-    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
-    let line = text[line_start..].lines().next().unwrap_or("");
-    let header = |l: &str| {
-        l.trim()
-            .trim_matches(|c| c == '[' || c == ']')
-            .trim()
-            .to_string()
-    };
-    let table = if line.trim_start().starts_with('[') {
-        Some(header(line))
-    } else {
-        before[..line_start]
-            .lines()
-            .rev()
-            .find(|l| l.trim_start().starts_with('['))
-            .map(header)
-    };
-    // Only a missing field is named in the message (its span is the table); other messages
-    // quote the value (`unknown variant `x``), and the key is the one on the error's line.
-    let field = if let Some(i) = message
-        .starts_with("missing field")
-        .then(|| message.find('`'))
-        .flatten()
-    {
-        let rest = &message[i + 1..];
-        rest.find('`').map(|j| rest[..j].to_string())
-    } else {
-        None
-    };
-    let field = field.or_else(|| {
-        let l = line.trim();
-        if l.starts_with('[') || !l.contains('=') {
-            None
-        } else {
-            l.split('=').next().map(|k| k.trim().to_string())
-        }
-    })?;
-    Some(match table {
-        Some(t) if !t.is_empty() => format!("{t}.{field}"),
-        _ => field,
+    let (root, _) = toml::de::DeTable::parse_recoverable(text);
+    let found = find_path(root.get_ref(), "", pos);
+    let missing = message
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.split('`').next())
+        .filter(|f| !f.is_empty());
+    if let Some(field) = missing {
+        return Some(match found {
+            Some(p) if !p.is_empty() => format!("{p}.{field}"),
+            _ => field.to_string(),
+        });
+    }
+    found
+        .filter(|p| is_key_path(p))
+        .or_else(|| key_from_lines(text, pos))
+}
+
+/// Whether `path` is made of bare key names (`a.b[2].c_d`), as every key of our formats is:
+/// a garbled key (a control character, a quote) is not echoed back as a key.
+fn is_key_path(path: &str) -> bool {
+    path.split('.').all(|seg| {
+        let name = seg.split('[').next().unwrap_or("");
+        !name.is_empty()
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            && seg[name.len()..]
+                .chars()
+                .all(|c| c.is_ascii_digit() || c == '[' || c == ']')
     })
+}
+
+/// The path of the deepest key or value of `table` (at `prefix`) whose span contains `pos`.
+/// Tables given by a header have the header's span; their keys are searched too.
+fn find_path(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<String> {
+    use toml::de::DeValue;
+    let join = |k: &str| {
+        if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        }
+    };
+    let within = |r: std::ops::Range<usize>| r.start <= pos && pos < r.end.max(r.start + 1);
+    for (k, v) in table.iter() {
+        let path = join(k.get_ref());
+        if within(k.span()) {
+            return Some(path);
+        }
+        match v.get_ref() {
+            DeValue::Table(sub) => {
+                if let Some(p) = find_path(sub, &path, pos) {
+                    return Some(p);
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, e) in a.iter().enumerate() {
+                    let ep = format!("{path}[{i}]");
+                    if let DeValue::Table(sub) = e.get_ref() {
+                        if let Some(p) = find_path(sub, &ep, pos) {
+                            return Some(p);
+                        }
+                    }
+                    if within(e.span()) {
+                        return Some(ep);
+                    }
+                }
+            }
+            _ => {}
+        }
+        if within(v.span()) {
+            return Some(path);
+        }
+    }
+    None
+}
+
+/// For a document that does not parse: the header above `pos` (`[a.b]`, or `[[c]]` with its
+/// index) joined with the bare key on `pos`'s line, or the header itself when `pos` is on one.
+fn key_from_lines(text: &str, pos: usize) -> Option<String> {
+    let pos = pos.min(text.len());
+    let line_start = text[..pos].rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line = text[line_start..].lines().next().unwrap_or("").trim();
+    let bare = |k: &str| {
+        let k = k.trim();
+        (!k.is_empty()
+            && k.split('.').all(|s| {
+                !s.trim().is_empty()
+                    && s.trim()
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            }))
+        .then(|| k.split('.').map(str::trim).collect::<Vec<_>>().join("."))
+    };
+    let header = |l: &str| -> Option<(String, bool)> {
+        let l = l.split('#').next().unwrap_or("").trim();
+        if let Some(inner) = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+            Some((bare(inner)?, true))
+        } else {
+            let inner = l.strip_prefix('[')?.strip_suffix(']')?;
+            Some((bare(inner)?, false))
+        }
+    };
+    if line.starts_with('[') {
+        return header(line).map(|(h, _)| h);
+    }
+    let before = &text[..line_start];
+    let table = before.lines().rev().find_map(header);
+    let table = table.map(|(name, array)| {
+        if array {
+            let n = before
+                .lines()
+                .filter(|l| header(l).is_some_and(|(h, a)| a && h == name))
+                .count();
+            format!("{name}[{}]", n.saturating_sub(1))
+        } else {
+            name
+        }
+    });
+    let key = line.split_once('=').and_then(|(k, _)| bare(k));
+    match (table, key) {
+        (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+        (None, Some(k)) => Some(k),
+        (Some(t), None) => Some(t),
+        (None, None) => None,
+    }
+}
+
+/// `message` with every number written with more than 20 characters (serde quotes values
+/// in full: `1e-300` as 301 digits) replaced by its [`short`] form.
+pub(crate) fn shorten_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(i) = rest.find(|c: char| c.is_ascii_digit()) {
+        let (head, tail) = rest.split_at(i);
+        let sign = head.ends_with('-') as usize;
+        let end = tail
+            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '+' | '-')))
+            .unwrap_or(tail.len());
+        let num = &tail[..end];
+        out.push_str(&head[..head.len() - sign]);
+        let written = format!("{}{num}", if sign == 1 { "-" } else { "" });
+        match written.parse::<f64>() {
+            Ok(v) if written.len() > 20 => out.push_str(&short(v)),
+            _ => out.push_str(&written),
+        }
+        rest = &tail[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// A number for a message, short: the shortest text that reads back as the same `f64`,
+/// in scientific notation outside [1e-4, 1e15) (`1e300`, `1.5e-7`, `0.05`, `68`).
+pub fn short(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Deserialize an array of exactly `N` numbers: serde's fixed-size arrays read the first `N`
+/// entries and ignore the rest, so a fifth fin angle would pass unnoticed.
+pub(crate) fn exact<'de, D, const N: usize>(d: D) -> std::result::Result<[f64; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::de::Error as _;
+    let v: Vec<f64> = serde::Deserialize::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| {
+        D::Error::invalid_length(n, &format!("an array of exactly {N} numbers").as_str())
+    })
+}
+
+/// [`exact`] for an optional key (use with `#[serde(default)]`).
+pub(crate) fn exact_opt<'de, D, const N: usize>(
+    d: D,
+) -> std::result::Result<Option<[f64; N]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    exact(d).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key_at(text: &str, needle: &str, message: &str) -> Option<String> {
+        dotted_key(text, text.find(needle).unwrap(), message)
+    }
+
+    const DOC: &str = "name = \"x\"\n[physical]\nmass_kg = true\n[fins]\nangles = [1.0,\n  true,\n  3.0]\n[[commands]]\ntime_s = 0\n[[commands]]\ntime_s = \"a\"\n[t]\nc = { d = 1.5 }\n";
+
+    #[test]
+    fn keys_come_from_the_document_not_the_values() {
+        assert_eq!(
+            key_at(DOC, "true\n[fins]", "").as_deref(),
+            Some("physical.mass_kg")
+        );
+        // An entry on its own line of a multi-line array: the entry, not `fins.true`.
+        assert_eq!(key_at(DOC, "true,", "").as_deref(), Some("fins.angles[1]"));
+        assert_eq!(key_at(DOC, "[1.0", "").as_deref(), Some("fins.angles"));
+        assert_eq!(
+            key_at(DOC, "\"a\"", "").as_deref(),
+            Some("commands[1].time_s")
+        );
+        assert_eq!(key_at(DOC, "1.5", "").as_deref(), Some("t.c.d"));
+        assert_eq!(
+            key_at(DOC, "mass_kg", "").as_deref(),
+            Some("physical.mass_kg")
+        );
+    }
+
+    #[test]
+    fn a_missing_field_is_named_in_its_table() {
+        let m = "missing field `depth_m`";
+        assert_eq!(
+            key_at(DOC, "[[commands]]\ntime_s = \"a\"", m).as_deref(),
+            Some("commands[1].depth_m")
+        );
+        assert_eq!(
+            key_at(DOC, "[physical]", m).as_deref(),
+            Some("physical.depth_m")
+        );
+        assert_eq!(
+            dotted_key(DOC, 0, "missing field `vehicle`").as_deref(),
+            Some("vehicle")
+        );
+    }
+
+    #[test]
+    fn a_document_that_does_not_parse_is_placed_by_its_headers() {
+        let dup = "[physical]\nmass_kg = 1\nmass_kg = 2\n[[commands]]\nt = 0\n[[commands]]\nt = 1\nt = 2\n";
+        assert_eq!(
+            dotted_key(dup, dup.rfind("mass_kg").unwrap(), "duplicate key").as_deref(),
+            Some("physical.mass_kg")
+        );
+        assert_eq!(
+            dotted_key(dup, dup.rfind("t = 2").unwrap(), "duplicate key").as_deref(),
+            Some("commands[1].t")
+        );
+        let dup_table = "[a]\nx = 1\n[a]\n";
+        assert_eq!(
+            dotted_key(dup_table, dup_table.rfind('a').unwrap(), "").as_deref(),
+            Some("a")
+        );
+    }
+
+    #[test]
+    fn long_numbers_in_messages_are_shortened() {
+        let long = format!("invalid type: floating point `{}`, expected usize", 1e-300);
+        assert_eq!(
+            shorten_numbers(&long),
+            "invalid type: floating point `1e-300`, expected usize"
+        );
+        let huge = format!("got -{}", 1e40);
+        assert_eq!(shorten_numbers(&huge), "got -1e40");
+        assert_eq!(
+            shorten_numbers("line 17, column 11: 0.5"),
+            "line 17, column 11: 0.5"
+        );
+    }
+
+    #[test]
+    fn numbers_are_short() {
+        assert_eq!(short(1e300), "1e300");
+        assert_eq!(short(-1e40), "-1e40");
+        assert_eq!(short(1.2345678901234568e-201), "1.2345678901234568e-201");
+        assert_eq!(short(0.05), "0.05");
+        assert_eq!(short(68.0), "68");
+        assert_eq!(short(0.0), "0");
+        assert_eq!(short(f64::NAN), "NaN");
+    }
 }

@@ -12,6 +12,8 @@
 //! [`Timing::new`], the command line [`Timing::with_adaptation`]; each maps a
 //! [`TimingError`]'s [`Quantity`] to its own key or flag.
 
+use crate::input::short;
+
 /// A time quantity of a run, for error messages (the scenario key or flag it comes from is the
 /// caller's to name).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,7 +44,7 @@ impl Quantity {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TimingError {
     /// Outside its range (or not finite).
-    #[error("must be within [{lo}, {hi}] s, got {value} s")]
+    #[error("must be within [{}, {}] s, got {} s", short(*.lo), short(*.hi), short(*.value))]
     Range {
         /// The quantity.
         quantity: Quantity,
@@ -160,7 +162,9 @@ impl Timing {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::ControlPeriod,
                 what: format!(
-                    "must be a whole multiple of plant_dt_s ({plant_dt_s} s), got {control_dt_s} s"
+                    "must be a whole multiple of plant_dt_s ({} s), got {} s",
+                    short(plant_dt_s),
+                    short(control_dt_s)
                 ),
             });
         }
@@ -169,7 +173,9 @@ impl Timing {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::Duration,
                 what: format!(
-                    "must be a whole multiple of control_dt_s ({control_dt_s} s), got {duration_s} s"
+                    "must be a whole multiple of control_dt_s ({} s), got {} s",
+                    short(control_dt_s),
+                    short(duration_s)
                 ),
             });
         }

@@ -8,19 +8,31 @@ use std::path::Path;
 use super::file::ParsedVehicle;
 use super::params::Vehicle;
 use super::{calibrate, trim};
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 impl ParsedVehicle {
     /// Calibrate (when the file says `linear_from = "linear-model"`) and trim the thrust (when
     /// the file gives none): the vehicle the model, design and simulator use.
     pub fn build(self) -> Result<Vehicle> {
         let mut v = self.vehicle;
-        if v.calibrated {
-            calibrate::calibrate(&mut v)?;
-        }
-        if !v.thrust_from_file {
-            trim::trim_thrust(&mut v)?;
-        }
+        let built = (|| {
+            if v.calibrated {
+                calibrate::calibrate(&mut v)?;
+            }
+            if !v.thrust_from_file {
+                trim::trim_thrust(&mut v)?;
+            }
+            Ok(())
+        })();
+        // A refusal of the model names the file it was built from.
+        built.map_err(|e| match e {
+            Error::Numerical(m) => Error::Numerical(format!("{}: {m}", v.source.display())),
+            Error::Design { context, error } => Error::Design {
+                context: format!("{}: {context}", v.source.display()),
+                error,
+            },
+            other => other,
+        })?;
         Ok(v)
     }
 }

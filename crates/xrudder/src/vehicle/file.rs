@@ -15,8 +15,17 @@ use serde::Deserialize;
 
 use super::params::*;
 use crate::error::{Error, InputError, Result};
-use crate::input::{read_toml, Checker};
+use crate::input::{read_toml, short, Checker};
 use xrudder_core::allocation::Allocator;
+
+/// The largest `physical.mass_kg`, kg (a thousand tonnes: beyond any AUV).
+pub const MASS_MAX_KG: f64 = 1e6;
+/// The largest `physical.length_m`, m.
+pub const LENGTH_MAX_M: f64 = 1e3;
+/// The largest moment of inertia and added-mass magnitude, kg m² (and kg, kg m).
+pub const INERTIA_MAX_KGM2: f64 = 1e9;
+/// The largest `physical.design_speed_mps`, m/s (as `initial.speed_mps`).
+pub const SPEED_MAX_MPS: f64 = 20.0;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -134,9 +143,14 @@ struct FinsFile {
     max_deg: f64,
     rate_max_dps: f64,
     time_constant_s: f64,
+    #[serde(deserialize_with = "crate::input::exact")]
     roll_angles_deg: [f64; N_FINS],
+    #[serde(deserialize_with = "crate::input::exact")]
     deflection_sign: [f64; N_FINS],
-    #[serde(default = "unit_effectiveness")]
+    #[serde(
+        default = "unit_effectiveness",
+        deserialize_with = "crate::input::exact"
+    )]
     effectiveness: [f64; N_FINS],
     // "virtual" model
     z_ds_n: Option<f64>,
@@ -228,20 +242,42 @@ impl Vehicle {
     fn from_schema(f: VehicleFile, path: &Path, preset: Option<&str>) -> Result<Vehicle> {
         let c = Checker::new(path);
         let p = &f.physical;
+        // Upper bounds far beyond any AUV keep every product of the mass matrix, the weights
+        // and the trim finite (docs/vehicle-file.md).
         let mass = c.positive("physical.mass_kg", p.mass_kg)?;
+        c.range("physical.mass_kg", mass, 0.0, MASS_MAX_KG)?;
         let length = c.positive("physical.length_m", p.length_m)?;
-        let rho = c.positive("physical.rho_kgm3", p.rho_kgm3)?;
-        let g = c.positive("physical.g_mps2", p.g_mps2)?;
+        c.range("physical.length_m", length, 0.0, LENGTH_MAX_M)?;
+        let rho = c.range("physical.rho_kgm3", p.rho_kgm3, 500.0, 2000.0)?;
+        let g = c.range("physical.g_mps2", p.g_mps2, 0.1, 100.0)?;
         let weight = mass * g;
         let buoyancy = match p.buoyancy_n {
             Some(b) => c.positive("physical.buoyancy_n", b)?,
             None => weight,
         };
-        let z_g = c.range("physical.z_g_m", p.z_g_m, -length, length)?;
-        let ix = c.positive("physical.ix_kgm2", p.ix_kgm2)?;
-        let iy = c.positive("physical.iy_kgm2", p.iy_kgm2)?;
-        let iz = c.positive("physical.iz_kgm2", p.iz_kgm2)?;
+        c.finite("physical.z_g_m", p.z_g_m)?;
+        if p.z_g_m.abs() > length {
+            return Err(InputError::invalid(
+                path,
+                "physical.z_g_m",
+                format!(
+                    "must be within ±physical.length_m = ±{} m, got {}",
+                    short(length),
+                    short(p.z_g_m)
+                ),
+            )
+            .into());
+        }
+        let z_g = p.z_g_m;
+        let inertia = |k: &str, v: f64| -> Result<f64> {
+            c.positive(k, v)?;
+            c.range(k, v, 0.0, INERTIA_MAX_KGM2)
+        };
+        let ix = inertia("physical.ix_kgm2", p.ix_kgm2)?;
+        let iy = inertia("physical.iy_kgm2", p.iy_kgm2)?;
+        let iz = inertia("physical.iz_kgm2", p.iz_kgm2)?;
         let u0 = c.positive("physical.design_speed_mps", p.design_speed_mps)?;
+        c.range("physical.design_speed_mps", u0, 0.0, SPEED_MAX_MPS)?;
 
         let mut m_rb = Matrix6::zeros();
         m_rb[(0, 0)] = mass;
@@ -258,7 +294,19 @@ impl Vehicle {
         m_rb[(3, 1)] = -mass * z_g;
 
         let a = &f.added_mass;
-        let am = |k: &str, v: f64| c.nonpositive(&format!("added_mass.{k}"), v);
+        let am = |k: &str, v: f64| -> Result<f64> {
+            let key = format!("added_mass.{k}");
+            c.nonpositive(&key, v)?;
+            c.range(&key, v, -INERTIA_MAX_KGM2, 0.0)
+        };
+        let cross = |k: &str, v: f64| {
+            c.range(
+                &format!("added_mass.{k}"),
+                v,
+                -INERTIA_MAX_KGM2,
+                INERTIA_MAX_KGM2,
+            )
+        };
         let mut m_a = Matrix6::zeros();
         m_a[(0, 0)] = -am("x_udot_kg", a.x_udot_kg)?;
         m_a[(1, 1)] = -am("y_vdot_kg", a.y_vdot_kg)?;
@@ -266,28 +314,37 @@ impl Vehicle {
         m_a[(3, 3)] = -am("k_pdot_kgm2", a.k_pdot_kgm2)?;
         m_a[(4, 4)] = -am("m_qdot_kgm2", a.m_qdot_kgm2)?;
         m_a[(5, 5)] = -am("n_rdot_kgm2", a.n_rdot_kgm2)?;
-        let y_rdot = c.finite("added_mass.y_rdot_kgm", a.y_rdot_kgm)?;
-        let n_vdot = c.finite("added_mass.n_vdot_kgm", a.n_vdot_kgm)?;
-        let z_qdot = c.finite("added_mass.z_qdot_kgm", a.z_qdot_kgm)?;
-        let m_wdot = c.finite("added_mass.m_wdot_kgm", a.m_wdot_kgm)?;
+        let y_rdot = cross("y_rdot_kgm", a.y_rdot_kgm)?;
+        let n_vdot = cross("n_vdot_kgm", a.n_vdot_kgm)?;
+        let z_qdot = cross("z_qdot_kgm", a.z_qdot_kgm)?;
+        let m_wdot = cross("m_wdot_kgm", a.m_wdot_kgm)?;
         m_a[(1, 5)] = -y_rdot;
         m_a[(5, 1)] = -n_vdot;
         m_a[(2, 4)] = -z_qdot;
         m_a[(4, 2)] = -m_wdot;
         let m_total = m_rb + m_a;
-        if (m_total - m_total.transpose()).abs().max() > 1e-9 * m_total.abs().max() {
-            return Err(InputError::invalid(
-                path,
-                "added_mass",
-                "the mass matrix must be symmetric: y_rdot_kgm must equal n_vdot_kgm and z_qdot_kgm must equal m_wdot_kgm",
-            )
-            .into());
+        for (a, b, va, vb) in [
+            ("y_rdot_kgm", "n_vdot_kgm", y_rdot, n_vdot),
+            ("z_qdot_kgm", "m_wdot_kgm", z_qdot, m_wdot),
+        ] {
+            if (va - vb).abs() > 1e-9 * va.abs().max(vb.abs()) {
+                return Err(InputError::invalid(
+                    path,
+                    format!("added_mass.{a}"),
+                    format!(
+                        "the mass matrix must be symmetric: added_mass.{a} ({}) must equal added_mass.{b} ({})",
+                        short(va),
+                        short(vb)
+                    ),
+                )
+                .into());
+            }
         }
         if m_total.cholesky().is_none() {
             return Err(InputError::invalid(
                 path,
                 "added_mass",
-                "the mass matrix M_RB + M_A is not positive definite (not invertible as a mass matrix): check the added-mass cross terms against the diagonal",
+                "the mass matrix M_RB + M_A is not positive definite (not invertible as a mass matrix): check the cross terms added_mass.y_rdot_kgm, added_mass.z_qdot_kgm and physical.z_g_m against the diagonal (physical.mass_kg, physical.ix_kgm2, physical.iy_kgm2, physical.iz_kgm2 and the added-mass diagonal)",
             )
             .into());
         }
@@ -320,11 +377,11 @@ impl Vehicle {
                 c.absent(
                     &key,
                     v,
-                    "when linear_from = \"linear-model\" (it is computed from the linear model)",
+                    "when hydrodynamics.linear_from = \"linear-model\" (it is computed from the linear model)",
                 )?;
                 Ok(0.0)
             } else {
-                c.required(&key, v, "when linear_from = \"coefficients\"")
+                c.required(&key, v, "when hydrodynamics.linear_from = \"coefficients\"")
             }
         };
         let q = |k: &str, v: f64| c.finite(&format!("hydrodynamics.{k}"), v);
@@ -491,7 +548,7 @@ impl Vehicle {
                 return Err(InputError::invalid(
                     c.file,
                     format!("fins.deflection_sign[{i}]"),
-                    format!("must be 1 or -1, got {s}"),
+                    format!("must be 1 or -1, got {}", short(s)),
                 )
                 .into());
             }
@@ -520,10 +577,10 @@ impl Vehicle {
                 ] {
                     c.absent(k, v, why)?;
                 }
-                if calibrated && eff.iter().any(|e| *e != 1.0) {
+                if let Some(i) = eff.iter().position(|e| calibrated && *e != 1.0) {
                     return Err(InputError::invalid(
                         c.file,
-                        "fins.effectiveness",
+                        format!("fins.effectiveness[{i}]"),
                         "must be 1 for every fin when hydrodynamics.linear_from = \"linear-model\" (the linear model describes the healthy vehicle; inject fin faults from a scenario)",
                     )
                     .into());

@@ -9,7 +9,14 @@ use super::Environment;
 use crate::environment::current::{CurrentConfig, GaussMarkov};
 use crate::environment::waves::{SeaState, Spectrum};
 use crate::error::{InputError, Result};
-use crate::input::Checker;
+use crate::input::{shorten_numbers, Checker};
+
+use super::HEADING_MAX_DEG;
+
+/// The largest significant wave height, m (beyond the highest sea states recorded).
+pub const HS_MAX_M: f64 = 20.0;
+/// The range of the peak period, s (lake chop to long ocean swell).
+pub const TP_RANGE_S: (f64, f64) = (1.0, 30.0);
 
 /// Check `[environment]`; `seed` is the scenario's, `g_mps2` the vehicle's gravity.
 pub(super) fn parse(
@@ -26,7 +33,12 @@ pub(super) fn parse(
         5.0,
     )?;
     let dir_rad = c
-        .finite("environment.current_direction_deg", e.current_direction_deg)?
+        .range(
+            "environment.current_direction_deg",
+            e.current_direction_deg,
+            -HEADING_MAX_DEG,
+            HEADING_MAX_DEG,
+        )?
         .to_radians();
     let mut current = CurrentConfig::steady(speed, dir_rad);
     if let Some(v) = &e.current_variation {
@@ -100,9 +112,12 @@ pub(super) fn parse(
     }
     // Check it now, so a bad combination is an input error naming the file.
     if let Err(err) = current.validate() {
-        return Err(
-            InputError::invalid(path, "environment.current_variation", err.to_string()).into(),
-        );
+        return Err(InputError::invalid(
+            path,
+            "environment.current_variation",
+            shorten_numbers(&err.to_string()),
+        )
+        .into());
     }
     let waves = match &e.waves {
         None => None,
@@ -124,12 +139,18 @@ pub(super) fn parse(
                 )
                 .into());
             }
+            let k = |n: &str| format!("environment.waves.{n}");
             let sea = SeaState {
-                hs_m: w.hs_m,
-                tp_s: w.tp_s,
+                hs_m: c.range(&k("hs_m"), w.hs_m, 0.0, HS_MAX_M)?,
+                tp_s: c.range(&k("tp_s"), w.tp_s, TP_RANGE_S.0, TP_RANGE_S.1)?,
                 spectrum,
                 direction_rad: c
-                    .finite("environment.waves.direction_deg", w.direction_deg)?
+                    .range(
+                        &k("direction_deg"),
+                        w.direction_deg,
+                        -HEADING_MAX_DEG,
+                        HEADING_MAX_DEG,
+                    )?
                     .to_radians(),
                 components: w
                     .components
@@ -137,7 +158,20 @@ pub(super) fn parse(
                 seed,
             };
             if let Err(err) = sea.validate(g_mps2) {
-                return Err(InputError::invalid(path, "environment.waves", err.to_string()).into());
+                use crate::environment::waves::WaveError;
+                // The key of the parameter the model refused.
+                let key = match &err {
+                    WaveError::NotFinite { parameter, .. }
+                    | WaveError::OutOfRange { parameter, .. } => match *parameter {
+                        "direction_rad" => k("direction_deg"),
+                        "g" => "physical.g_mps2 (of the vehicle)".to_string(),
+                        p => k(p),
+                    },
+                    WaveError::NoComponents(_) | WaveError::TooManyComponents(_) => k("components"),
+                };
+                return Err(
+                    InputError::invalid(path, key, shorten_numbers(&err.to_string())).into(),
+                );
             }
             Some(sea)
         }

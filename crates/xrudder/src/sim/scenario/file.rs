@@ -124,6 +124,7 @@ pub(super) struct AllocationFile {
     pub(super) method: Option<Method>,
     pub(super) saturation: Option<SaturationMode>,
     pub(super) priority: Option<Vec<Axis>>,
+    #[serde(default, deserialize_with = "crate::input::exact_opt")]
     pub(super) weights: Option<[f64; 4]>,
     pub(super) rate_limited: Option<bool>,
 }

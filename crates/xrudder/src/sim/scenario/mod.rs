@@ -29,6 +29,11 @@ mod tuning;
 
 use file::{CommandFile, InitialFile, ScenarioFile};
 
+/// The largest heading magnitude in a file (initial state, commands, current and wave
+/// directions), degrees: one turn either way. A command of 350° from 0° turns the long way
+/// round, as the heading is unwrapped; larger angles are refused rather than wrapped.
+pub const HEADING_MAX_DEG: f64 = 360.0;
+
 /// What happens to a fin at a fault.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FaultMode {
@@ -229,8 +234,22 @@ impl Scenario {
             )
             .into());
         }
+        let from_file = preset.is_none() && f.preset.is_some();
         let preset = preset.or(f.preset.as_deref());
-        let parsed_vehicle = ParsedVehicle::from_file(&vpath, preset)?;
+        // A preset the scenario's own `preset` key asked for is that key's error.
+        let parsed_vehicle = ParsedVehicle::from_file(&vpath, preset).map_err(|e| match e {
+            crate::Error::Input(InputError::Invalid { key, reason, .. })
+                if from_file && key == "linear_model.preset" =>
+            {
+                InputError::invalid(
+                    path,
+                    "preset",
+                    format!("{reason} (vehicle file {})", vpath.display()),
+                )
+                .into()
+            }
+            e => e,
+        })?;
         let vehicle = parsed_vehicle.as_read().clone();
         let timing = Timing::new(
             f.plant_dt_s,
@@ -305,7 +324,14 @@ fn timeline(
 ) -> Result<(Initial, Vec<CommandPoint>)> {
     let initial = Initial {
         depth_m: c.range("initial.depth_m", i.depth_m, -10.0, 11000.0)?,
-        heading_rad: c.finite("initial.heading_deg", i.heading_deg)?.to_radians(),
+        heading_rad: c
+            .range(
+                "initial.heading_deg",
+                i.heading_deg,
+                -HEADING_MAX_DEG,
+                HEADING_MAX_DEG,
+            )?
+            .to_radians(),
         speed_mps: match i.speed_mps {
             Some(s) => Some(c.range("initial.speed_mps", s, 0.0, 20.0)?),
             None => None,
@@ -329,14 +355,17 @@ fn timeline(
             None => None,
         };
         let heading = match cmd.heading_deg {
-            Some(h) => Some(c.finite(&key("heading_deg"), h)?.to_radians()),
+            Some(h) => Some(
+                c.range(&key("heading_deg"), h, -HEADING_MAX_DEG, HEADING_MAX_DEG)?
+                    .to_radians(),
+            ),
             None => None,
         };
         if depth.is_none() && heading.is_none() {
             return Err(InputError::invalid(
                 path,
                 format!("commands[{k}]"),
-                "gives neither depth_m nor heading_deg",
+                format!("gives neither commands[{k}].depth_m nor commands[{k}].heading_deg"),
             )
             .into());
         }

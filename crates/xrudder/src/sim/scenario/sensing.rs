@@ -47,7 +47,12 @@ pub(super) fn sensors(
                 }
             }
             if let Err(err) = cfg.validate() {
-                return Err(InputError::invalid(path, "sensors", err.to_string()).into());
+                return Err(InputError::invalid(
+                    path,
+                    "sensors",
+                    crate::input::shorten_numbers(&err.to_string()),
+                )
+                .into());
             }
             Some(cfg)
         }

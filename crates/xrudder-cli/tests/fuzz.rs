@@ -1,0 +1,1193 @@
+//! A seeded mutation fuzzer of the `xrudder` binary over the shipped vehicle and scenario
+//! files, with the oracles of the reliability contract (README "Exit codes and outputs").
+//!
+//! Each case is either one mutation of one shipped file (a number replaced by an extreme, a
+//! value of another type, a key deleted, duplicated or added, an array made shorter or
+//! longer, the file truncated or a byte flipped), run through `design`, `analyze`,
+//! `simulate`, `compare` or `montecarlo`, or the shipped files with one or two random tuning
+//! flags. The case's seed decides everything: the same seed gives the same cases.
+//!
+//! Oracles, per case:
+//! - no panic (exit 101 or "panicked" on stderr), no death by a signal, no hang (the wall
+//!   bound per case: 60 s in the bounded mode, where the binary is the debug build, 10 s in
+//!   the long mode);
+//! - exit 0: no non-finite number in any CSV or JSON file written nor on stdout: a token
+//!   (split at white space and `,;:=()[]{}"'|`) that is `nan`, `inf` or `infinity` in any
+//!   case, with or without a sign, fails. JSON `null` is accepted: it is serde_json's
+//!   "not applicable" (a metric after a fault that never came);
+//! - exit 2: stderr names the file and contains the dotted path of the key the case changed
+//!   (`physical.mass_kg`, `commands[1].time_s`, `fins.roll_angles_deg[2]`: table keys joined
+//!   by dots, array entries by `[i]`, 0-based) or, for a flag case, one of the flags given; a
+//!   rule relating two keys names both, so the path of the changed one is always there. Cases
+//!   that break the syntax (truncation, a flipped byte) only need the file. In every exit-2
+//!   message, each ``key `…` `` names a path, never a value (`physical.true`, `added_mass.1`)
+//!   nor a doubled segment (`extra.extra`), and no number is printed with more than 20 digits;
+//! - exit 1: stderr names the file the case read;
+//! - any other status fails (the fuzzer never passes `--strict`).
+//!
+//! Bounded mode (`cargo test`): [`BOUNDED_CASES`] cases from seed 1. Long mode: set
+//! `XRUDDER_FUZZ_CASES` (and optionally `XRUDDER_FUZZ_SEED`, `XRUDDER_FUZZ_WALL_S`,
+//! `XRUDDER_FUZZ_JOBS`, `XRUDDER_FUZZ_BIN` for a release binary); `scripts/fuzz.sh` does it.
+//! Generated durations are capped ([`Mode::duration_cap_s`]) and run counts are at most 4, so
+//! that each case is bounded; failing cases are written to `target/fuzz/` (the files and the
+//! command line) and summarised.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::Rng as _;
+use toml::de::{DeTable, DeValue};
+
+/// Cases in the bounded mode run by `cargo test`.
+const BOUNDED_CASES: u64 = 240;
+
+/// How the campaign runs.
+#[derive(Clone, Debug)]
+struct Mode {
+    cases: u64,
+    seed: u64,
+    wall: Duration,
+    jobs: usize,
+    bin: PathBuf,
+    /// The longest generated `duration_s`, s.
+    duration_cap_s: f64,
+    long: bool,
+}
+
+impl Mode {
+    fn from_env() -> Mode {
+        let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+        let num = |k: &str| {
+            var(k).map(|v| {
+                v.parse::<u64>()
+                    .unwrap_or_else(|_| panic!("{k} must be a whole number, got {v}"))
+            })
+        };
+        let long = var("XRUDDER_FUZZ_CASES").is_some();
+        Mode {
+            cases: num("XRUDDER_FUZZ_CASES").unwrap_or(BOUNDED_CASES),
+            seed: num("XRUDDER_FUZZ_SEED").unwrap_or(1),
+            wall: Duration::from_secs(num("XRUDDER_FUZZ_WALL_S").unwrap_or(if long {
+                10
+            } else {
+                60
+            })),
+            jobs: num("XRUDDER_FUZZ_JOBS")
+                .map(|j| j.max(1) as usize)
+                .unwrap_or(2),
+            bin: var("XRUDDER_FUZZ_BIN")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| PathBuf::from(common::BIN)),
+            // The debug binary of `cargo test` runs about 60 plant-seconds per second.
+            duration_cap_s: if long { 60.0 } else { 5.0 },
+            long,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The shipped files, as leaves with their dotted paths and spans
+// ---------------------------------------------------------------------------------------
+
+/// What a leaf's value is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    Number,
+    Integer,
+    Str,
+    Bool,
+    /// An array of scalars.
+    Array,
+}
+
+/// One `key = value` of a shipped file (or one entry of an array of scalars).
+#[derive(Clone, Debug)]
+struct Leaf {
+    /// Dotted path: `physical.mass_kg`, `commands[1].time_s`, `fins.roll_angles_deg[2]`.
+    path: String,
+    /// The table it is in (`""` at the top), for an added key.
+    table: String,
+    /// Byte range of the key (`None` for an array entry).
+    key: Option<std::ops::Range<usize>>,
+    value: std::ops::Range<usize>,
+    kind: Kind,
+}
+
+struct Shipped {
+    /// Relative to the workspace: `vehicles/x.toml`.
+    rel: String,
+    text: String,
+    leaves: Vec<Leaf>,
+}
+
+fn collect(t: &DeTable, prefix: &str, out: &mut Vec<Leaf>) {
+    for (k, v) in t.iter() {
+        let path = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
+        match v.get_ref() {
+            DeValue::Table(sub) => collect(sub, &path, out),
+            DeValue::Array(a) => {
+                let tables = a.iter().all(|e| matches!(e.get_ref(), DeValue::Table(_)));
+                if tables && !a.is_empty() {
+                    for (i, e) in a.iter().enumerate() {
+                        if let DeValue::Table(sub) = e.get_ref() {
+                            collect(sub, &format!("{path}[{i}]"), out);
+                        }
+                    }
+                } else {
+                    out.push(Leaf {
+                        path: path.clone(),
+                        table: prefix.to_string(),
+                        key: Some(k.span()),
+                        value: v.span(),
+                        kind: Kind::Array,
+                    });
+                    for (i, e) in a.iter().enumerate() {
+                        if let Some(kind) = scalar_kind(e.get_ref()) {
+                            out.push(Leaf {
+                                path: format!("{path}[{i}]"),
+                                table: prefix.to_string(),
+                                key: None,
+                                value: e.span(),
+                                kind,
+                            });
+                        }
+                    }
+                }
+            }
+            other => {
+                if let Some(kind) = scalar_kind(other) {
+                    out.push(Leaf {
+                        path,
+                        table: prefix.to_string(),
+                        key: Some(k.span()),
+                        value: v.span(),
+                        kind,
+                    });
+                }
+            }
+        }
+    }
+}
+
+fn scalar_kind(v: &DeValue) -> Option<Kind> {
+    Some(match v {
+        DeValue::Float(_) => Kind::Number,
+        DeValue::Integer(_) => Kind::Integer,
+        DeValue::String(_) => Kind::Str,
+        DeValue::Boolean(_) => Kind::Bool,
+        _ => return None,
+    })
+}
+
+fn shipped() -> Vec<Shipped> {
+    let root = common::workspace_root();
+    let mut files = Vec::new();
+    for dir in ["vehicles", "scenarios"] {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
+            .expect("read shipped dir")
+            .map(|e| e.expect("dir entry").path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        names.sort();
+        for p in names {
+            let text = std::fs::read_to_string(&p).expect("read shipped file");
+            let table = DeTable::parse(&text).expect("shipped files parse");
+            let mut leaves = Vec::new();
+            collect(table.get_ref(), "", &mut leaves);
+            leaves.sort_by_key(|l| l.value.start);
+            files.push(Shipped {
+                rel: format!("{dir}/{}", p.file_name().unwrap().to_string_lossy()),
+                text,
+                leaves,
+            });
+        }
+    }
+    files
+}
+
+// ---------------------------------------------------------------------------------------
+// Cases
+// ---------------------------------------------------------------------------------------
+
+/// What the message of an exit-2 refusal must name.
+#[derive(Clone, Debug, PartialEq)]
+enum Expect {
+    /// This dotted path.
+    Key(String),
+    /// One of these flags.
+    Flag(Vec<String>),
+    /// Only the file (the syntax was broken).
+    File,
+}
+
+#[derive(Clone, Debug)]
+struct Case {
+    id: u64,
+    /// Short description of the mutation.
+    what: String,
+    /// The mutated file (relative path and new text), if any.
+    file: Option<(String, String)>,
+    /// The files the command reads (relative), the one named on the command line first.
+    reads: Vec<String>,
+    args: Vec<String>,
+    expect: Expect,
+}
+
+const NUMBERS: &[&str] = &[
+    "0",
+    "-0.0",
+    "-1",
+    "1e-300",
+    "1e300",
+    "-1e300",
+    "1e40",
+    "9999999999999999999",
+    "nan",
+    "inf",
+    "-inf",
+    "1e6",
+    "0.5",
+    "3",
+];
+
+const OTHER_TYPES: &[&str] = &[
+    "\"fuzz\"",
+    "true",
+    "[1.0, 2.0]",
+    "{ a = 1 }",
+    "1.5",
+    "-3",
+    "\"\"",
+    "[]",
+];
+
+fn pick<'a, T>(rng: &mut impl rand::Rng, xs: &'a [T]) -> &'a T {
+    &xs[(rng.next_u64() % xs.len() as u64) as usize]
+}
+
+fn chance(rng: &mut impl rand::Rng, p: f64) -> bool {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 <= p
+}
+
+/// The end of the line that contains byte `pos` (after its newline).
+fn line_end(text: &str, pos: usize) -> usize {
+    text[pos..]
+        .find('\n')
+        .map(|i| pos + i + 1)
+        .unwrap_or(text.len())
+}
+
+fn line_start(text: &str, pos: usize) -> usize {
+    text[..pos].rfind('\n').map(|i| i + 1).unwrap_or(0)
+}
+
+fn splice(text: &str, range: std::ops::Range<usize>, with: &str) -> String {
+    format!("{}{with}{}", &text[..range.start], &text[range.end..])
+}
+
+/// The scenarios that use a vehicle (by the vehicle's file name).
+fn scenarios_of(files: &[Shipped], vehicle_rel: &str) -> Vec<String> {
+    let name = Path::new(vehicle_rel)
+        .file_name()
+        .unwrap()
+        .to_string_lossy();
+    files
+        .iter()
+        .filter(|f| f.rel.starts_with("scenarios/") && f.text.contains(&*name))
+        .map(|f| f.rel.clone())
+        .collect()
+}
+
+/// The vehicle a scenario reads.
+fn vehicle_of(files: &[Shipped], scenario: &Shipped) -> String {
+    files
+        .iter()
+        .find(|f| {
+            f.rel.starts_with("vehicles/")
+                && scenario
+                    .text
+                    .contains(&*Path::new(&f.rel).file_name().unwrap().to_string_lossy())
+        })
+        .map(|f| f.rel.clone())
+        .expect("a scenario's vehicle is shipped")
+}
+
+/// A mutation of `f`: the new text, a description and what an exit-2 message must name.
+fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
+    let t = &f.text;
+    let keyed: Vec<&Leaf> = f.leaves.iter().filter(|l| l.key.is_some()).collect();
+    match rng.next_u64() % 100 {
+        // A number replaced by an extreme.
+        0..=29 => {
+            let nums: Vec<&Leaf> = f
+                .leaves
+                .iter()
+                .filter(|l| matches!(l.kind, Kind::Number | Kind::Integer))
+                .collect();
+            let l = pick(rng, &nums);
+            let v = pick(rng, NUMBERS);
+            (
+                splice(t, l.value.clone(), v),
+                format!("{} = {v}", l.path),
+                Expect::Key(l.path.clone()),
+            )
+        }
+        // A value of another type.
+        30..=44 => {
+            let l = pick(rng, &f.leaves);
+            let v = pick(rng, OTHER_TYPES);
+            (
+                splice(t, l.value.clone(), v),
+                format!("{} = {v}", l.path),
+                Expect::Key(l.path.clone()),
+            )
+        }
+        // A key deleted.
+        45..=59 => {
+            let l = pick(rng, &keyed);
+            let k = l.key.clone().unwrap();
+            let end = line_end(t, l.value.end);
+            (
+                splice(t, line_start(t, k.start)..end, ""),
+                format!("delete {}", l.path),
+                Expect::Key(l.path.clone()),
+            )
+        }
+        // A key given twice.
+        60..=66 => {
+            let l = pick(rng, &keyed);
+            let k = l.key.clone().unwrap();
+            let end = line_end(t, l.value.end);
+            let line = format!("{}\n", &t[k.start..l.value.end]);
+            (
+                splice(t, end..end, &line),
+                format!("duplicate {}", l.path),
+                Expect::Key(l.path.clone()),
+            )
+        }
+        // An unknown key, in the table of an existing one.
+        67..=76 => {
+            let l = pick(rng, &keyed);
+            let end = line_end(t, l.value.end);
+            let path = if l.table.is_empty() {
+                "fuzz_extra".to_string()
+            } else {
+                format!("{}.fuzz_extra", l.table)
+            };
+            (
+                splice(t, end..end, "fuzz_extra = 1\n"),
+                format!("add {path}"),
+                Expect::Key(path),
+            )
+        }
+        // An array with fewer or more entries.
+        77..=86 => {
+            let arrays: Vec<&Leaf> = keyed
+                .iter()
+                .copied()
+                .filter(|l| l.kind == Kind::Array)
+                .collect();
+            if arrays.is_empty() {
+                return mutate(rng, f);
+            }
+            let l = pick(rng, &arrays);
+            let inner = t[l.value.start + 1..l.value.end - 1].trim();
+            let entries: Vec<&str> = inner
+                .split(',')
+                .map(str::trim)
+                .filter(|s| !s.is_empty())
+                .collect();
+            let mut new = entries.clone();
+            if chance(rng, 0.5) && !new.is_empty() {
+                new.pop();
+            } else {
+                let extra = entries.last().copied().unwrap_or("1.0");
+                new.push(extra);
+                if chance(rng, 0.5) {
+                    new.push(extra);
+                }
+            }
+            let v = format!("[{}]", new.join(", "));
+            (
+                splice(t, l.value.clone(), &v),
+                format!("{} = {v}", l.path),
+                Expect::Key(l.path.clone()),
+            )
+        }
+        // The file cut short.
+        87..=92 => {
+            let at = (rng.next_u64() % t.len() as u64) as usize;
+            let at = (0..=at).rev().find(|i| t.is_char_boundary(*i)).unwrap_or(0);
+            (
+                t[..at].to_string(),
+                format!("truncate at byte {at}"),
+                Expect::File,
+            )
+        }
+        // A byte changed.
+        _ => {
+            let mut bytes = t.clone().into_bytes();
+            let at = (rng.next_u64() % bytes.len() as u64) as usize;
+            let b = *pick(rng, b"=[]{}\"'#\n.,0x\xff\x00 ");
+            bytes[at] = b;
+            (
+                String::from_utf8_lossy(&bytes).into_owned(),
+                format!("byte {at} = {b:#04x}"),
+                Expect::File,
+            )
+        }
+    }
+}
+
+/// Cap `duration_s` of a scenario text at `cap` (a value that would be accepted and run for
+/// longer than `cap`): cases stay bounded.
+fn cap_duration(text: &str, cap: f64) -> String {
+    let Ok(table) = DeTable::parse(text) else {
+        return text.to_string();
+    };
+    let Some(v) = table.get_ref().get("duration_s") else {
+        return text.to_string();
+    };
+    let span = v.span();
+    let d = match v.get_ref() {
+        DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
+        DeValue::Integer(i) => i.as_str().replace('_', "").parse::<f64>().ok(),
+        _ => None,
+    };
+    match d {
+        Some(d) if d.is_finite() && d > cap && d <= 1e6 => splice(text, span, &format!("{cap:?}")),
+        _ => text.to_string(),
+    }
+}
+
+/// Flag values: valid ones, boundaries and extremes.
+fn flag(rng: &mut impl rand::Rng, command: &str) -> (String, String) {
+    let common: &[(&str, &[&str])] = &[
+        (
+            "--l1-bandwidth",
+            &[
+                "1e40", "1e60", "1e80", "1e-300", "0", "-1", "nan", "inf", "2", "1e3", "1e-3", "x",
+                "1001",
+            ],
+        ),
+        (
+            "--l1-ts",
+            &[
+                "0.05", "0.1", "0.01", "0", "-1", "1e-300", "1e300", "nan", "0.03",
+            ],
+        ),
+        ("--l1-order", &["0", "1", "2", "3", "255", "256", "-1"]),
+        (
+            "--mrac-gamma",
+            &["0", "1", "1e9", "1e10", "-1", "nan", "inf", "100"],
+        ),
+        ("--mrac-theta-max", &["0", "-1", "1e300", "nan", "2", "inf"]),
+        (
+            "--allocation",
+            &[
+                "foo",
+                "weighted",
+                "pseudo-inverse",
+                "failure-aware",
+                "redistributed",
+                "",
+            ],
+        ),
+        ("--preset", &["paper-literal", "paper-corrected", "foo", ""]),
+    ];
+    let per: &[(&str, &[&str])] = match command {
+        "design" | "analyze" => &[(
+            "--control-dt",
+            &["0.05", "0.1", "0", "-1", "1e-300", "1e300", "nan", "0.2"],
+        )],
+        "montecarlo" => &[
+            (
+                "--runs",
+                &[
+                    "0",
+                    "1",
+                    "2",
+                    "4",
+                    "1000001",
+                    "18446744073709551615",
+                    "-1",
+                    "x",
+                ],
+            ),
+            (
+                "--threads",
+                &["0", "1", "2", "200", "257", "18446744073709551615", "-1"],
+            ),
+            (
+                "--seed",
+                &[
+                    "0",
+                    "1",
+                    "18446744073709551615",
+                    "18446744073709551614",
+                    "-1",
+                    "x",
+                ],
+            ),
+        ],
+        _ => &[],
+    };
+    let all: Vec<&(&str, &[&str])> = common.iter().chain(per.iter()).collect();
+    let (name, values) = **pick(rng, &all);
+    (name.to_string(), pick(rng, values).to_string())
+}
+
+fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
+    let mut rng = xrudder::random::stream(mode.seed, id);
+    let flags_only = chance(&mut rng, 0.2);
+    let f = pick(&mut rng, files);
+    let (file, what, expect) = if flags_only {
+        (None, String::new(), Expect::File)
+    } else {
+        let (text, what, expect) = mutate(&mut rng, f);
+        (Some((f.rel.clone(), text)), what, expect)
+    };
+    let is_vehicle = f.rel.starts_with("vehicles/");
+    // The command and the file it reads.
+    let r = rng.next_u64() % 10;
+    let (command, input) = if is_vehicle {
+        match r {
+            0..=4 => ("design", f.rel.clone()),
+            5 => ("analyze", f.rel.clone()),
+            _ => {
+                let users = scenarios_of(files, &f.rel);
+                let s = pick(&mut rng, &users).clone();
+                let c = match r {
+                    6..=8 => "simulate",
+                    _ => "compare",
+                };
+                (c, s)
+            }
+        }
+    } else {
+        let c = match r {
+            0..=5 => "simulate",
+            6..=7 => "compare",
+            8 => "montecarlo",
+            _ => "design",
+        };
+        if c == "design" {
+            (c, vehicle_of(files, f))
+        } else {
+            (c, f.rel.clone())
+        }
+    };
+    let mut reads = vec![input.clone()];
+    if input.starts_with("scenarios/") {
+        let s = files.iter().find(|x| x.rel == input).unwrap();
+        reads.push(vehicle_of(files, s));
+    }
+    // A mutated file the command does not read (a scenario when designing its vehicle) is
+    // still a case: the shipped file the command reads must then work.
+    let expect = if file.as_ref().is_some_and(|(rel, _)| !reads.contains(rel)) {
+        Expect::File
+    } else {
+        expect
+    };
+    let mut args = vec![command.to_string(), input.clone()];
+    match command {
+        "simulate" => {
+            let c = pick(&mut rng, &["lqr", "l1ac", "mrac"]);
+            args.extend(["--controller".into(), c.to_string()]);
+            args.extend(["--out".into(), "out".into()]);
+        }
+        "compare" => {
+            let c = pick(&mut rng, &["lqr", "l1ac", "mrac", "lqr,mrac", "l1ac,lqr"]);
+            args.extend(["--controllers".into(), c.to_string()]);
+            args.extend(["--out".into(), "out".into()]);
+        }
+        "montecarlo" => {
+            let c = pick(&mut rng, &["lqr", "l1ac", "mrac"]);
+            let n = 1 + rng.next_u64() % if mode.long { 4 } else { 2 };
+            args.extend(["--controllers".into(), c.to_string()]);
+            args.extend(["--runs".into(), n.to_string()]);
+            args.extend(["--threads".into(), "1".into()]);
+            args.extend(["--out".into(), "out".into()]);
+        }
+        "analyze" => args.extend(["--out".into(), "out".into()]),
+        _ => {}
+    }
+    let mut what = what;
+    let mut expect = expect;
+    if flags_only {
+        let n = 1 + rng.next_u64() % 2;
+        let mut names = Vec::new();
+        for _ in 0..n {
+            let (name, value) = flag(&mut rng, command);
+            // A flag given twice is clap's business; keep one of each.
+            if names.contains(&name) {
+                continue;
+            }
+            // Replace a default the fuzzer set (--runs, --threads).
+            if let Some(i) = args.iter().position(|a| *a == name) {
+                args.drain(i..i + 2);
+            }
+            let value = match name.as_str() {
+                // Bounded run counts: a valid large count becomes 4.
+                "--runs" => match value.parse::<u64>() {
+                    Ok(v) if (5..=1_000_000).contains(&v) => "4".to_string(),
+                    _ => value,
+                },
+                _ => value,
+            };
+            write!(what, "{name}={value:?} ").unwrap();
+            args.push(format!("{name}={value}"));
+            names.push(name);
+        }
+        expect = Expect::Flag(names);
+    }
+    let file = file.map(|(rel, text)| {
+        let text = if rel.starts_with("scenarios/") {
+            cap_duration(&text, mode.duration_cap_s)
+        } else {
+            text
+        };
+        (rel, text)
+    });
+    Case {
+        id,
+        what: what.trim().to_string(),
+        file,
+        reads,
+        args,
+        expect,
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Running a case and judging it
+// ---------------------------------------------------------------------------------------
+
+/// The result of one case.
+#[derive(Debug)]
+struct Outcome {
+    /// Exit code; `None` when killed (by a signal or by the wall bound).
+    code: Option<i32>,
+    signal: Option<i32>,
+    hang: bool,
+    stdout: String,
+    stderr: String,
+    wall: Duration,
+    /// What the oracles found wrong (empty: the case passed).
+    failures: Vec<String>,
+    /// For an exit 2 with an expected key: whether the message named it.
+    named_key: Option<bool>,
+}
+
+fn sandbox(files: &[Shipped], case: &Case, root: &Path) {
+    let _ = std::fs::remove_dir_all(root);
+    for dir in ["vehicles", "scenarios"] {
+        std::fs::create_dir_all(root.join(dir)).expect("sandbox dir");
+    }
+    for f in files {
+        std::fs::write(root.join(&f.rel), &f.text).expect("sandbox file");
+    }
+    // Every shipped scenario is capped too, so a command reading one stays bounded.
+    for f in files.iter().filter(|f| f.rel.starts_with("scenarios/")) {
+        std::fs::write(root.join(&f.rel), cap_duration(&f.text, 5.0)).expect("sandbox file");
+    }
+    if let Some((rel, text)) = &case.file {
+        std::fs::write(root.join(rel), text).expect("sandbox file");
+    }
+}
+
+fn run_case(mode: &Mode, files: &[Shipped], case: &Case, root: &Path) -> Outcome {
+    sandbox(files, case, root);
+    let t0 = Instant::now();
+    let mut child = Command::new(&mode.bin)
+        .args(&case.args)
+        .current_dir(root)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn xrudder");
+    // Read the pipes on threads so a chatty child never blocks on a full pipe.
+    let mut so = child.stdout.take().unwrap();
+    let mut se = child.stderr.take().unwrap();
+    let ro = std::thread::spawn(move || {
+        let mut b = Vec::new();
+        let _ = std::io::Read::read_to_end(&mut so, &mut b);
+        b
+    });
+    let re = std::thread::spawn(move || {
+        let mut b = Vec::new();
+        let _ = std::io::Read::read_to_end(&mut se, &mut b);
+        b
+    });
+    let mut hang = false;
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("poll xrudder") {
+            break s;
+        }
+        if t0.elapsed() > mode.wall {
+            hang = true;
+            let _ = child.kill();
+            break child.wait().expect("reap xrudder");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let wall = t0.elapsed();
+    let stdout = String::from_utf8_lossy(&ro.join().unwrap()).into_owned();
+    let stderr = String::from_utf8_lossy(&re.join().unwrap()).into_owned();
+    #[cfg(unix)]
+    let signal = std::os::unix::process::ExitStatusExt::signal(&status);
+    #[cfg(not(unix))]
+    let signal = None;
+    let mut o = Outcome {
+        code: status.code(),
+        signal,
+        hang,
+        stdout,
+        stderr,
+        wall,
+        failures: Vec::new(),
+        named_key: None,
+    };
+    judge(case, root, &mut o);
+    o
+}
+
+/// A token that spells a non-finite number.
+fn non_finite_token(text: &str) -> Option<String> {
+    text.split(|c: char| c.is_whitespace() || ",;:=()[]{}\"'|".contains(c))
+        .find(|tok| {
+            let t = tok.trim_start_matches(['+', '-']).to_ascii_lowercase();
+            t == "nan" || t == "inf" || t == "infinity"
+        })
+        .map(str::to_string)
+}
+
+/// Columns of the metric tables that are "not applicable" (written `NaN`) when the run never
+/// settles or has no fault (docs/metrics.md).
+fn may_be_not_applicable(column: &str) -> bool {
+    column.contains("settling") || column.contains("max_deviation")
+}
+
+/// A non-finite cell of a metric table (`metrics.csv`, `montecarlo.csv`) outside the columns
+/// that may be not applicable: `NaN` is their documented "not applicable", `inf` never is.
+fn metric_non_finite(text: &str) -> Option<String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    for line in lines {
+        for (i, cell) in line.split(',').enumerate() {
+            if let Some(tok) = non_finite_token(cell) {
+                let col = header.get(i).copied().unwrap_or("?");
+                // montecarlo.csv is long: a `metric` column names the metric of the row.
+                let metric_col = header.iter().position(|h| *h == "metric");
+                let metric = metric_col
+                    .and_then(|m| line.split(',').nth(m))
+                    .unwrap_or(col);
+                let nan = tok
+                    .trim_start_matches(['+', '-'])
+                    .eq_ignore_ascii_case("nan");
+                if !(nan && (may_be_not_applicable(col) || may_be_not_applicable(metric))) {
+                    return Some(format!("{tok} (column {col})"));
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Every ``key `…` `` in a message.
+fn keys_named(stderr: &str) -> Vec<String> {
+    let mut keys = Vec::new();
+    let mut rest = stderr;
+    while let Some(i) = rest.find("key `") {
+        rest = &rest[i + 5..];
+        if let Some(j) = rest.find('`') {
+            keys.push(rest[..j].to_string());
+            rest = &rest[j..];
+        }
+    }
+    keys
+}
+
+/// Why a named key is not a key: a segment that is a value or doubles the one before.
+fn bad_key(key: &str) -> Option<String> {
+    let segs: Vec<&str> = key.split('.').collect();
+    for (i, s) in segs.iter().enumerate() {
+        let bare = s.split('[').next().unwrap_or(s);
+        let valid = !bare.is_empty()
+            && bare
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            && !bare.chars().next().unwrap().is_ascii_digit()
+            && !matches!(bare, "true" | "false" | "nan" | "inf");
+        if !valid {
+            return Some(format!("segment `{s}` of key `{key}` is not a key name"));
+        }
+        if i > 0 && segs[i - 1] == *s {
+            return Some(format!("key `{key}` doubles the segment `{s}`"));
+        }
+    }
+    None
+}
+
+/// A run of more than 20 digits (a number printed in full).
+fn long_number(text: &str) -> bool {
+    let mut run = 0;
+    for c in text.chars() {
+        run = if c.is_ascii_digit() { run + 1 } else { 0 };
+        if run > 20 {
+            return true;
+        }
+    }
+    false
+}
+
+fn judge(case: &Case, root: &Path, o: &mut Outcome) {
+    let f = &mut o.failures;
+    if o.hang {
+        f.push(format!("hang: killed after {:.1} s", o.wall.as_secs_f64()));
+        return;
+    }
+    if o.stderr.contains("panicked") || o.code == Some(101) {
+        f.push("panic".into());
+        return;
+    }
+    if let Some(s) = o.signal {
+        f.push(format!("killed by signal {s}"));
+        return;
+    }
+    let file_named = |rel: &str| {
+        o.stderr
+            .contains(&*Path::new(rel).file_name().unwrap().to_string_lossy())
+    };
+    match o.code {
+        Some(0) => {
+            if let Some(tok) = non_finite_token(&o.stdout) {
+                f.push(format!("exit 0 with `{tok}` on stdout"));
+            }
+            for entry in walk(&root.join("out")) {
+                let ext = entry.extension().and_then(|e| e.to_str()).unwrap_or("");
+                if ext == "csv" || ext == "json" {
+                    let text = std::fs::read_to_string(&entry).unwrap_or_default();
+                    let name = entry.file_name().unwrap_or_default().to_string_lossy();
+                    let found =
+                        if ext == "csv" && (name == "metrics.csv" || name == "montecarlo.csv") {
+                            metric_non_finite(&text)
+                        } else {
+                            non_finite_token(&text)
+                        };
+                    if let Some(tok) = found {
+                        f.push(format!(
+                            "exit 0 with `{tok}` in {}",
+                            entry.strip_prefix(root).unwrap_or(&entry).display()
+                        ));
+                    }
+                }
+            }
+        }
+        Some(2) => {
+            let named = match &case.expect {
+                Expect::Key(k) => {
+                    let ok = o.stderr.contains(k.as_str());
+                    if !ok {
+                        f.push(format!("exit 2 does not name the key `{k}`"));
+                    }
+                    Some(ok)
+                }
+                Expect::Flag(names) => {
+                    let ok = names.iter().any(|n| o.stderr.contains(n.as_str()));
+                    if !ok {
+                        f.push(format!("exit 2 names none of the flags {names:?}"));
+                    }
+                    Some(ok)
+                }
+                Expect::File => None,
+            };
+            o.named_key = named;
+            // A refusal of a file names it (clap's refusals of a flag name no file).
+            if !matches!(case.expect, Expect::Flag(_)) && !case.reads.iter().any(|r| file_named(r))
+            {
+                f.push("exit 2 names no input file".into());
+            }
+            for k in keys_named(&o.stderr) {
+                if let Some(why) = bad_key(&k) {
+                    f.push(why);
+                }
+            }
+            if long_number(&o.stderr) {
+                f.push("a number printed with more than 20 digits".into());
+            }
+        }
+        Some(1) => {
+            if !case.reads.iter().any(|r| file_named(r)) {
+                f.push("exit 1 names no input file".into());
+            }
+            if long_number(&o.stderr) {
+                f.push("a number printed with more than 20 digits".into());
+            }
+        }
+        other => f.push(format!("unexpected exit status {other:?}")),
+    }
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(walk(&p));
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Save a failing case under `target/fuzz/` (the sandbox's files and the command line).
+fn save_reproducer(mode: &Mode, case: &Case, root: &Path, o: &Outcome) -> PathBuf {
+    let dir = common::workspace_root()
+        .join("target/fuzz")
+        .join(format!("seed{}-case{}", mode.seed, case.id));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("reproducer dir");
+    for rel in &case.reads {
+        let to = dir.join(rel);
+        std::fs::create_dir_all(to.parent().unwrap()).expect("reproducer dir");
+        let _ = std::fs::copy(root.join(rel), to);
+    }
+    let mut note = String::new();
+    writeln!(note, "# {}", case.what).unwrap();
+    writeln!(note, "# from {}: cd here and run", dir.display()).unwrap();
+    let quoted: Vec<String> = case.args.iter().map(|a| format!("'{a}'")).collect();
+    writeln!(note, "xrudder {}", quoted.join(" ")).unwrap();
+    writeln!(
+        note,
+        "# status {:?}, signal {:?}, {:.2} s",
+        o.code,
+        o.signal,
+        o.wall.as_secs_f64()
+    )
+    .unwrap();
+    for fl in &o.failures {
+        writeln!(note, "# FAIL: {fl}").unwrap();
+    }
+    writeln!(note, "# --- stderr ---\n{}", o.stderr).unwrap();
+    std::fs::write(dir.join("args.txt"), note).expect("reproducer note");
+    dir
+}
+
+/// Figures of a campaign.
+#[derive(Default)]
+struct Summary {
+    cases: u64,
+    by_code: BTreeMap<String, u64>,
+    panics: u64,
+    hangs: u64,
+    signals: u64,
+    non_finite: u64,
+    exit2_keyed: u64,
+    exit2_keyed_named: u64,
+    failed: Vec<(u64, String, Vec<String>, PathBuf)>,
+    walls: Vec<f64>,
+}
+
+impl Summary {
+    fn add(&mut self, case: &Case, o: &Outcome, reproducer: Option<PathBuf>) {
+        self.cases += 1;
+        let code = match (o.code, o.signal, o.hang) {
+            (_, _, true) => "hang".to_string(),
+            (Some(c), _, _) => c.to_string(),
+            (None, Some(s), _) => format!("signal {s}"),
+            (None, None, _) => "?".to_string(),
+        };
+        *self.by_code.entry(code).or_default() += 1;
+        self.hangs += o.hang as u64;
+        self.panics += o.failures.iter().any(|f| f == "panic") as u64;
+        self.signals += o.failures.iter().any(|f| f.starts_with("killed")) as u64;
+        self.non_finite += o.failures.iter().any(|f| f.starts_with("exit 0 with")) as u64;
+        if let Some(named) = o.named_key {
+            self.exit2_keyed += 1;
+            self.exit2_keyed_named += named as u64;
+        }
+        self.walls.push(o.wall.as_secs_f64());
+        if let Some(r) = reproducer {
+            self.failed
+                .push((case.id, case.what.clone(), o.failures.clone(), r));
+        }
+    }
+
+    fn text(&self, mode: &Mode, total: Duration) -> String {
+        let mut s = String::new();
+        let mut walls = self.walls.clone();
+        walls.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            walls
+                .get(((walls.len() as f64 - 1.0) * p).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        writeln!(
+            s,
+            "fuzz: {} cases from seed {} ({} mode, wall bound {} s, {} jobs) in {:.1} s",
+            self.cases,
+            mode.seed,
+            if mode.long { "long" } else { "bounded" },
+            mode.wall.as_secs(),
+            mode.jobs,
+            total.as_secs_f64()
+        )
+        .unwrap();
+        let codes: Vec<String> = self
+            .by_code
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect();
+        writeln!(s, "exit statuses: {}", codes.join(", ")).unwrap();
+        writeln!(
+            s,
+            "panics: {}, hangs: {}, other signal deaths: {}, non-finite with exit 0: {}",
+            self.panics, self.hangs, self.signals, self.non_finite
+        )
+        .unwrap();
+        let pct = if self.exit2_keyed == 0 {
+            100.0
+        } else {
+            100.0 * self.exit2_keyed_named as f64 / self.exit2_keyed as f64
+        };
+        writeln!(
+            s,
+            "exit-2 messages naming the changed key or flag: {} of {} ({pct:.2} %)",
+            self.exit2_keyed_named, self.exit2_keyed
+        )
+        .unwrap();
+        writeln!(
+            s,
+            "wall per case: median {:.3} s, p95 {:.3} s, max {:.3} s",
+            q(0.5),
+            q(0.95),
+            q(1.0)
+        )
+        .unwrap();
+        writeln!(s, "failing cases: {}", self.failed.len()).unwrap();
+        for (id, what, why, dir) in self.failed.iter().take(40) {
+            writeln!(
+                s,
+                "  case {id} [{what}]: {} ({})",
+                why.join("; "),
+                dir.display()
+            )
+            .unwrap();
+        }
+        s
+    }
+}
+
+fn campaign(mode: &Mode) -> Summary {
+    let files = shipped();
+    let t0 = Instant::now();
+    let next = std::sync::atomic::AtomicU64::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    let scratch = common::temp_dir("xrudder-fuzz", "campaign");
+    std::thread::scope(|s| {
+        for job in 0..mode.jobs {
+            let (files, next, results, scratch) = (&files, &next, &results, &scratch);
+            s.spawn(move || {
+                let root = scratch.join(format!("job{job}"));
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    if i >= mode.cases {
+                        break;
+                    }
+                    let case = generate(files, mode, i);
+                    let o = run_case(mode, files, &case, &root);
+                    let rep =
+                        (!o.failures.is_empty()).then(|| save_reproducer(mode, &case, &root, &o));
+                    if mode.long && (i + 1) % 1000 == 0 {
+                        eprintln!("fuzz: {} cases done", i + 1);
+                    }
+                    results.lock().unwrap().push((case, o, rep));
+                }
+            });
+        }
+    });
+    let _ = std::fs::remove_dir_all(&scratch);
+    let mut results = results.into_inner().unwrap();
+    results.sort_by_key(|(c, _, _)| c.id);
+    let mut summary = Summary::default();
+    for (case, o, rep) in &results {
+        summary.add(case, o, rep.clone());
+    }
+    let text = summary.text(mode, t0.elapsed());
+    eprint!("{text}");
+    let dir = common::workspace_root().join("target/fuzz");
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = std::fs::write(dir.join(format!("summary-seed{}.txt", mode.seed)), &text);
+    summary
+}
+
+/// The campaign: bounded in `cargo test`, long with `XRUDDER_FUZZ_CASES` (scripts/fuzz.sh).
+/// Includes the property "every exit-2 message names the dotted path of the changed key".
+#[test]
+fn fuzz_campaign_meets_the_reliability_contract() {
+    let mode = Mode::from_env();
+    let s = campaign(&mode);
+    assert_eq!(s.cases, mode.cases);
+    assert!(
+        s.failed.is_empty(),
+        "{} of {} fuzz cases failed; reproducers under target/fuzz/ (see the summary above)",
+        s.failed.len(),
+        s.cases
+    );
+}
+
+/// The generator is deterministic: a seed gives the same cases.
+#[test]
+fn the_same_seed_gives_the_same_cases() {
+    let files = shipped();
+    let mode = Mode {
+        cases: 50,
+        ..Mode::from_env()
+    };
+    for id in 0..50 {
+        let (a, b) = (generate(&files, &mode, id), generate(&files, &mode, id));
+        assert_eq!((a.args, a.file, a.what), (b.args, b.file, b.what));
+    }
+    let other = Mode {
+        seed: 2,
+        ..mode.clone()
+    };
+    assert!((0..50).any(|id| generate(&files, &mode, id).what != generate(&files, &other, id).what));
+}
+
+/// The oracles catch what they are for (each would pass a broken binary otherwise).
+#[test]
+fn the_oracles_catch_bad_outcomes() {
+    assert_eq!(non_finite_token("a,b\n1,NaN\n"), Some("NaN".into()));
+    assert_eq!(non_finite_token("x = -inf"), Some("-inf".into()));
+    assert_eq!(non_finite_token("\"v\": Infinity"), Some("Infinity".into()));
+    assert_eq!(non_finite_token("info: inflow 1.0, null, nan_count"), None);
+    assert!(bad_key("physical.true").is_some());
+    assert!(bad_key("added_mass.1").is_some());
+    assert!(bad_key("extra.extra").is_some());
+    assert!(bad_key("commands.commands").is_some());
+    assert!(bad_key("1.5").is_some());
+    assert!(bad_key("commands[1].time_s").is_none());
+    assert!(bad_key("linear_model.presets.paper-literal.av11").is_none());
+    assert_eq!(
+        keys_named("f.toml: key `a.b`: x; key `c`: y"),
+        vec!["a.b".to_string(), "c".to_string()]
+    );
+    assert!(long_number(&format!("got {}", 1e300)));
+    assert!(!long_number("got 1e300, 12345678901234567890"));
+}
