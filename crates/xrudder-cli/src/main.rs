@@ -207,7 +207,7 @@ enum Command {
         /// Number of seeds, 1 to 1,000,000.
         #[arg(long, default_value_t = 100)]
         runs: usize,
-        /// First seed (the others follow it).
+        /// First seed (the others follow it, up to u64::MAX: they never wrap).
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Controllers, comma-separated: lqr, l1ac (or l1), mrac.
@@ -365,6 +365,14 @@ fn run(cli: Cli) -> Result<()> {
             use xrudder::evaluate::montecarlo::{worker_threads, MAX_RUNS, MAX_THREADS};
             usage((1..=MAX_RUNS).contains(&runs), || {
                 format!("--runs must be within [1, {MAX_RUNS}], got {runs}")
+            })?;
+            // The seeds are seed, seed + 1, …: they must not wrap past u64::MAX to 0.
+            let last = u64::MAX - (runs as u64 - 1);
+            usage(seed <= last, || {
+                format!(
+                    "--seed {seed} with --runs {runs}: the seeds would pass {}; the first seed can be at most {last}",
+                    u64::MAX
+                )
             })?;
             if let Some(t) = threads {
                 usage((1..=MAX_THREADS).contains(&t), || {

@@ -861,3 +861,349 @@ fn good_design_text_remus() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Issue 10 reproducers: the key named is the key (never a value nor a doubled segment),
+// arrays have their exact length, numbers are short, bounds, flags, exit-1 files
+// ---------------------------------------------------------------------------------------
+
+/// stderr contains none of `needles`.
+fn assert_not_in(out: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    for n in needles {
+        assert!(
+            !stderr.contains(n),
+            "stderr contains `{n}`:\n{}",
+            describe(out)
+        );
+    }
+}
+
+#[test]
+fn an_entry_of_a_multi_line_array_is_named_by_its_index() {
+    // The line-based guess named the value: `fins.true`.
+    let sb = Sandbox::new("multiline-array");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(
+        &v,
+        "roll_angles_deg = [45.0, 135.0, 225.0, 315.0]",
+        "roll_angles_deg = [\n  45.0,\n  true,\n  225.0,\n  315.0,\n]",
+    );
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `fins.roll_angles_deg[1]`", "invalid type"]);
+    assert_not_in(&out, &["fins.true"]);
+}
+
+#[test]
+fn a_wrong_type_in_an_array_of_tables_is_named_with_its_index() {
+    // Was `commands.commands` or `commands.time_s` with no index.
+    let sb = Sandbox::new("commands-index");
+    let s = sb.scenario("paper-heading.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let second = text.match_indices("[[commands]]").nth(1).unwrap().0;
+    let (head, tail) = text.split_at(second);
+    let tail = tail.replacen("time_s = ", "time_s = \"soon\" # ", 1);
+    std::fs::write(&s, format!("{head}{tail}")).unwrap();
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `commands[1].time_s`", "invalid type"]);
+    assert_not_in(&out, &["commands.commands"]);
+}
+
+#[test]
+fn a_missing_key_of_an_array_of_tables_is_named_with_its_index() {
+    let sb = Sandbox::new("commands-missing");
+    let s = sb.scenario("paper-heading.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let second = text.match_indices("[[commands]]").nth(1).unwrap().0;
+    let (head, tail) = text.split_at(second);
+    let tail: Vec<&str> = tail
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("time_s"))
+        .collect();
+    std::fs::write(&s, format!("{head}{}\n", tail.join("\n"))).unwrap();
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `commands[1].time_s`", "missing field"]);
+}
+
+#[test]
+fn an_unknown_table_is_named_once() {
+    // Was `extra.extra`.
+    let sb = Sandbox::new("unknown-table");
+    let v = sb.vehicle("paper-xrudder.toml");
+    let text = std::fs::read_to_string(&v).unwrap();
+    std::fs::write(&v, format!("{text}\n[extra]\nextra = 1\n")).unwrap();
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `extra`", "unknown field"]);
+    assert_not_in(&out, &["extra.extra"]);
+}
+
+#[test]
+fn a_duplicate_key_is_named() {
+    let sb = Sandbox::new("duplicate-key");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "mass_kg = 68.0", "mass_kg = 68.0\nmass_kg = 70.0");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `physical.mass_kg`", "duplicate key"]);
+}
+
+#[test]
+fn a_wrong_type_of_a_bool_names_the_key_not_the_value() {
+    // Was `` key `1.5` ``.
+    let sb = Sandbox::new("bool-type");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "\ncoriolis = true", "\ncoriolis = 1.5");
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &["key `added_mass.coriolis`", "expected a boolean"],
+    );
+    assert_not_in(&out, &["key `1.5`"]);
+}
+
+#[test]
+fn arrays_with_extra_entries_are_refused() {
+    // Five or six entries where four are required were read as the first four.
+    for (from, to, key) in [
+        (
+            "roll_angles_deg = [45.0, 135.0, 225.0, 315.0]",
+            "roll_angles_deg = [45.0, 135.0, 225.0, 315.0, 0.0]",
+            "fins.roll_angles_deg",
+        ),
+        (
+            "effectiveness = [1.0, 1.0, 1.0, 1.0]",
+            "effectiveness = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]",
+            "fins.effectiveness",
+        ),
+    ] {
+        let sb = Sandbox::new("array-extra");
+        let v = sb.vehicle("paper-xrudder.toml");
+        replace_once(&v, from, to);
+        let out = design(&v, &[]);
+        assert_input_error(&out, &v, &[&format!("key `{key}`"), "exactly 4"]);
+    }
+    let sb = Sandbox::new("weights-extra");
+    let s = sb.scenario("fin-failure.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let text = if text.contains("[allocation]") {
+        text.replacen(
+            "[allocation]",
+            "[allocation]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]",
+            1,
+        )
+    } else {
+        format!("{text}\n[allocation]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n")
+    };
+    std::fs::write(&s, text).unwrap();
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `allocation.weights`", "exactly 4"]);
+}
+
+#[test]
+fn huge_numbers_are_printed_short() {
+    // Printed with about 300 digits.
+    let sb = Sandbox::new("short-numbers");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "\nmax_deg = 25.0", "\nmax_deg = 1e300");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `fins.max_deg`", "got 1e300"]);
+    let sb = Sandbox::new("short-numbers-small");
+    let s = sb.scenario("paper-depth.toml");
+    replace_once(&s, "plant_dt_s = 0.01", "plant_dt_s = 1e-300");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `plant_dt_s`", "1e-300"]);
+    assert_not_in(&out, &["0000000000"]);
+    // A value serde quotes in full (a float where a whole number is needed).
+    let sb = Sandbox::new("short-numbers-serde");
+    let s = sb.scenario("fin-failure.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let at = text.find("fin = ").expect("fin-failure has a fault");
+    let end = at + text[at..].find('\n').unwrap();
+    std::fs::write(&s, format!("{}fin = 1e-300{}", &text[..at], &text[end..])).unwrap();
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `faults[0].fin`", "1e-300"]);
+    assert_not_in(&out, &["0000000000"]);
+}
+
+#[test]
+fn a_huge_mass_is_blamed_on_the_mass() {
+    // Was blamed on the added-mass cross terms.
+    let sb = Sandbox::new("huge-mass");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "mass_kg = 68.0", "mass_kg = 1e300");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `physical.mass_kg`", "1e300"]);
+    assert_not_in(&out, &["cross terms"]);
+}
+
+#[test]
+fn an_asymmetric_cross_term_names_both_keys() {
+    let sb = Sandbox::new("asymmetric-pair");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "m_wdot_kgm = -6.4", "m_wdot_kgm = -7.0");
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &[
+            "added_mass.z_qdot_kgm",
+            "added_mass.m_wdot_kgm",
+            "symmetric",
+        ],
+    );
+}
+
+#[test]
+fn a_cross_key_range_names_the_other_key() {
+    // z_g is bounded by the length: a tiny length names both.
+    let sb = Sandbox::new("zg-length");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "length_m = 2.2", "length_m = 0.01");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `physical.z_g_m`", "physical.length_m"]);
+}
+
+#[test]
+fn wave_and_heading_bounds_are_enforced() {
+    for (from, to, key) in [
+        ("hs_m = 0.3", "hs_m = 25.0", "environment.waves.hs_m"),
+        ("hs_m = 0.3", "hs_m = 1e300", "environment.waves.hs_m"),
+        ("tp_s = 3.5", "tp_s = 0.5", "environment.waves.tp_s"),
+        ("tp_s = 3.5", "tp_s = 40.0", "environment.waves.tp_s"),
+        ("gamma = 3.3", "gamma = 0.5", "environment.waves.gamma"),
+        (
+            "\ndirection_deg = 150.0",
+            "\ndirection_deg = 1e300",
+            "environment.waves.direction_deg",
+        ),
+        (
+            "current_direction_deg = 150.0",
+            "current_direction_deg = 720.0",
+            "environment.current_direction_deg",
+        ),
+    ] {
+        let sb = Sandbox::new("wave-bounds");
+        let s = sb.scenario("lake-heading.toml");
+        replace_once(&s, from, to);
+        let out = simulate(&s, &sb.out_dir(), &[]);
+        assert_input_error(&out, &s, &[&format!("key `{key}`")]);
+    }
+    // initial.heading_deg = 1e300 ran with MRAC and wrote mrac_error_h = inf in every row.
+    let sb = Sandbox::new("heading-bound");
+    let s = sb.scenario("paper-heading.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let i = text.find("[initial]").unwrap();
+    let text = format!(
+        "{}{}",
+        &text[..i],
+        text[i..].replacen("heading_deg = 0.0", "heading_deg = 1e300", 1)
+    );
+    std::fs::write(&s, text).unwrap();
+    let out = simulate(&s, &sb.out_dir(), &["--controller", "mrac"]);
+    assert_input_error(&out, &s, &["key `initial.heading_deg`", "360", "1e300"]);
+    let sb = Sandbox::new("command-heading-bound");
+    let s = sb.scenario("paper-heading.toml");
+    replace_once(&s, "heading_deg = 60.0", "heading_deg = 720.0");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `commands[1].heading_deg`", "360"]);
+}
+
+#[test]
+fn a_command_with_neither_channel_names_both_keys() {
+    let sb = Sandbox::new("neither-channel");
+    let s = sb.scenario("paper-heading.toml");
+    delete_line(&s, "heading_deg = 60.0");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(
+        &out,
+        &s,
+        &["commands[1].depth_m", "commands[1].heading_deg"],
+    );
+}
+
+#[test]
+fn an_unknown_preset_of_the_scenario_names_its_preset_key() {
+    let sb = Sandbox::new("scn-preset");
+    let s = sb.scenario("paper-depth.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let at = text
+        .find("preset = ")
+        .expect("paper-depth names its preset");
+    let end = at + text[at..].find('\n').unwrap();
+    std::fs::write(
+        &s,
+        format!("{}preset = \"fuzz\"{}", &text[..at], &text[end..]),
+    )
+    .unwrap();
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(&out, &s, &["key `preset`", "unknown preset \"fuzz\""]);
+}
+
+#[test]
+fn an_unknown_preset_flag_is_named() {
+    let ws = workspace_root();
+    for args in [
+        vec!["design", "vehicles/paper-xrudder.toml", "--preset", "foo"],
+        vec![
+            "design",
+            "vehicles/remus100.toml",
+            "--preset",
+            "paper-corrected",
+        ],
+    ] {
+        let out = run(&args);
+        assert_input_error(
+            &out,
+            &ws.join(args[1]),
+            &["--preset", "linear_model.preset"],
+        );
+    }
+}
+
+#[test]
+fn design_and_analyze_refuse_an_unknown_allocation() {
+    for cmd in ["design", "analyze"] {
+        let out = run([cmd, "vehicles/paper-xrudder.toml", "--allocation", "foo"]);
+        assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("--allocation"), "{}", describe(&out));
+        assert!(stderr.contains("pseudo-inverse"), "{}", describe(&out));
+    }
+}
+
+#[test]
+fn seeds_that_would_wrap_are_refused() {
+    let out = run([
+        "montecarlo",
+        "scenarios/paper-heading.toml",
+        "--runs",
+        "2",
+        "--seed",
+        "18446744073709551615",
+        "--controllers",
+        "lqr",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--seed") && stderr.contains("18446744073709551614"),
+        "{}",
+        describe(&out)
+    );
+}
+
+#[test]
+fn a_refused_design_names_the_file() {
+    // Exit 1 (a refusal that needs the built model) named no file. A vehicle that cannot
+    // pitch: the vertical LQR pair is not controllable.
+    let sb = Sandbox::new("exit1-file");
+    let v = sb.vehicle("remus100.toml");
+    let text = std::fs::read_to_string(&v).unwrap();
+    let at = text.find("iy_kgm2 = ").unwrap();
+    let end = at + text[at..].find('\n').unwrap();
+    std::fs::write(&v, format!("{}iy_kgm2 = 1e9{}", &text[..at], &text[end..])).unwrap();
+    let out = design(&v, &[]);
+    assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("remus100.toml"), "{}", describe(&out));
+}

@@ -27,7 +27,8 @@
 //!
 //! Bounded mode (`cargo test`): [`BOUNDED_CASES`] cases from seed 1. Long mode: set
 //! `XRUDDER_FUZZ_CASES` (and optionally `XRUDDER_FUZZ_SEED`, `XRUDDER_FUZZ_WALL_S`,
-//! `XRUDDER_FUZZ_JOBS`, `XRUDDER_FUZZ_BIN` for a release binary); `scripts/fuzz.sh` does it.
+//! `XRUDDER_FUZZ_JOBS`, `XRUDDER_FUZZ_BIN` for a release binary, `XRUDDER_FUZZ_BUDGET_S` to stop
+//! starting cases after a time); `scripts/fuzz.sh` does it.
 //! Generated durations are capped ([`Mode::duration_cap_s`]) and run counts are at most 4, so
 //! that each case is bounded; failing cases are written to `target/fuzz/` (the files and the
 //! command line) and summarised.
@@ -54,6 +55,8 @@ struct Mode {
     wall: Duration,
     jobs: usize,
     bin: PathBuf,
+    /// Stop starting cases after this long (`XRUDDER_FUZZ_BUDGET_S`; none by default).
+    budget: Option<Duration>,
     /// The longest generated `duration_s`, s.
     duration_cap_s: f64,
     long: bool,
@@ -83,6 +86,7 @@ impl Mode {
             bin: var("XRUDDER_FUZZ_BIN")
                 .map(PathBuf::from)
                 .unwrap_or_else(|| PathBuf::from(common::BIN)),
+            budget: num("XRUDDER_FUZZ_BUDGET_S").map(Duration::from_secs),
             // The debug binary of `cargo test` runs about 60 plant-seconds per second.
             duration_cap_s: if long { 60.0 } else { 5.0 },
             long,
@@ -574,10 +578,11 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
             }
         }
     } else {
+        // `compare` renders figures (slow in the debug build): one case in ten.
         let c = match r {
             0..=5 => "simulate",
-            6..=7 => "compare",
-            8 => "montecarlo",
+            6 => "compare",
+            7..=8 => "montecarlo",
             _ => "design",
         };
         if c == "design" {
@@ -1000,6 +1005,8 @@ struct Summary {
     exit2_keyed_named: u64,
     failed: Vec<(u64, String, Vec<String>, PathBuf)>,
     walls: Vec<f64>,
+    /// Wall times per subcommand.
+    by_command: BTreeMap<String, Vec<f64>>,
 }
 
 impl Summary {
@@ -1021,6 +1028,10 @@ impl Summary {
             self.exit2_keyed_named += named as u64;
         }
         self.walls.push(o.wall.as_secs_f64());
+        self.by_command
+            .entry(case.args[0].clone())
+            .or_default()
+            .push(o.wall.as_secs_f64());
         if let Some(r) = reproducer {
             self.failed
                 .push((case.id, case.what.clone(), o.failures.clone(), r));
@@ -1039,13 +1050,14 @@ impl Summary {
         };
         writeln!(
             s,
-            "fuzz: {} cases from seed {} ({} mode, wall bound {} s, {} jobs) in {:.1} s",
+            "fuzz: {} cases from seed {} ({} mode, wall bound {} s, {} jobs) in {:.1} s, binary {}",
             self.cases,
             mode.seed,
             if mode.long { "long" } else { "bounded" },
             mode.wall.as_secs(),
             mode.jobs,
-            total.as_secs_f64()
+            total.as_secs_f64(),
+            mode.bin.display()
         )
         .unwrap();
         let codes: Vec<String> = self
@@ -1079,6 +1091,19 @@ impl Summary {
             q(1.0)
         )
         .unwrap();
+        for (c, w) in &self.by_command {
+            let mut w = w.clone();
+            w.sort_by(f64::total_cmp);
+            writeln!(
+                s,
+                "  {c}: {} cases, median {:.3} s, max {:.3} s, total {:.1} s",
+                w.len(),
+                w[w.len() / 2],
+                w[w.len() - 1],
+                w.iter().sum::<f64>()
+            )
+            .unwrap();
+        }
         writeln!(s, "failing cases: {}", self.failed.len()).unwrap();
         for (id, what, why, dir) in self.failed.iter().take(40) {
             writeln!(
@@ -1096,6 +1121,16 @@ impl Summary {
 fn campaign(mode: &Mode) -> Summary {
     let files = shipped();
     let t0 = Instant::now();
+    // Reproducers of an earlier campaign with this seed would be mistaken for this one's.
+    let saved = common::workspace_root().join("target/fuzz");
+    if let Ok(rd) = std::fs::read_dir(&saved) {
+        let prefix = format!("seed{}-case", mode.seed);
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+    }
     let next = std::sync::atomic::AtomicU64::new(0);
     let results = std::sync::Mutex::new(Vec::new());
     let scratch = common::temp_dir("xrudder-fuzz", "campaign");
@@ -1106,7 +1141,7 @@ fn campaign(mode: &Mode) -> Summary {
                 let root = scratch.join(format!("job{job}"));
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    if i >= mode.cases {
+                    if i >= mode.cases || mode.budget.is_some_and(|b| t0.elapsed() > b) {
                         break;
                     }
                     let case = generate(files, mode, i);
@@ -1142,7 +1177,9 @@ fn campaign(mode: &Mode) -> Summary {
 fn fuzz_campaign_meets_the_reliability_contract() {
     let mode = Mode::from_env();
     let s = campaign(&mode);
-    assert_eq!(s.cases, mode.cases);
+    if mode.budget.is_none() {
+        assert_eq!(s.cases, mode.cases);
+    }
     assert!(
         s.failed.is_empty(),
         "{} of {} fuzz cases failed; reproducers under target/fuzz/ (see the summary above)",
