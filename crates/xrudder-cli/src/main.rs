@@ -116,7 +116,7 @@ enum Command {
         /// Linear-model preset (paper-literal or paper-corrected for the paper's vehicle).
         #[arg(long)]
         preset: Option<String>,
-        /// Controller period T, s, for the L1 and MRAC discretisation.
+        /// Controller period T, s, for the L1 and MRAC discretisation (1e-5 to 10).
         #[arg(long, default_value_t = 0.1)]
         control_dt: f64,
         /// Print JSON instead of text.
@@ -176,7 +176,7 @@ enum Command {
         /// Lipschitz bounds of the matched and unmatched uncertainty, L1,L2.
         #[arg(long, value_delimiter = ',', default_value = "0.1,0.1")]
         lipschitz: Vec<f64>,
-        /// Controller period T, s.
+        /// Controller period T, s (1e-5 to 10).
         #[arg(long, default_value_t = 0.1)]
         control_dt: f64,
         /// Output directory.
@@ -566,8 +566,16 @@ fn design_vehicle(
     xrudder::vehicle::params::Vehicle,
     xrudder::sim::controllers::Designs,
 )> {
-    usage(control_dt.is_finite() && control_dt > 0.0, || {
-        format!("--control-dt must be positive, got {}", short(control_dt))
+    // The range of a scenario's control_dt_s (its lower bound is the smallest plant step).
+    use xrudder::timing::{CONTROL_DT_MAX_S as HI, PLANT_DT_RANGE_S};
+    let lo = PLANT_DT_RANGE_S.0;
+    usage((lo..=HI).contains(&control_dt), || {
+        format!(
+            "--control-dt must be within [{}, {}] s, got {}",
+            short(lo),
+            short(HI),
+            short(control_dt)
+        )
     })?;
     let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)
         .map_err(|e| preset_flag(e, preset))?;

@@ -1207,3 +1207,80 @@ fn a_refused_design_names_the_file() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("remus100.toml"), "{}", describe(&out));
 }
+
+#[test]
+fn a_rule_against_another_key_names_it() {
+    // Found by the fuzzer: each message named only one key of the pair.
+    let cases: [(&str, &str, &str, &[&str]); 4] = [
+        (
+            "paper-heading.toml",
+            "time_s = 0.0",
+            "time_s = 8.0",
+            &["key `commands[1].time_s`", "commands[0].time_s"],
+        ),
+        (
+            "fin-failure.toml",
+            "control_dt_s = 0.1",
+            "control_dt_s = 2.0",
+            &["key `fault_detection.persistence_s`", "control_dt_s = 2 s"],
+        ),
+        (
+            "fin-failure.toml",
+            "angle_deg = 10.0",
+            "angle_deg = 30.0",
+            &["key `faults[0].angle_deg`", "fins.max_deg", "±25 deg"],
+        ),
+        (
+            "lake-heading.toml",
+            "speed_sigma_mps = 0.03",
+            "# speed_sigma_mps = 0.03",
+            &[
+                "key `environment.current_variation.speed_tau_s`",
+                "environment.current_variation.speed_sigma_mps",
+            ],
+        ),
+    ];
+    for (file, from, to, needles) in cases {
+        let sb = Sandbox::new("pair-rule");
+        let s = sb.scenario(file);
+        let text = std::fs::read_to_string(&s).unwrap();
+        let at = text
+            .find(&format!("\n{from}"))
+            .unwrap_or_else(|| panic!("`{from}` in {file}"));
+        let text = format!("{}\n{to}{}", &text[..at], &text[at + 1 + from.len()..]);
+        std::fs::write(&s, text).unwrap();
+        let out = simulate(&s, &sb.out_dir(), &[]);
+        assert_input_error(&out, &s, needles);
+    }
+}
+
+#[test]
+fn a_tiny_bryson_maximum_is_refused_on_loading() {
+    // Was an exit-1 design refusal printing 1e-300 with 300 digits.
+    let sb = Sandbox::new("bryson-tiny");
+    let v = sb.vehicle("remus100.toml");
+    replace_once(&v, "p_max_radps = 0.5", "p_max_radps = 1e-300");
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `controller.roll.p_max_radps`", "1e-300"]);
+    assert_not_in(&out, &["0000000000"]);
+}
+
+#[test]
+fn control_dt_flag_is_bounded_and_numbers_are_short() {
+    // --control-dt 1e300 gave NaN in the design's output with exit 0.
+    for (flag, value, needle) in [
+        (
+            "--control-dt",
+            "1e300",
+            "--control-dt must be within [1e-5, 10] s, got 1e300",
+        ),
+        ("--control-dt", "0", "--control-dt"),
+        ("--l1-ts", "1e300", "Ts = 1e300 s"),
+    ] {
+        let out = run(["design", "vehicles/paper-xrudder.toml", flag, value]);
+        assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(needle), "{}", describe(&out));
+        assert_not_in(&out, &["0000000000"]);
+    }
+}

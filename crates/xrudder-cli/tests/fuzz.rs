@@ -828,11 +828,13 @@ fn bad_key(key: &str) -> Option<String> {
     let segs: Vec<&str> = key.split('.').collect();
     for (i, s) in segs.iter().enumerate() {
         let bare = s.split('[').next().unwrap_or(s);
+        // A key may start with a digit (`0_uv` is a bare key a flipped byte can make), but
+        // a segment that is all digits is a value (`added_mass.1`, `1.5`).
         let valid = !bare.is_empty()
             && bare
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-            && !bare.chars().next().unwrap().is_ascii_digit()
+            && !bare.chars().all(|c| c.is_ascii_digit())
             && !matches!(bare, "true" | "false" | "nan" | "inf");
         if !valid {
             return Some(format!("segment `{s}` of key `{key}` is not a key name"));
@@ -842,6 +844,26 @@ fn bad_key(key: &str) -> Option<String> {
         }
     }
     None
+}
+
+/// Whether `text` names `path` as a whole dotted path: not as the tail or the head of a longer
+/// one (`name.duration_s` or `duration_s.x` do not name `duration_s`).
+fn names_path(text: &str, path: &str) -> bool {
+    let key_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '[' | ']');
+    text.match_indices(path).any(|(i, _)| {
+        let rest = &text[i + path.len()..];
+        let before_ok = !text[..i]
+            .chars()
+            .next_back()
+            .is_some_and(|c| key_char(c) || c == '.');
+        // A dot ends a sentence, or continues the path when a key name follows it.
+        let after_ok = match rest.chars().next() {
+            None => true,
+            Some('.') => !rest[1..].starts_with(|c: char| c.is_ascii_alphanumeric()),
+            Some(c) => !key_char(c),
+        };
+        before_ok && after_ok
+    })
 }
 
 /// A run of more than 20 digits (a number printed in full).
@@ -902,7 +924,7 @@ fn judge(case: &Case, root: &Path, o: &mut Outcome) {
         Some(2) => {
             let named = match &case.expect {
                 Expect::Key(k) => {
-                    let ok = o.stderr.contains(k.as_str());
+                    let ok = names_path(&o.stderr, k);
                     if !ok {
                         f.push(format!("exit 2 does not name the key `{k}`"));
                     }
@@ -1220,11 +1242,27 @@ fn the_oracles_catch_bad_outcomes() {
     assert!(bad_key("commands.commands").is_some());
     assert!(bad_key("1.5").is_some());
     assert!(bad_key("commands[1].time_s").is_none());
+    assert!(bad_key("hydrodynamics.0_uv").is_none());
     assert!(bad_key("linear_model.presets.paper-literal.av11").is_none());
     assert_eq!(
         keys_named("f.toml: key `a.b`: x; key `c`: y"),
         vec!["a.b".to_string(), "c".to_string()]
     );
+    assert!(names_path(
+        "f: key `physical.mass_kg`: x",
+        "physical.mass_kg"
+    ));
+    assert!(names_path(
+        "must equal added_mass.m_wdot_kgm.",
+        "added_mass.m_wdot_kgm"
+    ));
+    assert!(!names_path("key `name.duration_s`: x", "duration_s"));
+    assert!(!names_path("key `linear_model.preset`: x", "preset"));
+    assert!(!names_path("key `commands[1].time_s`", "commands[1]"));
+    assert!(!names_path(
+        "key `fins.roll_angles_deg[2]`",
+        "fins.roll_angles_deg"
+    ));
     assert!(long_number(&format!("got {}", 1e300)));
     assert!(!long_number("got 1e300, 12345678901234567890"));
 }

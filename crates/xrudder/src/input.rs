@@ -184,18 +184,18 @@ pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T
 /// duplicate key, a syntax error) the position is placed by the table header above it.
 fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
     let (root, _) = toml::de::DeTable::parse_recoverable(text);
-    let found = find_path(root.get_ref(), "", pos);
     let missing = message
         .strip_prefix("missing field `")
         .and_then(|rest| rest.split('`').next())
         .filter(|f| !f.is_empty());
     if let Some(field) = missing {
-        return Some(match found {
-            Some(p) if !p.is_empty() => format!("{p}.{field}"),
-            _ => field.to_string(),
+        // The position is the table's (its header, or the document for a top-level key).
+        return Some(match find_table(root.get_ref(), "", pos) {
+            Some(p) => format!("{p}.{field}"),
+            None => field.to_string(),
         });
     }
-    found
+    find_path(root.get_ref(), "", pos)
         .filter(|p| is_key_path(p))
         .or_else(|| key_from_lines(text, pos))
 }
@@ -255,6 +255,45 @@ fn find_path(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<Stri
         }
         if within(v.span()) {
             return Some(path);
+        }
+    }
+    None
+}
+
+/// The path of the deepest table (a header table, an inline table, an entry of an array of
+/// tables) of `table` whose span contains `pos`.
+fn find_table(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<String> {
+    use toml::de::DeValue;
+    let within = |r: std::ops::Range<usize>| r.start <= pos && pos < r.end.max(r.start + 1);
+    for (k, v) in table.iter() {
+        let path = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
+        match v.get_ref() {
+            DeValue::Table(sub) => {
+                if let Some(p) = find_table(sub, &path, pos) {
+                    return Some(p);
+                }
+                if within(v.span()) {
+                    return Some(path);
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, e) in a.iter().enumerate() {
+                    if let DeValue::Table(sub) = e.get_ref() {
+                        let ep = format!("{path}[{i}]");
+                        if let Some(p) = find_table(sub, &ep, pos) {
+                            return Some(p);
+                        }
+                        if within(e.span()) {
+                            return Some(ep);
+                        }
+                    }
+                }
+            }
+            _ => {}
         }
     }
     None

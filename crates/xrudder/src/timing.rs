@@ -125,7 +125,9 @@ pub fn check_adaptation(control_dt_s: f64, adapt_dt_s: f64) -> Result<usize, Tim
         return Err(TimingError::NotMultiple {
             quantity: Quantity::AdaptationPeriod,
             what: format!(
-                "the controller period T = {control_dt_s} s must be a whole multiple of Ts = {adapt_dt_s} s"
+                "the controller period T = {} s must be a whole multiple of Ts = {} s",
+                short(control_dt_s),
+                short(adapt_dt_s)
             ),
         });
     }
@@ -206,8 +208,9 @@ impl Timing {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::AdaptationPeriod,
                 what: format!(
-                    "Ts = {adapt_dt_s} s: the {calls} calls per controller period must divide its {steps} plant steps (plant_dt_s = {} s)",
-                    self.plant_dt_s
+                    "Ts = {} s: the {calls} calls per controller period must divide its {steps} plant steps (plant_dt_s = {} s)",
+                    short(adapt_dt_s),
+                    short(self.plant_dt_s)
                 ),
             });
         }

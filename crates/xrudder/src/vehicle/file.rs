@@ -661,6 +661,15 @@ impl Vehicle {
     }
 }
 
+/// The range of a Bryson maximum (`controller.*`): its inverse square is a weight, so a
+/// tiny or huge maximum would overflow the design.
+pub const BRYSON_RANGE: (f64, f64) = (1e-6, 1e6);
+
+fn bryson(c: &Checker, key: &str, v: f64) -> Result<f64> {
+    c.positive(key, v)?;
+    c.range(key, v, BRYSON_RANGE.0, BRYSON_RANGE.1)
+}
+
 pub(crate) fn vertical_weights(
     c: &Checker,
     key: &str,
@@ -669,11 +678,10 @@ pub(crate) fn vertical_weights(
     let k = |n: &str| format!("{key}.{n}");
     Ok(PlaneWeights {
         state_max: [
-            c.positive(&k("w_max_mps"), w.w_max_mps)?,
-            c.positive(&k("q_max_radps"), w.q_max_radps)?,
-            c.positive(&k("pitch_max_deg"), w.pitch_max_deg)?
-                .to_radians(),
-            c.positive(&k("depth_max_m"), w.depth_max_m)?,
+            bryson(c, &k("w_max_mps"), w.w_max_mps)?,
+            bryson(c, &k("q_max_radps"), w.q_max_radps)?,
+            bryson(c, &k("pitch_max_deg"), w.pitch_max_deg)?.to_radians(),
+            bryson(c, &k("depth_max_m"), w.depth_max_m)?,
         ],
         n: 4,
         input_max: c
@@ -690,10 +698,9 @@ pub(crate) fn horizontal_weights(
     let k = |n: &str| format!("{key}.{n}");
     Ok(PlaneWeights {
         state_max: [
-            c.positive(&k("v_max_mps"), w.v_max_mps)?,
-            c.positive(&k("r_max_radps"), w.r_max_radps)?,
-            c.positive(&k("heading_max_deg"), w.heading_max_deg)?
-                .to_radians(),
+            bryson(c, &k("v_max_mps"), w.v_max_mps)?,
+            bryson(c, &k("r_max_radps"), w.r_max_radps)?,
+            bryson(c, &k("heading_max_deg"), w.heading_max_deg)?.to_radians(),
             1.0,
         ],
         n: 3,
@@ -707,8 +714,8 @@ pub(crate) fn roll_weights(c: &Checker, key: &str, w: &RollWeightsFile) -> Resul
     let k = |n: &str| format!("{key}.{n}");
     Ok(PlaneWeights {
         state_max: [
-            c.positive(&k("p_max_radps"), w.p_max_radps)?,
-            c.positive(&k("roll_max_deg"), w.roll_max_deg)?.to_radians(),
+            bryson(c, &k("p_max_radps"), w.p_max_radps)?,
+            bryson(c, &k("roll_max_deg"), w.roll_max_deg)?.to_radians(),
             1.0,
             1.0,
         ],

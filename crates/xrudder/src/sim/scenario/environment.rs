@@ -48,7 +48,17 @@ pub(super) fn parse(
             (v.direction_tau_s, v.direction_sigma_deg, "direction_tau_s"),
         ] {
             if tau.is_some() && sigma.is_none() {
-                return Err(InputError::invalid(path, k(name), "given without its sigma (speed_sigma_mps / direction_sigma_deg): no variation would be applied").into());
+                let sigma = if name == "speed_tau_s" {
+                    "speed_sigma_mps"
+                } else {
+                    "direction_sigma_deg"
+                };
+                return Err(InputError::invalid(
+                    path,
+                    k(name),
+                    format!("given without {}: no variation would be applied", k(sigma)),
+                )
+                .into());
             }
         }
         if let Some(sig) = v.speed_sigma_mps {

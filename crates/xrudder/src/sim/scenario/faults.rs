@@ -5,7 +5,7 @@ use std::path::Path;
 use super::file::{AllocationFile, DetectionFile, FaultFile, FaultModeName};
 use super::{AllocationConfig, DetectionConfig, FaultEvent, FaultMode};
 use crate::error::{InputError, Result};
-use crate::input::Checker;
+use crate::input::{short, Checker};
 use xrudder_core::allocation::Axis;
 
 /// `[[faults]]`, in time order; `fin_max_rad` bounds a stuck angle.
@@ -61,16 +61,22 @@ pub(super) fn faults(
         }
         let mode = match fl.mode {
             FaultModeName::Stuck => {
-                let a = need("angle_deg", fl.angle_deg)?;
-                FaultMode::Stuck(
-                    c.range(
-                        &key("angle_deg"),
-                        a,
-                        -fin_max_rad.to_degrees(),
-                        fin_max_rad.to_degrees(),
-                    )?
-                    .to_radians(),
-                )
+                let a = c.finite(&key("angle_deg"), need("angle_deg", fl.angle_deg)?)?;
+                // The vehicle's limit, in the degrees its file gave (to 1e-9 deg).
+                let max_deg = (fin_max_rad.to_degrees() * 1e9).round() / 1e9;
+                if a.abs() > max_deg {
+                    return Err(InputError::invalid(
+                        path,
+                        key("angle_deg"),
+                        format!(
+                            "must be within ±fins.max_deg of the vehicle = ±{} deg, got {}",
+                            short(max_deg),
+                            short(a)
+                        ),
+                    )
+                    .into());
+                }
+                FaultMode::Stuck(a.to_radians())
             }
             FaultModeName::Floating => FaultMode::Floating,
             FaultModeName::Effectiveness => FaultMode::Effectiveness(c.range(
@@ -171,12 +177,23 @@ pub(super) fn detection(
                     10.0,
                 )?
                 .to_radians(),
-            persistence_s: c.range(
-                "fault_detection.persistence_s",
-                d.persistence_s.unwrap_or(1.0),
-                control_dt_s,
-                100.0,
-            )?,
+            persistence_s: {
+                let key = "fault_detection.persistence_s";
+                let p = c.range(key, d.persistence_s.unwrap_or(1.0), 0.0, 100.0)?;
+                if p < control_dt_s {
+                    return Err(InputError::invalid(
+                        c.file,
+                        key,
+                        format!(
+                            "must be at least one controller period, control_dt_s = {} s, got {} s",
+                            short(control_dt_s),
+                            short(p)
+                        ),
+                    )
+                    .into());
+                }
+                p
+            },
         }),
         _ => None,
     };

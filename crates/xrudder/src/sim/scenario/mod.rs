@@ -14,7 +14,7 @@ use crate::design::mrac::MracConfig;
 use crate::environment::current::CurrentConfig;
 use crate::environment::waves::SeaState;
 use crate::error::{InputError, Result};
-use crate::input::{read_toml, Checker};
+use crate::input::{read_toml, short, Checker};
 use crate::navigation::estimation::EstimatorConfig;
 use crate::navigation::sensors::SensorConfig;
 use crate::timing::Timing;
@@ -345,9 +345,17 @@ fn timeline(
         let key = |n: &str| format!("commands[{k}].{n}");
         let t = c.range(&key("time_s"), cmd.time_s, 0.0, 1e6)?;
         if t < last_t {
-            return Err(
-                InputError::invalid(path, key("time_s"), "commands must be in time order").into(),
-            );
+            return Err(InputError::invalid(
+                path,
+                key("time_s"),
+                format!(
+                    "commands must be in time order: {} s is earlier than commands[{}].time_s = {} s",
+                    short(t),
+                    k - 1,
+                    short(last_t)
+                ),
+            )
+            .into());
         }
         last_t = t;
         let depth = match cmd.depth_m {
