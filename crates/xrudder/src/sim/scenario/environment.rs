@@ -56,7 +56,10 @@ pub(super) fn parse(
                 return Err(InputError::invalid(
                     path,
                     k(name),
-                    format!("given without {}: no variation would be applied", k(sigma)),
+                    format!(
+                        "given without its sigma {}: no variation would be applied",
+                        k(sigma)
+                    ),
                 )
                 .into());
             }
