@@ -1211,7 +1211,13 @@ fn a_refused_design_names_the_file() {
 #[test]
 fn a_rule_against_another_key_names_it() {
     // Found by the fuzzer: each message named only one key of the pair.
-    let cases: [(&str, &str, &str, &[&str]); 4] = [
+    let cases: [(&str, &str, &str, &[&str]); 5] = [
+        (
+            "fin-failure.toml",
+            "known_at_s = 8.0",
+            "known_at_s = 1.0",
+            &["key `faults[0].known_at_s`", "faults[0].time_s"],
+        ),
         (
             "paper-heading.toml",
             "time_s = 0.0",
@@ -1262,6 +1268,20 @@ fn a_tiny_bryson_maximum_is_refused_on_loading() {
     replace_once(&v, "p_max_radps = 0.5", "p_max_radps = 1e-300");
     let out = design(&v, &[]);
     assert_input_error(&out, &v, &["key `controller.roll.p_max_radps`", "1e-300"]);
+    assert_not_in(&out, &["0000000000"]);
+    // And a design speed of 1e-300 failed the trim, printed in full, the file named twice.
+    let sb = Sandbox::new("speed-tiny");
+    let v = sb.vehicle("paper-xrudder.toml");
+    let text = std::fs::read_to_string(&v).unwrap();
+    let at = text.find("design_speed_mps = ").unwrap();
+    let end = at + text[at..].find('\n').unwrap();
+    std::fs::write(
+        &v,
+        format!("{}design_speed_mps = 1e-300{}", &text[..at], &text[end..]),
+    )
+    .unwrap();
+    let out = design(&v, &[]);
+    assert_input_error(&out, &v, &["key `physical.design_speed_mps`", "1e-300"]);
     assert_not_in(&out, &["0000000000"]);
 }
 

@@ -32,6 +32,10 @@
 //! Generated durations are capped ([`Mode::duration_cap_s`]) and run counts are at most 4, so
 //! that each case is bounded; failing cases are written to `target/fuzz/` (the files and the
 //! command line) and summarised.
+//!
+//! A new input format (missions, campaigns, geometry, gains files, logs) joins the fuzzer by
+//! adding its shipped directory to [`shipped`] and the commands that read it to [`generate`];
+//! the mutations work on any TOML file through its parsed spans.
 
 mod common;
 

@@ -24,11 +24,19 @@ impl ParsedVehicle {
             }
             Ok(())
         })();
-        // A refusal of the model names the file it was built from.
+        // A refusal of the model names the file it was built from (once).
+        let file = v.source.display().to_string();
+        let named = |m: String| {
+            if m.contains(&file) {
+                m
+            } else {
+                format!("{file}: {m}")
+            }
+        };
         built.map_err(|e| match e {
-            Error::Numerical(m) => Error::Numerical(format!("{}: {m}", v.source.display())),
+            Error::Numerical(m) => Error::Numerical(named(m)),
             Error::Design { context, error } => Error::Design {
-                context: format!("{}: {context}", v.source.display()),
+                context: named(context),
                 error,
             },
             other => other,

@@ -24,6 +24,8 @@ pub const MASS_MAX_KG: f64 = 1e6;
 pub const LENGTH_MAX_M: f64 = 1e3;
 /// The largest moment of inertia and added-mass magnitude, kg m² (and kg, kg m).
 pub const INERTIA_MAX_KGM2: f64 = 1e9;
+/// The smallest `physical.design_speed_mps`, m/s (the fins need flow).
+pub const SPEED_MIN_MPS: f64 = 0.01;
 /// The largest `physical.design_speed_mps`, m/s (as `initial.speed_mps`).
 pub const SPEED_MAX_MPS: f64 = 20.0;
 
@@ -277,7 +279,12 @@ impl Vehicle {
         let iy = inertia("physical.iy_kgm2", p.iy_kgm2)?;
         let iz = inertia("physical.iz_kgm2", p.iz_kgm2)?;
         let u0 = c.positive("physical.design_speed_mps", p.design_speed_mps)?;
-        c.range("physical.design_speed_mps", u0, 0.0, SPEED_MAX_MPS)?;
+        c.range(
+            "physical.design_speed_mps",
+            u0,
+            SPEED_MIN_MPS,
+            SPEED_MAX_MPS,
+        )?;
 
         let mut m_rb = Matrix6::zeros();
         m_rb[(0, 0)] = mass;

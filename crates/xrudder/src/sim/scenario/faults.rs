@@ -96,7 +96,23 @@ pub(super) fn faults(
             },
         };
         let known_at_s = match fl.known_at_s {
-            Some(t) => Some(c.range(&key("known_at_s"), t, time_s, 1e6)?),
+            Some(t) => {
+                let t = c.range(&key("known_at_s"), t, 0.0, 1e6)?;
+                if t < time_s {
+                    return Err(InputError::invalid(
+                        path,
+                        key("known_at_s"),
+                        format!(
+                            "must not be earlier than the fault, {} = {} s, got {} s",
+                            key("time_s"),
+                            short(time_s),
+                            short(t)
+                        ),
+                    )
+                    .into());
+                }
+                Some(t)
+            }
             None => None,
         };
         faults.push(FaultEvent {
