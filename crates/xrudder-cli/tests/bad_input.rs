@@ -1304,3 +1304,18 @@ fn control_dt_flag_is_bounded_and_numbers_are_short() {
         assert_not_in(&out, &["0000000000"]);
     }
 }
+
+#[test]
+fn an_enumerated_key_given_a_table_is_named() {
+    // Read as the tagged variant `a`: was `allocation.saturation.a`.
+    let sb = Sandbox::new("enum-table");
+    let s = sb.scenario("fin-failure.toml");
+    replace_once(&s, "saturation = \"priority\"", "saturation = { a = 1 }");
+    let out = simulate(&s, &sb.out_dir(), &[]);
+    assert_input_error(
+        &out,
+        &s,
+        &["key `allocation.saturation`", "unknown variant"],
+    );
+    assert_not_in(&out, &["allocation.saturation.a"]);
+}

@@ -49,7 +49,7 @@ use rand::Rng as _;
 use toml::de::{DeTable, DeValue};
 
 /// Cases in the bounded mode run by `cargo test`.
-const BOUNDED_CASES: u64 = 240;
+const BOUNDED_CASES: u64 = 300;
 
 /// How the campaign runs.
 #[derive(Clone, Debug)]
@@ -860,9 +860,11 @@ fn names_path(text: &str, path: &str) -> bool {
             .chars()
             .next_back()
             .is_some_and(|c| key_char(c) || c == '.');
-        // A dot ends a sentence, or continues the path when a key name follows it.
+        // A dot ends a sentence, or continues the path when a key name follows it; an index
+        // names an entry of the changed value (`allocation.priority[0]` when the whole array
+        // was replaced by one of numbers).
         let after_ok = match rest.chars().next() {
-            None => true,
+            None | Some('[') => true,
             Some('.') => !rest[1..].starts_with(|c: char| c.is_ascii_alphanumeric()),
             Some(c) => !key_char(c),
         };
@@ -1263,9 +1265,14 @@ fn the_oracles_catch_bad_outcomes() {
     assert!(!names_path("key `name.duration_s`: x", "duration_s"));
     assert!(!names_path("key `linear_model.preset`: x", "preset"));
     assert!(!names_path("key `commands[1].time_s`", "commands[1]"));
+    // An entry of the changed value names it; a key inside it does not.
+    assert!(names_path(
+        "key `allocation.priority[0]`",
+        "allocation.priority"
+    ));
     assert!(!names_path(
-        "key `fins.roll_angles_deg[2]`",
-        "fins.roll_angles_deg"
+        "key `allocation.saturation.a`",
+        "allocation.saturation"
     ));
     assert!(long_number(&format!("got {}", 1e300)));
     assert!(!long_number("got 1e300, 12345678901234567890"));

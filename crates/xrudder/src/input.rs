@@ -195,7 +195,17 @@ fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
             None => field.to_string(),
         });
     }
-    find_path(root.get_ref(), "", pos)
+    let found = find_path(root.get_ref(), "", pos);
+    // An enumerated key given a table (`saturation = { a = 1 }`) reads as a tagged variant
+    // `a`: the error is on the inner key, the key at fault is the table's.
+    let found = match found {
+        Some((p, true)) if message.starts_with("unknown variant") => p
+            .rsplit_once('.')
+            .map(|(parent, _)| parent.to_string())
+            .or(Some(p)),
+        other => other.map(|(p, _)| p),
+    };
+    found
         .filter(|p| is_key_path(p))
         .or_else(|| key_from_lines(text, pos))
 }
@@ -215,9 +225,10 @@ fn is_key_path(path: &str) -> bool {
     })
 }
 
-/// The path of the deepest key or value of `table` (at `prefix`) whose span contains `pos`.
-/// Tables given by a header have the header's span; their keys are searched too.
-fn find_path(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<String> {
+/// The path of the deepest key or value of `table` (at `prefix`) whose span contains `pos`,
+/// and whether `pos` is on the key itself. Tables given by a header have the header's span;
+/// their keys are searched too.
+fn find_path(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<(String, bool)> {
     use toml::de::DeValue;
     let join = |k: &str| {
         if prefix.is_empty() {
@@ -230,7 +241,7 @@ fn find_path(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<Stri
     for (k, v) in table.iter() {
         let path = join(k.get_ref());
         if within(k.span()) {
-            return Some(path);
+            return Some((path, true));
         }
         match v.get_ref() {
             DeValue::Table(sub) => {
@@ -247,14 +258,14 @@ fn find_path(table: &toml::de::DeTable, prefix: &str, pos: usize) -> Option<Stri
                         }
                     }
                     if within(e.span()) {
-                        return Some(ep);
+                        return Some((ep, false));
                     }
                 }
             }
             _ => {}
         }
         if within(v.span()) {
-            return Some(path);
+            return Some((path, false));
         }
     }
     None
@@ -433,6 +444,12 @@ mod tests {
             Some("commands[1].time_s")
         );
         assert_eq!(key_at(DOC, "1.5", "").as_deref(), Some("t.c.d"));
+        // An enumerated key given a table: the table's key, not the inner one.
+        let text = "[allocation]\nsaturation = { a = 1 }\n";
+        assert_eq!(
+            key_at(text, "a = 1", "unknown variant `a`, expected `scale`").as_deref(),
+            Some("allocation.saturation")
+        );
         assert_eq!(
             key_at(DOC, "mass_kg", "").as_deref(),
             Some("physical.mass_kg")

@@ -177,7 +177,8 @@ pub(super) fn parse(
                     WaveError::NotFinite { parameter, .. }
                     | WaveError::OutOfRange { parameter, .. } => match *parameter {
                         "direction_rad" => k("direction_deg"),
-                        "g" => "physical.g_mps2 (of the vehicle)".to_string(),
+                        // The vehicle's gravity (checked on its file first).
+                        "g" => "environment.waves".to_string(),
                         p => k(p),
                     },
                     WaveError::NoComponents(_) | WaveError::TooManyComponents(_) => k("components"),
