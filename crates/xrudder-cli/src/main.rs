@@ -3,10 +3,11 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
+use xrudder::input::short;
 use xrudder::sim::controllers::{design_all, run_design_into, ControllerDesigns, ControllerKind};
 use xrudder_core::allocation::Method;
 
@@ -79,7 +80,10 @@ impl Tuning {
         if let Some(v) = self.l1_bandwidth {
             use xrudder::design::l1::{BANDWIDTH_MAX_RADPS as HI, BANDWIDTH_MIN_RADPS as LO};
             usage((LO..=HI).contains(&v), || {
-                format!("--l1-bandwidth must be within [{LO}, {HI}] rad/s, got {v}")
+                format!(
+                    "--l1-bandwidth must be within [{LO}, {HI}] rad/s, got {}",
+                    short(v)
+                )
             })?;
             l1.bandwidth_radps = v;
         }
@@ -101,13 +105,17 @@ impl Tuning {
         if let Some(v) = self.mrac_gamma {
             use xrudder::design::mrac::GAMMA_MAX;
             usage((0.0..=GAMMA_MAX).contains(&v), || {
-                format!("--mrac-gamma must be within [0, {GAMMA_MAX}], got {v}")
+                format!(
+                    "--mrac-gamma must be within [0, {}], got {}",
+                    short(GAMMA_MAX),
+                    short(v)
+                )
             })?;
             mrac.gamma = v;
         }
         if let Some(v) = self.mrac_theta_max {
             usage(v.is_finite() && v > 0.0, || {
-                format!("--mrac-theta-max must be positive, got {v}")
+                format!("--mrac-theta-max must be positive, got {}", short(v))
             })?;
             mrac.theta_max = v;
         }
@@ -125,7 +133,7 @@ enum Command {
         /// Linear-model preset (paper-literal or paper-corrected for the paper's vehicle).
         #[arg(long)]
         preset: Option<String>,
-        /// Controller period T, s, for the L1 and MRAC discretisation.
+        /// Controller period T, s, for the L1 and MRAC discretisation (1e-5 to 10).
         #[arg(long, default_value_t = 0.1)]
         control_dt: f64,
         /// Print JSON instead of text.
@@ -193,7 +201,7 @@ enum Command {
         /// Lipschitz bounds of the matched and unmatched uncertainty, L1,L2.
         #[arg(long, value_delimiter = ',', default_value = "0.1,0.1")]
         lipschitz: Vec<f64>,
-        /// Controller period T, s.
+        /// Controller period T, s (1e-5 to 10).
         #[arg(long, default_value_t = 0.1)]
         control_dt: f64,
         /// Output directory.
@@ -224,7 +232,7 @@ enum Command {
         /// Number of seeds, 1 to 1,000,000.
         #[arg(long, default_value_t = 100)]
         runs: usize,
-        /// First seed (the others follow it).
+        /// First seed (the others follow it, up to u64::MAX: they never wrap).
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Controllers, comma-separated: lqr, l1ac (or l1), mrac.
@@ -407,6 +415,14 @@ fn run(cli: Cli) -> Result<usize> {
             usage((1..=MAX_RUNS).contains(&runs), || {
                 format!("--runs must be within [1, {MAX_RUNS}], got {runs}")
             })?;
+            // The seeds are seed, seed + 1, …: they must not wrap past u64::MAX to 0.
+            let last = u64::MAX - (runs as u64 - 1);
+            usage(seed <= last, || {
+                format!(
+                    "--seed {seed} with --runs {runs}: the seeds would pass {}; the first seed can be at most {last}",
+                    u64::MAX
+                )
+            })?;
             if let Some(t) = threads {
                 usage((1..=MAX_THREADS).contains(&t), || {
                     format!("--threads must be within [1, {MAX_THREADS}], got {t}")
@@ -432,7 +448,7 @@ fn run(cli: Cli) -> Result<usize> {
                 &|done, total| bar.update(done, total),
             );
             bar.finish();
-            let mc = mc?;
+            let mc = mc.with_context(|| in_file(&scn))?;
             let file = st.write("montecarlo.csv", mc.csv().as_bytes())?;
             outputs::commit(st, "montecarlo")?;
             println!(
@@ -539,7 +555,7 @@ fn simulate(
             Ok(run_design_into(&scn, design, &mut sink)?)
         });
     bar.finish();
-    let summary = summary?;
+    let summary = summary.with_context(|| in_file(&scn))?;
     outputs::commit(st, &format!("simulate {}", kind.name()))?;
     print!(
         "{}",
@@ -553,7 +569,8 @@ fn load_scenario(
     preset: Option<&str>,
     tuning: &Tuning,
 ) -> Result<xrudder::sim::scenario::Scenario> {
-    let mut scn = xrudder::sim::scenario::Scenario::from_file(path, preset)?;
+    let mut scn = xrudder::sim::scenario::Scenario::from_file(path, preset)
+        .map_err(|e| preset_flag(e, preset))?;
     tuning.apply(&mut scn.l1, &mut scn.mrac)?;
     if let Some(ts) = tuning.l1_ts {
         scn.timing = scn
@@ -598,7 +615,7 @@ fn compare(
             bar.update(done, total)
         });
     bar.finish();
-    let cmp = cmp?;
+    let cmp = cmp.with_context(|| in_file(&scn))?;
     cmp.write(&scn, &mut st, "", report)?;
     let files = outputs::commit(st, "compare")?;
     println!(
@@ -648,14 +665,24 @@ fn design_vehicle(
     xrudder::vehicle::params::Vehicle,
     xrudder::sim::controllers::Designs,
 )> {
-    usage(control_dt.is_finite() && control_dt > 0.0, || {
-        format!("--control-dt must be positive, got {control_dt}")
+    // The range of a scenario's control_dt_s (its lower bound is the smallest plant step).
+    use xrudder::timing::{CONTROL_DT_MAX_S as HI, PLANT_DT_RANGE_S};
+    let lo = PLANT_DT_RANGE_S.0;
+    usage((lo..=HI).contains(&control_dt), || {
+        format!(
+            "--control-dt must be within [{}, {}] s, got {}",
+            short(lo),
+            short(HI),
+            short(control_dt)
+        )
     })?;
-    let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)?;
+    let veh = xrudder::vehicle::params::Vehicle::from_file(path, preset)
+        .map_err(|e| preset_flag(e, preset))?;
     let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
     tuning.apply(&mut l1, &mut mrac)?;
     l1.ts_s = adaptation_period(control_dt, tuning.l1_ts)?;
-    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)?;
+    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)
+        .with_context(|| format!("{}", path.display()))?;
     Ok((veh, d))
 }
 
@@ -666,6 +693,27 @@ fn adaptation_period(control_dt: f64, l1_ts: Option<f64>) -> Result<f64> {
     xrudder::timing::check_adaptation(control_dt, ts)
         .map_err(|e| Usage(format!("--l1-ts: {e}")))?;
     Ok(ts)
+}
+
+/// The scenario and its vehicle, for the context of a refusal that needs the built model.
+fn in_file(scn: &xrudder::sim::scenario::Scenario) -> String {
+    format!(
+        "{} (vehicle {})",
+        scn.source.display(),
+        scn.vehicle.source.display()
+    )
+}
+
+/// A refused preset that `--preset` asked for names the flag.
+fn preset_flag(e: xrudder::Error, preset: Option<&str>) -> anyhow::Error {
+    let about_preset = matches!(
+        &e,
+        xrudder::Error::Input(xrudder::InputError::Invalid { key, .. }) if key == "linear_model.preset"
+    );
+    match preset {
+        Some(p) if about_preset => anyhow::Error::new(e).context(format!("--preset {p:?}")),
+        _ => e.into(),
+    }
 }
 
 /// The `--controllers` list: at least one, each once.

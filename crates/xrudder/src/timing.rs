@@ -12,6 +12,8 @@
 //! [`Timing::new`], the command line [`Timing::with_adaptation`]; each maps a
 //! [`TimingError`]'s [`Quantity`] to its own key or flag.
 
+use crate::input::short;
+
 /// A time quantity of a run, for error messages (the scenario key or flag it comes from is the
 /// caller's to name).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,7 +44,7 @@ impl Quantity {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TimingError {
     /// Outside its range (or not finite).
-    #[error("must be within [{lo}, {hi}] s, got {value} s")]
+    #[error("must be within [{}, {}] s, got {} s", short(*.lo), short(*.hi), short(*.value))]
     Range {
         /// The quantity.
         quantity: Quantity,
@@ -123,7 +125,9 @@ pub fn check_adaptation(control_dt_s: f64, adapt_dt_s: f64) -> Result<usize, Tim
         return Err(TimingError::NotMultiple {
             quantity: Quantity::AdaptationPeriod,
             what: format!(
-                "the controller period T = {control_dt_s} s must be a whole multiple of Ts = {adapt_dt_s} s"
+                "the controller period T = {} s must be a whole multiple of Ts = {} s",
+                short(control_dt_s),
+                short(adapt_dt_s)
             ),
         });
     }
@@ -160,7 +164,9 @@ impl Timing {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::ControlPeriod,
                 what: format!(
-                    "must be a whole multiple of plant_dt_s ({plant_dt_s} s), got {control_dt_s} s"
+                    "must be a whole multiple of plant_dt_s ({} s), got {} s",
+                    short(plant_dt_s),
+                    short(control_dt_s)
                 ),
             });
         }
@@ -169,7 +175,9 @@ impl Timing {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::Duration,
                 what: format!(
-                    "must be a whole multiple of control_dt_s ({control_dt_s} s), got {duration_s} s"
+                    "must be a whole multiple of control_dt_s ({} s), got {} s",
+                    short(control_dt_s),
+                    short(duration_s)
                 ),
             });
         }
@@ -200,8 +208,9 @@ impl Timing {
             return Err(TimingError::NotMultiple {
                 quantity: Quantity::AdaptationPeriod,
                 what: format!(
-                    "Ts = {adapt_dt_s} s: the {calls} calls per controller period must divide its {steps} plant steps (plant_dt_s = {} s)",
-                    self.plant_dt_s
+                    "Ts = {} s: the {calls} calls per controller period must divide its {steps} plant steps (plant_dt_s = {} s)",
+                    short(adapt_dt_s),
+                    short(self.plant_dt_s)
                 ),
             });
         }

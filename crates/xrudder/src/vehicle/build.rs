@@ -8,19 +8,39 @@ use std::path::Path;
 use super::file::ParsedVehicle;
 use super::params::Vehicle;
 use super::{calibrate, trim};
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 impl ParsedVehicle {
     /// Calibrate (when the file says `linear_from = "linear-model"`) and trim the thrust (when
     /// the file gives none): the vehicle the model, design and simulator use.
     pub fn build(self) -> Result<Vehicle> {
         let mut v = self.vehicle;
-        if v.calibrated {
-            calibrate::calibrate(&mut v)?;
-        }
-        if !v.thrust_from_file {
-            trim::trim_thrust(&mut v)?;
-        }
+        let built = (|| {
+            if v.calibrated {
+                calibrate::calibrate(&mut v)?;
+            }
+            if !v.thrust_from_file {
+                trim::trim_thrust(&mut v)?;
+            }
+            Ok(())
+        })();
+        // A refusal of the model names the file it was built from (once).
+        let file = v.source.display().to_string();
+        let named = |m: String| {
+            if m.contains(&file) {
+                m
+            } else {
+                format!("{file}: {m}")
+            }
+        };
+        built.map_err(|e| match e {
+            Error::Numerical(m) => Error::Numerical(named(m)),
+            Error::Design { context, error } => Error::Design {
+                context: named(context),
+                error,
+            },
+            other => other,
+        })?;
         Ok(v)
     }
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 use super::file::{AllocationFile, DetectionFile, FaultFile, FaultModeName};
 use super::{AllocationConfig, DetectionConfig, FaultEvent, FaultMode};
 use crate::error::{InputError, Result};
-use crate::input::Checker;
+use crate::input::{short, Checker};
 use xrudder_core::allocation::Axis;
 
 /// `[[faults]]`, in time order; `fin_max_rad` bounds a stuck angle.
@@ -61,16 +61,22 @@ pub(super) fn faults(
         }
         let mode = match fl.mode {
             FaultModeName::Stuck => {
-                let a = need("angle_deg", fl.angle_deg)?;
-                FaultMode::Stuck(
-                    c.range(
-                        &key("angle_deg"),
-                        a,
-                        -fin_max_rad.to_degrees(),
-                        fin_max_rad.to_degrees(),
-                    )?
-                    .to_radians(),
-                )
+                let a = c.finite(&key("angle_deg"), need("angle_deg", fl.angle_deg)?)?;
+                // The vehicle's limit, in the degrees its file gave (to 1e-9 deg).
+                let max_deg = (fin_max_rad.to_degrees() * 1e9).round() / 1e9;
+                if a.abs() > max_deg {
+                    return Err(InputError::invalid(
+                        path,
+                        key("angle_deg"),
+                        format!(
+                            "must be within ±fins.max_deg of the vehicle = ±{} deg, got {}",
+                            short(max_deg),
+                            short(a)
+                        ),
+                    )
+                    .into());
+                }
+                FaultMode::Stuck(a.to_radians())
             }
             FaultModeName::Floating => FaultMode::Floating,
             FaultModeName::Effectiveness => FaultMode::Effectiveness(c.range(
@@ -90,7 +96,23 @@ pub(super) fn faults(
             },
         };
         let known_at_s = match fl.known_at_s {
-            Some(t) => Some(c.range(&key("known_at_s"), t, time_s, 1e6)?),
+            Some(t) => {
+                let t = c.range(&key("known_at_s"), t, 0.0, 1e6)?;
+                if t < time_s {
+                    return Err(InputError::invalid(
+                        path,
+                        key("known_at_s"),
+                        format!(
+                            "must not be earlier than the fault, {} = {} s, got {} s",
+                            key("time_s"),
+                            short(time_s),
+                            short(t)
+                        ),
+                    )
+                    .into());
+                }
+                Some(t)
+            }
             None => None,
         };
         faults.push(FaultEvent {
@@ -171,12 +193,23 @@ pub(super) fn detection(
                     10.0,
                 )?
                 .to_radians(),
-            persistence_s: c.range(
-                "fault_detection.persistence_s",
-                d.persistence_s.unwrap_or(1.0),
-                control_dt_s,
-                100.0,
-            )?,
+            persistence_s: {
+                let key = "fault_detection.persistence_s";
+                let p = c.range(key, d.persistence_s.unwrap_or(1.0), 0.0, 100.0)?;
+                if p < control_dt_s {
+                    return Err(InputError::invalid(
+                        c.file,
+                        key,
+                        format!(
+                            "must be at least one controller period, control_dt_s = {} s, got {} s",
+                            short(control_dt_s),
+                            short(p)
+                        ),
+                    )
+                    .into());
+                }
+                p
+            },
         }),
         _ => None,
     };

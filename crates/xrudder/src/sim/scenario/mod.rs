@@ -14,7 +14,7 @@ use crate::design::mrac::MracConfig;
 use crate::environment::current::CurrentConfig;
 use crate::environment::waves::SeaState;
 use crate::error::{InputError, Result};
-use crate::input::{read_toml, Checker};
+use crate::input::{read_toml, short, Checker};
 use crate::navigation::estimation::EstimatorConfig;
 use crate::navigation::sensors::SensorConfig;
 use crate::timing::Timing;
@@ -28,6 +28,11 @@ mod sensing;
 mod tuning;
 
 use file::{CommandFile, InitialFile, ScenarioFile};
+
+/// The largest heading magnitude in a file (initial state, commands, current and wave
+/// directions), degrees: one turn either way. A command of 350° from 0° turns the long way
+/// round, as the heading is unwrapped; larger angles are refused rather than wrapped.
+pub const HEADING_MAX_DEG: f64 = 360.0;
 
 /// What happens to a fin at a fault.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -229,8 +234,22 @@ impl Scenario {
             )
             .into());
         }
+        let from_file = preset.is_none() && f.preset.is_some();
         let preset = preset.or(f.preset.as_deref());
-        let parsed_vehicle = ParsedVehicle::from_file(&vpath, preset)?;
+        // A preset the scenario's own `preset` key asked for is that key's error.
+        let parsed_vehicle = ParsedVehicle::from_file(&vpath, preset).map_err(|e| match e {
+            crate::Error::Input(InputError::Invalid { key, reason, .. })
+                if from_file && key == "linear_model.preset" =>
+            {
+                InputError::invalid(
+                    path,
+                    "preset",
+                    format!("{reason} (vehicle file {})", vpath.display()),
+                )
+                .into()
+            }
+            e => e,
+        })?;
         let vehicle = parsed_vehicle.as_read().clone();
         let timing = Timing::new(
             f.plant_dt_s,
@@ -305,7 +324,14 @@ fn timeline(
 ) -> Result<(Initial, Vec<CommandPoint>)> {
     let initial = Initial {
         depth_m: c.range("initial.depth_m", i.depth_m, -10.0, 11000.0)?,
-        heading_rad: c.finite("initial.heading_deg", i.heading_deg)?.to_radians(),
+        heading_rad: c
+            .range(
+                "initial.heading_deg",
+                i.heading_deg,
+                -HEADING_MAX_DEG,
+                HEADING_MAX_DEG,
+            )?
+            .to_radians(),
         speed_mps: match i.speed_mps {
             Some(s) => Some(c.range("initial.speed_mps", s, 0.0, 20.0)?),
             None => None,
@@ -319,9 +345,17 @@ fn timeline(
         let key = |n: &str| format!("commands[{k}].{n}");
         let t = c.range(&key("time_s"), cmd.time_s, 0.0, 1e6)?;
         if t < last_t {
-            return Err(
-                InputError::invalid(path, key("time_s"), "commands must be in time order").into(),
-            );
+            return Err(InputError::invalid(
+                path,
+                key("time_s"),
+                format!(
+                    "commands must be in time order: {} s is earlier than commands[{}].time_s = {} s",
+                    short(t),
+                    k - 1,
+                    short(last_t)
+                ),
+            )
+            .into());
         }
         last_t = t;
         let depth = match cmd.depth_m {
@@ -329,14 +363,17 @@ fn timeline(
             None => None,
         };
         let heading = match cmd.heading_deg {
-            Some(h) => Some(c.finite(&key("heading_deg"), h)?.to_radians()),
+            Some(h) => Some(
+                c.range(&key("heading_deg"), h, -HEADING_MAX_DEG, HEADING_MAX_DEG)?
+                    .to_radians(),
+            ),
             None => None,
         };
         if depth.is_none() && heading.is_none() {
             return Err(InputError::invalid(
                 path,
                 format!("commands[{k}]"),
-                "gives neither depth_m nor heading_deg",
+                format!("gives neither commands[{k}].depth_m nor commands[{k}].heading_deg"),
             )
             .into());
         }
