@@ -1269,6 +1269,23 @@ fn a_tiny_bryson_maximum_is_refused_on_loading() {
     let out = design(&v, &[]);
     assert_input_error(&out, &v, &["key `controller.roll.p_max_radps`", "1e-300"]);
     assert_not_in(&out, &["0000000000"]);
+    // The input maxima too (fuzz seed 3 case 23245: an infinite R refused the design with
+    // exit 0 in a compare, the reason printing "NaN").
+    let sb = Sandbox::new("bryson-input");
+    let v = sb.vehicle("remus100.toml");
+    let line = std::fs::read_to_string(&v)
+        .unwrap()
+        .lines()
+        .find(|l| l.trim_start().starts_with("rudder_max_deg"))
+        .unwrap()
+        .to_string();
+    replace_once(&v, &line, "rudder_max_deg = 1e-300");
+    let out = design(&v, &[]);
+    assert_input_error(
+        &out,
+        &v,
+        &["key `controller.horizontal.rudder_max_deg`", "1e-300"],
+    );
     // And a design speed of 1e-300 failed the trim, printed in full, the file named twice.
     let sb = Sandbox::new("speed-tiny");
     let v = sb.vehicle("paper-xrudder.toml");

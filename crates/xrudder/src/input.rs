@@ -211,11 +211,13 @@ fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
 }
 
 /// Whether `path` is made of bare key names (`a.b[2].c_d`), as every key of our formats is:
-/// a garbled key (a control character, a quote) is not echoed back as a key.
+/// a garbled key (a control character, a quote) or a number read as a dotted key
+/// (`depth_m ={6.0` opens an inline table with the keys `6` and `0`) is not echoed back as
+/// a key: every key of our formats starts with a letter.
 fn is_key_path(path: &str) -> bool {
     path.split('.').all(|seg| {
         let name = seg.split('[').next().unwrap_or("");
-        !name.is_empty()
+        name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
             && name
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
@@ -471,6 +473,16 @@ mod tests {
             dotted_key(DOC, 0, "missing field `vehicle`").as_deref(),
             Some("vehicle")
         );
+    }
+
+    #[test]
+    fn a_number_read_as_a_dotted_key_is_not_named() {
+        // Fuzz seed 3 case 34547: a flipped byte made `depth_m = 6.0` an unclosed inline
+        // table whose keys are `6` and `0`.
+        let text = "[[commands]]\ntime_s = 0.0\n\n[[commands]]\ntime_s = 1.0\ndepth_m ={6.0\n";
+        let e = toml::from_str::<toml::Table>(text).unwrap_err();
+        let key = dotted_key(text, e.span().unwrap().start, e.message());
+        assert_eq!(key.as_deref(), Some("commands[1].depth_m"));
     }
 
     #[test]

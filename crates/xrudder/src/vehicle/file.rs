@@ -691,9 +691,7 @@ pub(crate) fn vertical_weights(
             bryson(c, &k("depth_max_m"), w.depth_max_m)?,
         ],
         n: 4,
-        input_max: c
-            .positive(&k("stern_max_deg"), w.stern_max_deg)?
-            .to_radians(),
+        input_max: bryson(c, &k("stern_max_deg"), w.stern_max_deg)?.to_radians(),
     })
 }
 
@@ -711,9 +709,7 @@ pub(crate) fn horizontal_weights(
             1.0,
         ],
         n: 3,
-        input_max: c
-            .positive(&k("rudder_max_deg"), w.rudder_max_deg)?
-            .to_radians(),
+        input_max: bryson(c, &k("rudder_max_deg"), w.rudder_max_deg)?.to_radians(),
     })
 }
 
@@ -727,8 +723,6 @@ pub(crate) fn roll_weights(c: &Checker, key: &str, w: &RollWeightsFile) -> Resul
             1.0,
         ],
         n: 2,
-        input_max: c
-            .positive(&k("roll_fin_max_deg"), w.roll_fin_max_deg)?
-            .to_radians(),
+        input_max: bryson(c, &k("roll_fin_max_deg"), w.roll_fin_max_deg)?.to_radians(),
     })
 }
