@@ -644,9 +644,9 @@ fn analyze(
         lipschitz.len() == 2 && lipschitz.iter().all(|v| v.is_finite() && *v >= 0.0),
         || format!("--lipschitz takes two non-negative numbers L1,L2, got {lipschitz:?}"),
     )?;
+    let mut st = outputs::begin(out)?;
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
-    let mut st = outputs::begin(out)?;
     a.write(&veh, &mut st, "")?;
     let files = outputs::commit(st, "analyze")?;
     println!("vehicle: {}{}", veh.name, veh.preset_label());

@@ -866,6 +866,17 @@ fn judge(case: &Case, root: &Path, o: &mut Outcome) {
         f.push(format!("killed by signal {s}"));
         return;
     }
+    // All or nothing, whatever the exit: no staging directory and no temporary file left.
+    for left in walk(&root.join("out")) {
+        let rel = left
+            .strip_prefix(root)
+            .unwrap_or(&left)
+            .display()
+            .to_string();
+        if rel.contains(".xrudder-staging") || rel.ends_with(".tmp") {
+            f.push(format!("left behind: {rel}"));
+        }
+    }
     let file_named = |rel: &str| {
         o.stderr
             .contains(&*Path::new(rel).file_name().unwrap().to_string_lossy())

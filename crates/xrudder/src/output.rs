@@ -185,6 +185,27 @@ impl AtomicFile {
     }
 }
 
+impl AtomicFile {
+    /// Flush and sync the temporary file, keeping it open and unrenamed (a commit of a
+    /// [`Staging`] renames it with the command's other files, under the writers' lock).
+    fn sync(&mut self) -> Result<()> {
+        let Some(f) = self.file.take() else {
+            return Err(self.err(std::io::Error::other("already committed")));
+        };
+        let f = f.into_inner().map_err(|e| self.err(e.into_error()))?;
+        f.sync_all().map_err(|e| self.err(e))?;
+        self.file = Some(std::io::BufWriter::new(f));
+        Ok(())
+    }
+
+    /// Record that the temporary file was renamed onto the final path by a commit that
+    /// holds the writers' lock `g`.
+    fn renamed(&mut self, g: &mut Pending) {
+        self.file = None;
+        forget(&mut g.files, &self.tmp);
+    }
+}
+
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.file.take().is_some() {
@@ -597,16 +618,22 @@ impl Staging {
     /// (what was moved is put back; the error names the file). The staging directory is
     /// removed either way.
     pub fn commit(mut self, producer: &Producer) -> Result<Committed> {
-        let g = pending();
+        // The external files (`reproduce --doc`) are synced first and renamed with the
+        // others, under the same lock and in the same transaction.
+        for f in &mut self.externals {
+            f.sync()?;
+        }
+        let mut g = pending();
         let result = self.commit_locked(producer);
+        if result.is_ok() {
+            for f in &mut self.externals {
+                f.renamed(&mut g);
+            }
+        }
         // Outcome known: the staging directory goes (with the replaced files kept in it),
         // and the output directory stays if the files are in it.
         self.close(g, result.is_ok());
-        let committed = result?;
-        for f in &mut self.externals {
-            f.commit()?;
-        }
-        Ok(committed)
+        result
     }
 
     fn commit_locked(&mut self, producer: &Producer) -> Result<Committed> {
@@ -661,11 +688,17 @@ impl Staging {
             for rel in &stale {
                 tx.remove(rel)?;
             }
+            for f in &self.externals {
+                tx.place_beside(&f.tmp, &f.path)?;
+            }
             Ok(())
         })();
         if let Err((file, error)) = done {
             tx.undo();
             return Err(Error::Output { file, error });
+        }
+        for backup in std::mem::take(&mut tx.beside) {
+            let _ = std::fs::remove_file(backup);
         }
         let removed = tx.removed.clone();
         // Directories left empty by the removal of stale files (never the output directory).
@@ -716,6 +749,9 @@ struct Transaction<'a> {
     log: Vec<Step>,
     made: Vec<PathBuf>,
     removed: Vec<PathBuf>,
+    /// Backups of replaced files outside the output directory, next to them (removed once
+    /// the transaction is complete).
+    beside: Vec<PathBuf>,
 }
 
 enum Step {
@@ -734,7 +770,38 @@ impl<'a> Transaction<'a> {
             log: Vec::new(),
             made: Vec::new(),
             removed: Vec::new(),
+            beside: Vec::new(),
         }
+    }
+
+    /// Rename `src` onto `target`, a file outside the output directory (possibly on another
+    /// file system than the staging directory): an existing `target` is first moved aside
+    /// next to itself, so the rename back on an undo stays on its file system.
+    fn place_beside(
+        &mut self,
+        src: &Path,
+        target: &Path,
+    ) -> std::result::Result<(), (PathBuf, std::io::Error)> {
+        let meta = std::fs::symlink_metadata(target);
+        if meta.as_ref().is_ok_and(|m| m.is_dir()) {
+            return Err((
+                target.to_path_buf(),
+                std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory"),
+            ));
+        }
+        if meta.is_ok() {
+            let mut b = target.as_os_str().to_owned();
+            b.push(format!(".xrudder-old-{}", std::process::id()));
+            let backup = PathBuf::from(b);
+            std::fs::rename(target, &backup).map_err(|e| (target.to_path_buf(), e))?;
+            self.log
+                .push(Step::Aside(target.to_path_buf(), backup.clone()));
+            self.beside.push(backup);
+        }
+        std::fs::rename(src, target).map_err(|e| (target.to_path_buf(), e))?;
+        self.log
+            .push(Step::Placed(target.to_path_buf(), src.to_path_buf()));
+        Ok(())
     }
 
     /// Move the file at `target` (if there is one) to `old/<area>/<rel>`.
@@ -956,6 +1023,48 @@ mod tests {
         }
         assert!(!names(&out).iter().any(|n| n.starts_with(STAGING_PREFIX)));
         std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
+    fn an_external_file_is_replaced_with_the_outputs_or_not_at_all() {
+        // `reproduce --doc`: the doc outside the output directory goes with the outputs.
+        let out = temp("external");
+        let doc_dir = temp("external-doc");
+        std::fs::create_dir_all(&doc_dir).unwrap();
+        let doc = doc_dir.join("table.md");
+        std::fs::write(&doc, "old doc").unwrap();
+        // A failed commit (a directory in the way of an output) keeps the old doc.
+        std::fs::create_dir_all(out.join("x.csv")).unwrap();
+        let mut st = Staging::begin(&out).unwrap();
+        st.write("x.csv", b"new").unwrap();
+        st.write_external(&doc, b"new doc").unwrap();
+        assert!(st.commit(&producer("reproduce")).is_err());
+        assert_eq!(std::fs::read_to_string(&doc).unwrap(), "old doc");
+        assert_eq!(names(&doc_dir), ["table.md"], "no temporary or backup left");
+        // A commit that succeeds replaces both, and leaves no backup.
+        std::fs::remove_dir_all(out.join("x.csv")).unwrap();
+        let mut st = Staging::begin(&out).unwrap();
+        st.write("x.csv", b"new").unwrap();
+        st.write_external(&doc, b"new doc").unwrap();
+        st.commit(&producer("reproduce")).unwrap();
+        assert_eq!(std::fs::read_to_string(&doc).unwrap(), "new doc");
+        assert_eq!(std::fs::read_to_string(out.join("x.csv")).unwrap(), "new");
+        assert_eq!(names(&doc_dir), ["table.md"]);
+        assert!(!pending().files.iter().any(|f| f.starts_with(&doc_dir)));
+        // The doc's rename fails (a directory stands there) after the outputs were placed:
+        // the outputs are put back too.
+        let blocked = doc_dir.join("dir.md");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        let mut st = Staging::begin(&out).unwrap();
+        st.write("x.csv", b"newer").unwrap();
+        st.write_external(&blocked, b"doc").unwrap();
+        let e = st.commit(&producer("reproduce")).unwrap_err();
+        assert!(e.to_string().contains("dir.md"), "{e}");
+        assert_eq!(std::fs::read_to_string(out.join("x.csv")).unwrap(), "new");
+        assert!(blocked.join("inside").is_dir());
+        assert_eq!(names(&doc_dir), ["dir.md", "table.md"]);
+        std::fs::remove_dir_all(&out).unwrap();
+        std::fs::remove_dir_all(&doc_dir).unwrap();
     }
 
     #[test]

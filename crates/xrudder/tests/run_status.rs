@@ -61,9 +61,10 @@ fn the_shipped_runs_complete_and_count_their_saturated_steps() {
 
 #[test]
 fn an_overflowing_plant_stops_the_run_at_the_first_non_finite_state() {
-    // A surge speed far outside any vehicle's: the drag terms overflow within a step.
+    // A surge speed far outside any vehicle's (its square still finite, so the first row is
+    // logged): the drag terms overflow while integrating the first period.
     let mut scn = scenario("paper-heading.toml");
-    scn.initial.speed_mps = Some(1e200);
+    scn.initial.speed_mps = Some(1e150);
     let r = simulate(&scn, ControllerKind::Lqr).unwrap();
     match r.summary.status {
         RunStatus::Diverged {
@@ -72,7 +73,10 @@ fn an_overflowing_plant_stops_the_run_at_the_first_non_finite_state() {
             cause,
         } => {
             assert!(time_s < scn.timing.duration_s, "stopped at {time_s}");
-            assert!(!variable.is_empty() && !cause.is_empty());
+            assert!(cause.contains("integrating"), "{cause}");
+            assert!(!r.log.is_empty(), "the rows before the divergence are kept");
+            assert_eq!(r.summary.steps, r.log.len());
+            assert!((r.summary.simulated_s - time_s + scn.timing.control_dt_s).abs() < 1e-9);
             // The variable is a CSV column the user can find.
             let header = r.log.to_csv().lines().next().unwrap().to_string();
             assert!(header.split(',').any(|c| c == variable), "{variable}");

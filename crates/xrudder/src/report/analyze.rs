@@ -160,7 +160,17 @@ impl VehicleAnalysis {
             csv.push('\n');
             let rows = t.first().map(|(_, v)| v.len()).unwrap_or(0);
             for r in 0..rows {
-                let line: Vec<String> = t.iter().map(|(_, v)| format!("{}", v[r])).collect();
+                // A zero gain is -inf dB: an empty cell, never `inf` in a CSV.
+                let line: Vec<String> = t
+                    .iter()
+                    .map(|(_, v)| {
+                        if v[r].is_finite() {
+                            format!("{}", v[r])
+                        } else {
+                            String::new()
+                        }
+                    })
+                    .collect();
                 csv.push_str(&line.join(","));
                 csv.push('\n');
             }

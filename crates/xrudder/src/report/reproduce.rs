@@ -44,6 +44,19 @@ pub struct Reproduction {
     pub fin_failure: Comparison,
 }
 
+/// The comparison, or an error naming the scenario and the first failed run: the paper's
+/// claims compare named runs, so a reproduction with a refused design or a diverged run is
+/// not a reproduction (exit 1), never a table with a missing run's place taken by another.
+fn complete(scn: &Scenario, c: Comparison) -> Result<Comparison> {
+    match c.failures().first() {
+        None => Ok(c),
+        Some((name, why)) => Err(crate::error::Error::Numerical(format!(
+            "{}: the {name} run failed ({why}); the reproduction needs every run",
+            scn.source.display()
+        ))),
+    }
+}
+
 fn run_name(c: &Comparison, name: &str) -> usize {
     c.runs
         .iter()
@@ -89,7 +102,7 @@ pub fn reproduce(scenarios_dir: &Path, st: &mut Staging) -> Result<Reproduction>
         let load = |name: &str| Scenario::from_file(&scenarios_dir.join(name), Some(p));
         let mut run = |name: &str| -> Result<Comparison> {
             let scn = load(name)?;
-            let c = compare(&scn, &specs(&all, &[]))?;
+            let c = complete(&scn, compare(&scn, &specs(&all, &[]))?)?;
             c.write(
                 &scn,
                 st,
@@ -119,12 +132,15 @@ pub fn reproduce(scenarios_dir: &Path, st: &mut Staging) -> Result<Reproduction>
         &scenarios_dir.join("fin-failure.toml"),
         Some("paper-corrected"),
     )?;
-    let fin_failure = compare(
+    let fin_failure = complete(
         &scn,
-        &specs(
-            &[ControllerKind::Lqr, ControllerKind::L1ac],
-            &[Method::PseudoInverse, Method::FailureAware],
-        ),
+        compare(
+            &scn,
+            &specs(
+                &[ControllerKind::Lqr, ControllerKind::L1ac],
+                &[Method::PseudoInverse, Method::FailureAware],
+            ),
+        )?,
     )?;
     fin_failure.write(&scn, st, "paper-corrected/fin-failure", true)?;
     Ok(Reproduction {

@@ -591,6 +591,9 @@ mod tests {
         assert_eq!(l.len(), 1);
         let mut d = Decimate::new(Log::new(), 3);
         d.start(&[], usize::MAX).unwrap();
+        d.push(&Record::default(), &[]).unwrap();
+        d.finish().unwrap();
+        assert_eq!(d.into_inner().len(), 1);
     }
 
     #[test]

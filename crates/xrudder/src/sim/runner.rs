@@ -324,6 +324,8 @@ where
     let mut status = RunStatus::Completed;
     // The time of the last logged row (the end of the run unless it diverged).
     let mut t_end = 0.0;
+    // The state of the last logged row (the summary's of a run that diverged).
+    let mut x_last = x;
     let deg = f64::to_degrees;
     let extra_names = <Autopilot<V, H, R>>::extra_names();
     for k in 0..=n_ctrl {
@@ -444,6 +446,7 @@ where
         sink.push(&record, &extra)?;
         steps += 1;
         t_end = t;
+        x_last = x;
         saturated_steps += usize::from(record.saturated);
         input_rejected_steps += usize::from(record.input_rejected);
         max_fin = fins.iter().fold(max_fin, |m, f| m.max(f.abs()));
@@ -452,7 +455,6 @@ where
         if k == n_ctrl {
             break;
         }
-        let x_before = x;
         for call in 0..calls {
             if call > 0 {
                 // Intermediate controller calls (adaptation at Ts); the command they return is
@@ -477,7 +479,6 @@ where
                 variable: STATE_NAMES[i],
                 cause: "the plant state, integrating the 6-DOF model",
             };
-            x = x_before;
             break;
         }
     }
@@ -486,6 +487,7 @@ where
     // diverged) and says so in its status.
     sink.finish()?;
     let (depth_c, heading_c) = if status.failed() {
+        x = x_last;
         scn.reference_at(t_end)
     } else {
         scn.reference_at(scn.timing.duration_s)

@@ -120,9 +120,12 @@ impl Figure {
         let size = self
             .pixel_size()
             .map_err(|m| draw_err(Path::new("<png bytes>"), m))?;
-        // Registered with the writer, created under its lock, removed when dropped.
+        // Registered with the writer, created (empty) under its lock, removed when dropped.
+        // The rendering itself runs without the lock, so a Ctrl-C does not wait for it.
         let tmp = TempPath::new(unique_temp_png());
-        let result = tmp.create_with(|p| self.render_png_file(p, size));
+        tmp.create_with(|p| std::fs::File::create(p))
+            .map_err(|e| draw_err(tmp.path(), format!("cannot create: {e}")))?;
+        let result = self.render_png_file(tmp.path(), size);
         result.and_then(|()| {
             std::fs::read(tmp.path())
                 .map_err(|e| draw_err(tmp.path(), format!("cannot read back: {e}")))
