@@ -21,17 +21,24 @@ pub fn workspace_root() -> PathBuf {
         .expect("workspace root")
 }
 
+/// The binary with `args`, to be run from the workspace root.
+fn command<I, S>(args: I) -> Command
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let mut c = Command::new(BIN);
+    c.args(args).current_dir(workspace_root());
+    c
+}
+
 /// Runs the binary with `args` from the workspace root.
 pub fn run<I, S>(args: I) -> Output
 where
     I: IntoIterator<Item = S>,
     S: AsRef<OsStr>,
 {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(workspace_root())
-        .output()
-        .expect("run xrudder")
+    command(args).output().expect("run xrudder")
 }
 
 /// (exit code, stdout, stderr) of a run; −1 when killed by a signal.
@@ -81,9 +88,7 @@ where
     S: AsRef<OsStr>,
 {
     use std::process::Stdio;
-    Command::new(BIN)
-        .args(args)
-        .current_dir(workspace_root())
+    command(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
