@@ -4,6 +4,7 @@
 use nalgebra::{SVector, Vector2, Vector3, Vector4};
 
 use crate::allocation::{Allocation, Allocator, FaultDetector, FinHealth, Virtual, N_FINS};
+use crate::guidance::shaping::{Shaped, Shaper};
 use crate::plane::{PlaneController, PlaneStatus};
 
 /// Wrap an angle to (−π, π].
@@ -109,6 +110,9 @@ pub struct AutopilotStatus {
     /// The last measurement was outside [`MeasurementLimits`] (or not finite): the last
     /// command was held and no law saw it.
     pub measurement_rejected: bool,
+    /// The shaper bounded a command (outside the envelope's depth range) or kept the last one
+    /// (not finite).
+    pub reference_limited: bool,
 }
 
 /// Depth, heading and roll laws plus allocation.
@@ -131,6 +135,7 @@ pub struct Autopilot<V, H, R> {
     fins_started: bool,
     limits: MeasurementLimits,
     last: Option<Command>,
+    shaper: Option<Shaper>,
 }
 
 impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopilot<V, H, R> {
@@ -150,7 +155,21 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             fins_started: false,
             limits: MeasurementLimits::default(),
             last: None,
+            shaper: None,
         }
+    }
+
+    /// Shape the depth and heading commands through `shaper`'s reference models (its period
+    /// is that of one [`Autopilot::update`] call); the LQR laws also get the plane states
+    /// that go with the shaped rates ([`PlaneController::update_tracking`]).
+    pub fn with_shaping(mut self, shaper: Shaper) -> Self {
+        self.shaper = Some(shaper);
+        self
+    }
+
+    /// The shaped reference of the last step (`None` without shaping).
+    pub fn shaped(&self) -> Option<Shaped> {
+        self.shaper.as_ref().map(|s| s.last())
     }
 
     /// Use a fin-failure detector on the measured fin angles ([`Autopilot::observe_fins`]).
@@ -242,8 +261,24 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             xh[2] = psi;
             heading_ref = psi + wrap_pi(heading_ref - psi);
         }
-        let ds = self.vertical.update(&m.vertical, r.depth_m);
-        let dr = self.horizontal.update(&xh, heading_ref);
+        let mut reference_limited = false;
+        let (ds, dr) = match &mut self.shaper {
+            None => (
+                self.vertical.update(&m.vertical, r.depth_m),
+                self.horizontal.update(&xh, heading_ref),
+            ),
+            Some(shaper) => {
+                let sh = shaper.update(r.depth_m, r.heading_rad, m.vertical[3], xh[2]);
+                reference_limited = sh.command_limited;
+                let psi_ref = xh[2] + wrap_pi(sh.heading_rad - xh[2]);
+                let ffv = Vector4::new(0.0, sh.pitch_rate_radps, sh.pitch_rad, 0.0);
+                let ffh = Vector3::new(0.0, sh.heading_rate_radps, 0.0);
+                (
+                    self.vertical.update_tracking(&m.vertical, sh.depth_m, &ffv),
+                    self.horizontal.update_tracking(&xh, psi_ref, &ffh),
+                )
+            }
+        };
         let dp = self.roll.update(&m.roll, 0.0);
         let demand = Virtual::new(dr, ds, dp);
         let allocation = match self.rate_step {
@@ -263,6 +298,7 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             roll: self.roll.status(),
             allocation_saturated: allocation.saturated,
             measurement_rejected: false,
+            reference_limited,
         };
         self.last = Some(Command { demand, allocation });
         Command { demand, allocation }
@@ -278,6 +314,9 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         self.heading_unwrapped = None;
         self.fins_started = false;
         self.last = None;
+        if let Some(s) = &mut self.shaper {
+            s.reset();
+        }
     }
 
     /// Status of the last step.

@@ -20,6 +20,19 @@ pub trait PlaneController<const N: usize> {
     /// for roll). Returns the virtual deflection, rad. Never fails: non-finite input holds
     /// the last command and sets `input_rejected`.
     fn update(&mut self, x: &SVector<f64, N>, reference: f64) -> f64;
+    /// [`PlaneController::update`] with a state reference: `feedforward` is the plane state
+    /// that goes with the shaped reference (deviation from trim, e.g. the pitch of a
+    /// commanded depth rate; its output component is ignored, `reference` is used). Laws
+    /// whose structure has no use for it ignore it (the default).
+    fn update_tracking(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        feedforward: &SVector<f64, N>,
+    ) -> f64 {
+        let _ = feedforward;
+        self.update(x, reference)
+    }
     /// Tell the law what was actually applied after allocation (saturation feedback).
     fn applied(&mut self, _u_applied: f64) {}
     /// Back to the initial state.
@@ -100,13 +113,23 @@ impl<const N: usize> LqrPlane<N> {
     }
 }
 
-impl<const N: usize> PlaneController<N> for LqrPlane<N> {
-    fn update(&mut self, x: &SVector<f64, N>, reference: f64) -> f64 {
-        if !all_finite(x) || !reference.is_finite() {
+impl<const N: usize> LqrPlane<N> {
+    fn step(&mut self, x: &SVector<f64, N>, reference: f64, ff: Option<&SVector<f64, N>>) -> f64 {
+        if !all_finite(x) || !reference.is_finite() || ff.is_some_and(|f| !all_finite(f)) {
             self.status.input_rejected = true;
             return self.status.command;
         }
-        let u = self.feedback(x, reference);
+        let u = match ff {
+            None => self.feedback(x, reference),
+            Some(f) => {
+                let g = &self.gains;
+                let mut e = x - g.x_trim - f;
+                if let Some(i) = g.output {
+                    e[i] = x[i] - g.x_trim[i] - reference;
+                }
+                g.u_trim - g.k.dot(&e)
+            }
+        };
         if !u.is_finite() {
             // Finite inputs that overflow: hold, as for non-finite ones.
             self.status.input_rejected = true;
@@ -120,6 +143,21 @@ impl<const N: usize> PlaneController<N> for LqrPlane<N> {
             input_rejected: false,
         };
         c
+    }
+}
+
+impl<const N: usize> PlaneController<N> for LqrPlane<N> {
+    fn update(&mut self, x: &SVector<f64, N>, reference: f64) -> f64 {
+        self.step(x, reference, None)
+    }
+
+    fn update_tracking(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        feedforward: &SVector<f64, N>,
+    ) -> f64 {
+        self.step(x, reference, Some(feedforward))
     }
 
     fn reset(&mut self) {

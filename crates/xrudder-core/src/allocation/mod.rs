@@ -326,6 +326,9 @@ impl Allocator {
                 SaturationMode::Priority => {
                     priority::prioritize(self.priority, &residual, &base, &self.p, &lo, &hi)
                 }
+                SaturationMode::Balanced => {
+                    saturation::balanced(self.priority, &residual, &base, &self.p, &lo, &hi)
+                }
             },
         };
         let mut fins = [0.0; N_FINS];

@@ -25,6 +25,13 @@ pub enum SaturationMode {
     /// alone, later axes get what is left.
     #[default]
     Priority,
+    /// Both planes kept alive (after PX4's desaturation, which scales before it
+    /// prioritises): each axis' demand is first limited to what that axis could get alone,
+    /// the limited demand is scaled uniformly to the largest multiple that fits (every axis
+    /// gets the same fraction λ of it), and what is left, `(1 − λ)` of it, is served in the
+    /// priority order with the room that remains. A depth demand beyond the fins' reach can
+    /// no longer take all authority from the rudder.
+    Balanced,
 }
 
 impl Allocator {
@@ -77,6 +84,44 @@ pub(super) fn scale(
     base + u * s
 }
 
+/// [`SaturationMode::Balanced`]: each axis' demand limited to what it could get alone from
+/// `base`, then uniform scaling of the limited demand, then the rest by priority.
+pub(super) fn balanced(
+    order: [super::Axis; 3],
+    r: &SVector<f64, 3>,
+    base: &SVector<f64, N_FINS>,
+    p: &SMatrix<f64, 4, 3>,
+    lo: &[f64; N_FINS],
+    hi: &[f64; N_FINS],
+) -> SVector<f64, N_FINS> {
+    let mut limited = SVector::<f64, 3>::zeros();
+    for k in 0..3 {
+        let dk = r[k];
+        if dk == 0.0 || !dk.is_finite() {
+            continue;
+        }
+        let sign = if dk > 0.0 { 1.0 } else { -1.0 };
+        let w: SVector<f64, N_FINS> = p.column(k) * sign;
+        let beta = max_step(&w, base, lo, hi, fabs(dk));
+        if beta.is_finite() && beta > 0.0 {
+            limited[k] = sign * beta;
+        }
+    }
+    let r_max = match max_abs_finite(&limited) {
+        Some(x) if x > 0.0 => x,
+        _ => return *base,
+    };
+    let u = p * (limited / r_max);
+    let s = max_step(&u, base, lo, hi, r_max);
+    let (from, lambda) = if s.is_finite() && s > 0.0 {
+        (base + u * s, s / r_max)
+    } else {
+        (*base, 0.0)
+    };
+    let rest = limited * (1.0 - lambda);
+    super::priority::prioritize(order, &rest, &from, p, lo, hi)
+}
+
 /// The largest step `s ≤ cap` along `dir` from `from` that keeps every fin within
 /// `[lo, hi]` (fins that do not move along `dir` impose nothing).
 pub(super) fn max_step(
@@ -108,6 +153,39 @@ mod tests {
     use super::super::test_util::*;
     use super::super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn balanced_mode_keeps_the_rudder_alive_under_a_huge_depth_demand() {
+        let m = 0.4;
+        let a = Allocator::x_rudder(m)
+            .expect("valid")
+            .with_mode(SaturationMode::Balanced);
+        // Equal demands of 0.8 m: scaled together to 1/1.6 (fins 1 and 3 at +m), nothing
+        // left for the priority pass: (0.5 m, 0.5 m), where the priority mode gives the
+        // rudder 0.2 m and the stern 0.8 m.
+        let d = Virtual::new(0.8 * m, 0.8 * m, 0.0);
+        let out = a.allocate(d);
+        assert!(out.saturated);
+        assert_virtual_close(out.delivered, Virtual::new(0.5 * m, 0.5 * m, 0.0), TOL);
+        check_invariants(&a, d, &out);
+        // A stern demand 25 times what the fins can give: limited to m alone, then scaled
+        // with the rudder's 0.3 m by 1/1.3; the rudder keeps 0.3/1.3 m (the priority mode
+        // gives it nothing).
+        let d = Virtual::new(0.3 * m, 25.0 * m, 0.0);
+        let out = a.allocate(d);
+        assert_virtual_close(
+            out.delivered,
+            Virtual::new(0.3 * m / 1.3, m / 1.3, 0.0),
+            TOL,
+        );
+        let prio = Allocator::x_rudder(m).expect("valid").allocate(d);
+        assert!(prio.delivered.rudder.abs() < TOL, "{:?}", prio.delivered);
+        // Within reach it is the plain solution.
+        let d = Virtual::new(0.1 * m, 0.2 * m, 0.05 * m);
+        let out = a.allocate(d);
+        assert!(!out.saturated);
+        assert_virtual_close(out.delivered, d, TOL);
+    }
 
     #[test]
     fn scale_mode_exact_numbers() {
