@@ -30,8 +30,8 @@ mod signals;
 #[command(name = "xrudder", version, about)]
 struct Cli {
     /// Exit with status 3 when any run failed (a refused design in a batch, a run that
-    /// diverged); without it such runs are results, reported in the summary and metrics,
-    /// and the exit status is 0.
+    /// diverged) or lost control (left its envelope); without it such runs are results,
+    /// reported in the summary and metrics, and the exit status is 0.
     #[arg(long, global = true)]
     strict: bool,
     #[command(subcommand)]
@@ -290,7 +290,9 @@ fn main() -> ExitCode {
         Ok(0) => ExitCode::SUCCESS,
         Ok(failed) => {
             if strict {
-                eprintln!("error: --strict: {failed} run(s) failed (see the summary)");
+                eprintln!(
+                    "error: --strict: {failed} run(s) failed or lost control (see the summary)"
+                );
                 ExitCode::from(3)
             } else {
                 ExitCode::SUCCESS
@@ -571,7 +573,7 @@ fn simulate(
         "{}",
         report::summary_text(&scn, kind.name(), &summary, &csv)
     );
-    Ok(usize::from(summary.status.failed()))
+    Ok(usize::from(summary.status.failed() || summary.lost_control))
 }
 
 fn load_scenario(
@@ -644,7 +646,7 @@ fn compare(
     );
     print!("{}", cmp.table());
     println!("wrote {} files to {}", files.len(), out.display());
-    Ok(cmp.failures().len())
+    Ok(cmp.failures().len() + cmp.lost().len())
 }
 
 fn analyze(

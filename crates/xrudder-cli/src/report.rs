@@ -272,6 +272,23 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         scn.vehicle.preset_label()
     );
     let _ = writeln!(o, "controller: {controller}");
+    match &scn.guidance.limits {
+        Some(l) => {
+            let _ = writeln!(
+                o,
+                "shaping:    heading {:.2} deg/s, {:.3} deg/s^2; depth {:.3} m/s, {:.4} m/s^2 (turn at 70 % rudder {:.2} deg/s, tau {:.1} s)",
+                l.heading_rate_max_radps.to_degrees(),
+                l.heading_accel_max_radps2.to_degrees(),
+                l.depth_rate_max_mps,
+                l.depth_accel_max_mps2,
+                l.turn_rate_radps.to_degrees(),
+                l.turn_time_constant_s
+            );
+        }
+        None => {
+            let _ = writeln!(o, "shaping:    off (commands are steps)");
+        }
+    }
     if s.status.failed() {
         let _ = writeln!(
             o,
@@ -284,6 +301,39 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
             o,
             "BROACHED: above the surface at t = {tb:.2} s (min depth {:.3} m); the figures below include flight at the surface",
             s.min_depth_m
+        );
+    }
+    if s.lost_control {
+        let n = s.envelope_violations.len() + s.envelope_violations_more;
+        let _ = writeln!(
+            o,
+            "LOST CONTROL: the vehicle left its envelope ({n} event{}); the figures below are not those of a controlled run",
+            if n == 1 { "" } else { "s" }
+        );
+        for e in s.envelope_violations.iter().take(5) {
+            let _ = writeln!(o, "  t = {:8.2} s  {} ({})", e.time_s, e.reason, e.detail);
+        }
+        if n > 5 {
+            let _ = writeln!(o, "  ... {} more in metrics.json", n - 5);
+        }
+    }
+    if let Some(m) = &s.mission {
+        match m.time_s {
+            Some(t) => {
+                let _ = writeln!(o, "mission:             complete at t = {t:.1} s");
+            }
+            None => {
+                let _ = writeln!(
+                    o,
+                    "MISSION INCOMPLETE: the last waypoint was not reached in {:.1} s",
+                    s.simulated_s
+                );
+            }
+        }
+        let _ = writeln!(
+            o,
+            "cross-track error:   rms {:.3} m, max {:.3} m, largest leg offset {:.3} m",
+            m.cross_track_rms_m, m.cross_track_max_m, m.leg_offset_max_m
         );
     }
     let _ = writeln!(o, "final depth error:   {:+.4} m", s.final_depth_error_m);

@@ -42,7 +42,8 @@ fn scenario_with(tag: &str, heading_deg: f64, extra: &str) -> (PathBuf, Scenario
 }
 
 fn bad(tag: &str, extra: &str) -> String {
-    let (p, _) = scenario_with("ok", 0.0, "");
+    // A directory of its own per case: tests run in parallel and each writes its base file.
+    let (p, _) = scenario_with(&format!("ok-{tag}"), 0.0, "");
     let text = std::fs::read_to_string(&p).unwrap();
     let q = p.with_file_name(format!("bad-{tag}.toml"));
     std::fs::write(&q, format!("{text}\n{extra}\n")).unwrap();

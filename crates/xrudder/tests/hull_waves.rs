@@ -192,22 +192,18 @@ fn run_from(
             &format!("duration_s = {duration_s}"),
             1,
         );
-    let i = text.find("[initial]").unwrap();
-    let text = format!(
-        "{}{}",
-        &text[..i],
-        text[i..].replacen("depth_m = 5.0", &format!("depth_m = {depth_m}"), 1)
-    );
-    assert!(text.contains(&format!("depth_m = {depth_m}")), "{text}");
     let dir = std::env::temp_dir().join(format!("xrudder-hull-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("s.toml");
     std::fs::write(&p, text).unwrap();
-    let scn = xrudder::sim::scenario::Scenario::parse(&p, None)
+    let mut scn = xrudder::sim::scenario::Scenario::parse(&p, None)
         .unwrap()
         .with_profile(profile)
         .build()
         .unwrap();
+    // Set after the checks: a file may not start outside the envelope (above 0.5 m), a test
+    // of the free surface must.
+    scn.initial.depth_m = depth_m;
     let r =
         xrudder::sim::controllers::simulate(&scn, xrudder::sim::controllers::ControllerKind::Lqr)
             .unwrap();
@@ -221,6 +217,20 @@ fn a_vehicle_above_the_surface_falls_back_and_the_run_says_it_broached() {
     let r = run_from(-1.0, 1.0, PlantProfile::Default, "fall");
     assert_eq!(r.summary.broached_at_s, Some(0.0));
     assert_eq!(r.summary.min_depth_m, -1.0);
+    // And it lost control: the first events at t = 0 are the shallow and surface criteria.
+    assert!(r.summary.lost_control);
+    let first: Vec<&str> = r.summary.envelope_violations[..2]
+        .iter()
+        .map(|e| e.reason)
+        .collect();
+    assert_eq!(
+        first,
+        [
+            "shallower than the envelope's minimum depth",
+            "above the surface"
+        ]
+    );
+    assert_eq!(r.summary.envelope_violations[0].time_s, 0.0);
     let s = r.log.series();
     let (t, z) = (s.time_s(), s.depth_m());
     // In air the weight alone acts (no buoyancy, no added mass): free fall, ½ g t², until
@@ -240,4 +250,9 @@ fn a_deep_run_does_not_broach() {
     let r = run_from(2.0, 5.0, PlantProfile::Default, "deep");
     assert_eq!(r.summary.broached_at_s, None);
     assert!(r.summary.min_depth_m > 1.9 && r.summary.min_depth_m <= 2.0);
+    assert!(
+        !r.summary.lost_control,
+        "{:?}",
+        r.summary.envelope_violations
+    );
 }

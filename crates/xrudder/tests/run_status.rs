@@ -180,10 +180,13 @@ fn a_diverged_run_in_a_comparison_is_a_failure_with_its_reason() {
     assert!(f[0].1.contains("diverged at t ="), "{}", f[0].1);
     let json = cmp.metrics_json();
     assert_eq!(json["lqr"]["status"], "failed");
-    // Metrics of a run that did not happen are null, never a number.
+    // Metrics of a run that did not happen are null, never a number; the envelope record
+    // of the rows that did run is kept (how the run went before it diverged).
     let o = json["lqr"].as_object().unwrap();
+    let envelope = ["lost_control", "envelope_violations"];
     assert!(o
         .iter()
-        .filter(|(k, _)| *k != "status" && *k != "failure")
+        .filter(|(k, _)| *k != "status" && *k != "failure" && !envelope.contains(&k.as_str()))
         .all(|(_, v)| v.is_null()));
+    assert!(o["lost_control"].is_boolean() && o["envelope_violations"].is_array());
 }

@@ -192,6 +192,7 @@ impl Comparison {
                 o.insert((*k).to_string(), json_number(v));
             }
             insert_status(&mut o, failure);
+            insert_envelope(&mut o, Some(&run_of(&self.runs, &s.name).summary));
             top.insert(s.name.clone(), serde_json::Value::Object(o));
         }
         for (s, why) in &self.refused {
@@ -200,6 +201,7 @@ impl Comparison {
                 o.insert(k.to_string(), serde_json::Value::Null);
             }
             insert_status(&mut o, Some(why.clone()));
+            insert_envelope(&mut o, None);
             top.insert(s.name.clone(), serde_json::Value::Object(o));
         }
         serde_json::Value::Object(top)
@@ -210,13 +212,16 @@ impl Comparison {
     pub fn metrics_csv(&self) -> String {
         let mut s = String::from("controller,");
         s.push_str(&METRIC_NAMES.join(","));
+        s.push(',');
+        s.push_str(&ENVELOPE_CSV_COLUMNS.join(","));
         s.push_str(",status,failure\n");
-        for (spec, _, m) in &self.runs {
+        for (spec, run, m) in &self.runs {
             s.push_str(&spec.name);
             let failure = self.failure(&spec.name);
             for v in m.values() {
                 push_metric(&mut s, if failure.is_some() { f64::NAN } else { v });
             }
+            push_envelope_csv(&mut s, Some(&run.summary));
             match failure {
                 Some(why) => {
                     let _ = writeln!(s, ",failed,{}", csv_field(&why));
@@ -227,6 +232,7 @@ impl Comparison {
         for (spec, why) in &self.refused {
             s.push_str(&spec.name);
             s.push_str(&",".repeat(METRIC_NAMES.len()));
+            push_envelope_csv(&mut s, None);
             let _ = writeln!(s, ",failed,{}", csv_field(why));
         }
         s
@@ -246,7 +252,28 @@ impl Comparison {
                 );
             }
         }
+        for (name, e) in self.lost() {
+            let _ = writeln!(
+                s,
+                "LOST CONTROL {name}: {} at t = {:.2} s ({})",
+                e.reason, e.time_s, e.detail
+            );
+        }
         s
+    }
+
+    /// The runs that lost control, each with its first envelope event, in the order asked for.
+    pub fn lost(&self) -> Vec<(&str, &crate::sim::runner::EnvelopeEvent)> {
+        self.runs
+            .iter()
+            .filter(|(_, r, _)| r.summary.lost_control)
+            .filter_map(|(s, r, _)| {
+                r.summary
+                    .envelope_violations
+                    .first()
+                    .map(|e| (s.name.as_str(), e))
+            })
+            .collect()
     }
 
     /// The metric table of the paper's reproduction: [`Comparison::table`] without the
@@ -296,6 +323,93 @@ impl Comparison {
 
 /// The free-surface envelope metrics (broaching), left out of [`Comparison::paper_table`].
 pub const ENVELOPE_METRICS: [&str; 2] = ["broached_at_s", "min_depth_m"];
+
+/// The columns of `metrics.csv` after the metrics: whether the run lost control, its
+/// envelope events (`time_s reason; …`), and a mission's figures (empty without one).
+pub const ENVELOPE_CSV_COLUMNS: [&str; 7] = [
+    "lost_control",
+    "envelope_violations",
+    "mission_complete",
+    "mission_time_s",
+    "cross_track_rms_m",
+    "cross_track_max_m",
+    "cross_track_leg_offset_max_m",
+];
+
+fn run_of<'a>(runs: &'a [(RunSpec, Run, Metrics)], name: &str) -> &'a Run {
+    &runs
+        .iter()
+        .find(|(s, _, _)| s.name == name)
+        .expect("a run of the comparison")
+        .1
+}
+
+fn push_envelope_csv(s: &mut String, summary: Option<&crate::sim::runner::Summary>) {
+    let Some(sm) = summary else {
+        s.push_str(&",".repeat(ENVELOPE_CSV_COLUMNS.len()));
+        return;
+    };
+    let events: Vec<String> = sm
+        .envelope_violations
+        .iter()
+        .map(|e| format!("{} {}", e.time_s, e.reason))
+        .collect();
+    let _ = write!(s, ",{},{}", sm.lost_control, csv_field(&events.join("; ")));
+    match &sm.mission {
+        Some(m) => {
+            let _ = write!(s, ",{}", m.complete);
+            for v in [
+                m.time_s.unwrap_or(f64::NAN),
+                m.cross_track_rms_m,
+                m.cross_track_max_m,
+                m.leg_offset_max_m,
+            ] {
+                push_metric(s, v);
+            }
+        }
+        None => s.push_str(",,,,,"),
+    }
+}
+
+/// `lost_control`, `envelope_violations` and a mission's figures into a run's JSON entry
+/// (null for a refused design).
+fn insert_envelope(
+    o: &mut serde_json::Map<String, serde_json::Value>,
+    summary: Option<&crate::sim::runner::Summary>,
+) {
+    use serde_json::{json, Value};
+    let Some(s) = summary else {
+        o.insert("lost_control".into(), Value::Null);
+        o.insert("envelope_violations".into(), Value::Null);
+        return;
+    };
+    o.insert("lost_control".into(), json!(s.lost_control));
+    let events: Vec<Value> = s
+        .envelope_violations
+        .iter()
+        .map(|e| json!({"time_s": json_number(e.time_s), "reason": e.reason, "detail": e.detail}))
+        .collect();
+    o.insert("envelope_violations".into(), Value::Array(events));
+    if s.envelope_violations_more > 0 {
+        o.insert(
+            "envelope_violations_more".into(),
+            json!(s.envelope_violations_more),
+        );
+    }
+    if let Some(m) = &s.mission {
+        o.insert("mission_complete".into(), json!(m.complete));
+        o.insert(
+            "mission_time_s".into(),
+            json_number(m.time_s.unwrap_or(f64::NAN)),
+        );
+        o.insert("cross_track_rms_m".into(), json_number(m.cross_track_rms_m));
+        o.insert("cross_track_max_m".into(), json_number(m.cross_track_max_m));
+        o.insert(
+            "cross_track_leg_offset_max_m".into(),
+            json_number(m.leg_offset_max_m),
+        );
+    }
+}
 
 fn insert_status(o: &mut serde_json::Map<String, serde_json::Value>, failure: Option<String>) {
     let status = if failure.is_some() {

@@ -89,13 +89,11 @@ fn crossing(t: &[f64], y: &[f64], t0: f64, level: f64) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// A scenario on the paper's plant ([`crate::vehicle::params::PlantProfile::Paper`]: constant thrust, no stall, no
-/// hull wave forces, no free surface), whatever its `[plant]` says: the reproduction keeps
-/// the paper's physics.
+/// A scenario in the paper's pinned configuration ([`crate::sim::scenario::ParsedScenario::paper_configuration`]:
+/// the paper plant, no reference shaping, axis-priority saturation), whatever its file says
+/// of them: the reproduction keeps the paper's physics and autopilot.
 fn paper_plant(path: &std::path::Path, preset: Option<&str>) -> Result<Scenario> {
-    Scenario::parse(path, preset)?
-        .with_profile(crate::vehicle::params::PlantProfile::Paper)
-        .build()
+    Scenario::parse(path, preset)?.paper_configuration().build()
 }
 
 /// Run everything and stage the figures and reports in `st` (`<preset>/<scenario>/`,

@@ -4,6 +4,8 @@
 
 use xrudder_core::allocation::{Allocator, FaultDetector};
 use xrudder_core::autopilot::Autopilot;
+use xrudder_core::guidance::reference::ReferenceConfig;
+use xrudder_core::guidance::shaping::{Shaper, ShapingConfig};
 use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
 use xrudder_core::plane::LqrPlane;
@@ -258,7 +260,40 @@ where
         let steps = (d.persistence_s / call_dt).round().max(1.0) as u32;
         ap = ap.with_detector(FaultDetector::new(d.threshold_rad, d.still_rad, steps));
     }
+    if let Some(shaper) = shaper(scn, call_dt) {
+        ap = ap.with_shaping(shaper);
+    }
     ap
+}
+
+/// The scenario's reference shaper for an autopilot called every `call_dt` s: `None`
+/// without shaping (the limits [`crate::sim::scenario::guidance::resolve`] gives are finite
+/// and positive, so a shaper with shaping on always builds).
+pub fn shaper(scn: &Scenario, call_dt: f64) -> Option<Shaper> {
+    let l = scn.guidance.limits?;
+    let env = &scn.vehicle.envelope;
+    let model = |omega: f64, rate: f64, accel: f64| ReferenceConfig {
+        omega_radps: omega,
+        zeta: 1.0,
+        rate_max: rate,
+        accel_max: accel,
+        angle: false,
+    };
+    Shaper::new(ShapingConfig {
+        depth: model(
+            l.depth_omega_radps,
+            l.depth_rate_max_mps,
+            l.depth_accel_max_mps2,
+        ),
+        heading: model(
+            l.heading_omega_radps,
+            l.heading_rate_max_radps,
+            l.heading_accel_max_radps2,
+        ),
+        speed_mps: scn.vehicle.design_speed_mps,
+        depth_range_m: (env.depth_min_m, env.depth_max_m()),
+        dt_s: call_dt,
+    })
 }
 
 /// The LQR autopilot.

@@ -181,6 +181,19 @@ record! {
     depth_cmd_m: f64,
     /// Heading command in force at t, as written in the scenario, deg.
     heading_cmd_deg: f64,
+    /// The depth reference the depth law follows (the shaped command; the command itself
+    /// without shaping), m.
+    depth_ref_m: f64,
+    /// The heading reference the heading law follows (the shaped command, continuous; the
+    /// command itself without shaping), deg.
+    heading_ref_deg: f64,
+    /// Cross-track error of a mission (positive to starboard of the leg; 0 without one), m.
+    cross_track_m: f64,
+    /// The waypoint a mission is heading for, counted from 1 as in the file (0 without a
+    /// mission).
+    waypoint: usize,
+    /// The envelope criteria violated at t, a bit set (docs/guidance.md; 0: none).
+    envelope_flags: usize,
     /// Virtual stern-plane demand before allocation, deg.
     delta_s_deg: f64,
     /// Virtual rudder demand before allocation, deg.
@@ -374,7 +387,7 @@ mod tests {
             assert_eq!(r.to_logged()[i], want);
         }
         assert_eq!(s.record(1), r);
-        assert_eq!(r.fin_deg(), [22.0, 23.0, 24.0, 25.0]);
+        assert_eq!(r.fin_deg(), [27.0, 28.0, 29.0, 30.0]);
         assert_eq!(s.fin_deg()[3], s.fin4_deg());
         assert_eq!(s.by_name("no_such_column"), None);
     }

@@ -25,6 +25,10 @@ use crate::vehicle::model::{
 use crate::vehicle::params::N_FINS;
 use crate::vehicle::trim::trim;
 use xrudder_core::allocation::FinHealth;
+use xrudder_core::guidance::envelope::{
+    EnvelopeLimits, EnvelopeMonitor, EnvelopeSample, Violations,
+};
+use xrudder_core::guidance::los::LineOfSight;
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -67,8 +71,38 @@ impl std::fmt::Display for RunStatus {
     }
 }
 
-/// Summary figures of a run.
+/// One entry into a violated envelope criterion.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EnvelopeEvent {
+    /// When it started, s.
+    pub time_s: f64,
+    /// The criterion ([`Violations::reason`]).
+    pub reason: &'static str,
+    /// The value that violated it and the limit, for people.
+    pub detail: String,
+}
+
+/// The most envelope events a run keeps (later ones are counted, not listed).
+pub const MAX_ENVELOPE_EVENTS: usize = 64;
+
+/// How a mission (`[[waypoints]]`) went.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MissionSummary {
+    /// The last waypoint was reached.
+    pub complete: bool,
+    /// When it was reached, s (`None` if it was not).
+    pub time_s: Option<f64>,
+    /// RMS of the cross-track error over the mission, m.
+    pub cross_track_rms_m: f64,
+    /// Largest |cross-track error|, m.
+    pub cross_track_max_m: f64,
+    /// The largest over the legs of |mean cross-track error| over the second half of the
+    /// leg (legs the vehicle flew to their end), m: the offset a steady current leaves.
+    pub leg_offset_max_m: f64,
+}
+
+/// Summary figures of a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
     /// How the run ended.
     pub status: RunStatus,
@@ -96,6 +130,16 @@ pub struct Summary {
     /// Smallest depth of the centre of buoyancy over the run (every plant step), m; negative
     /// if the vehicle broached.
     pub min_depth_m: f64,
+    /// The vehicle left its envelope or lost control at some point (any envelope event,
+    /// broaching included).
+    pub lost_control: bool,
+    /// Each entry into a violated criterion, in time order (at most
+    /// [`MAX_ENVELOPE_EVENTS`]).
+    pub envelope_violations: Vec<EnvelopeEvent>,
+    /// Envelope events beyond [`MAX_ENVELOPE_EVENTS`], not listed.
+    pub envelope_violations_more: usize,
+    /// The mission's figures (`None` for a scenario of commands).
+    pub mission: Option<MissionSummary>,
     /// Simulated time, s (up to the stop, for a run that diverged).
     pub simulated_s: f64,
     /// Wall-clock time of the run, s (with the sink's work: a streamed CSV is written during
@@ -146,7 +190,12 @@ fn column_cause(name: &str) -> &'static str {
         "the state estimate"
     } else if name.starts_with("current_") || name.starts_with("wave_") {
         "the environment"
-    } else if name.ends_with("_cmd_m") || name.ends_with("_cmd_deg") {
+    } else if name.ends_with("_cmd_m")
+        || name.ends_with("_cmd_deg")
+        || name.ends_with("_ref_m")
+        || name.ends_with("_ref_deg")
+        || name == "cross_track_m"
+    {
         "the reference"
     } else {
         "the plant state"
@@ -391,9 +440,32 @@ where
     // Broaching: the envelope event of a depth above the mean surface.
     let mut min_depth = x[IZ];
     let mut broached_at = (x[IZ] < 0.0).then_some(0.0);
+    // The envelope and loss-of-control monitor, at every logged control step.
+    let mut monitor = EnvelopeMonitor::new(envelope_limits(scn));
+    let mut events: Vec<EnvelopeEvent> = Vec::new();
+    let mut events_more = 0usize;
+    let mut prev_flags = Violations::default();
+    // A mission: the line of sight gives the commands.
+    let wps = &scn.guidance.waypoints;
+    let mut los = (!wps.is_empty())
+        .then(|| LineOfSight::new(scn.guidance.los))
+        .flatten();
+    let mut mission = MissionTrack::new(wps.len());
+    let mut last_commands = scn.reference_at(0.0);
     for k in 0..=n_ctrl {
         let t = k as f64 * scn.timing.control_dt_s;
-        let (depth_c, heading_c) = scn.reference_at(t);
+        let (depth_c, heading_c, cross_track, waypoint) = match &mut los {
+            Some(l) => {
+                let o = l.update(wps, x[IX], x[IY], scn.timing.control_dt_s);
+                mission.push(wps, &o, x[IX], x[IY], t);
+                (o.depth_m, o.heading_rad, o.cross_track_m, o.target)
+            }
+            None => {
+                let (d, h) = scn.reference_at(t);
+                (d, h, 0.0, 0)
+            }
+        };
+        last_commands = (depth_c, heading_c);
         let reference = Reference {
             depth_m: depth_c,
             heading_rad: heading_c,
@@ -422,6 +494,28 @@ where
         let mut fins = cmd.allocation.fins;
         let st = ap.status();
         let cur = current.velocity_ned(x[IZ]);
+        let (depth_ref, heading_ref, depth_rate, heading_rate) =
+            ap.shaped().map_or((depth_c, heading_c, 0.0, 0.0), |s| {
+                (
+                    s.depth_m,
+                    s.heading_rad,
+                    s.depth_rate_mps,
+                    s.heading_rate_radps,
+                )
+            });
+        let flags = monitor.update(
+            &EnvelopeSample {
+                pitch_rad: x[ITHETA],
+                roll_rad: x[IPHI],
+                depth_m: x[IZ],
+                speed_mps: speed_through_water(&x, &cur),
+                heading_error_rad: x[IPSI] - heading_ref,
+                depth_error_m: x[IZ] - depth_ref,
+                heading_ref_rate_radps: heading_rate,
+                depth_ref_rate_mps: depth_rate,
+            },
+            scn.timing.control_dt_s,
+        );
         // With hull wave forces, one pass gives the logged wave velocity and elevation and the
         // first plant step's loads (the state is the same until then).
         // A fresh evaluation at each control step; the plant steps in between advance it.
@@ -451,6 +545,11 @@ where
             speed_mps: (x[IU] * x[IU] + x[IV] * x[IV] + x[IW] * x[IW]).sqrt(),
             depth_cmd_m: depth_c,
             heading_cmd_deg: deg(heading_c),
+            depth_ref_m: depth_ref,
+            heading_ref_deg: deg(heading_ref),
+            cross_track_m: cross_track,
+            waypoint,
+            envelope_flags: usize::from(flags.0),
             delta_s_deg: deg(cmd.demand.stern),
             delta_r_deg: deg(cmd.demand.rudder),
             delta_p_deg: deg(cmd.demand.roll),
@@ -521,6 +620,17 @@ where
         steps += 1;
         t_end = t;
         x_last = x;
+        for f in Violations::ALL {
+            if flags.contains(f) && !prev_flags.contains(f) {
+                let detail = violation_detail(f, &monitor, &record);
+                push_event(&mut events, &mut events_more, t, f.reason(), detail);
+            }
+        }
+        prev_flags = flags;
+        if mission.complete_at.is_some() {
+            // The mission ends at its last waypoint.
+            break;
+        }
         let mut period_min_depth = f64::INFINITY;
         let mut period_broached_at: Option<f64> = None;
         saturated_steps += usize::from(record.saturated);
@@ -598,23 +708,42 @@ where
         min_depth = min_depth.min(period_min_depth);
         if broached_at.is_none() {
             broached_at = period_broached_at;
+            if let Some(tb) = broached_at {
+                if !prev_flags.contains(Violations::SURFACE) {
+                    let detail = format!("depth {:.3} m between control steps", period_min_depth);
+                    push_event(
+                        &mut events,
+                        &mut events_more,
+                        tb,
+                        Violations::SURFACE.reason(),
+                        detail,
+                    );
+                }
+            }
         }
     }
     let wall = start.elapsed().as_secs_f64();
     // The rows logged so far are all finite: a diverged run keeps them (they show how it
     // diverged) and says so in its status.
     sink.finish()?;
-    let (depth_c, heading_c) = if status.failed() {
+    let ended_early = status.failed() || mission.complete_at.is_some();
+    let (depth_c, heading_c) = if !wps.is_empty() {
+        if status.failed() {
+            x = x_last;
+        }
+        last_commands
+    } else if status.failed() {
         x = x_last;
         scn.reference_at(t_end)
     } else {
         scn.reference_at(scn.timing.duration_s)
     };
-    let simulated = if status.failed() {
+    let simulated = if ended_early {
         t_end
     } else {
         n_ctrl as f64 * scn.timing.control_dt_s
     };
+    events.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
     let summary = Summary {
         status,
         steps,
@@ -627,9 +756,194 @@ where
         max_roll_deg: deg(max_roll),
         broached_at_s: broached_at,
         min_depth_m: min_depth,
+        lost_control: !events.is_empty() || broached_at.is_some(),
+        envelope_violations: events,
+        envelope_violations_more: events_more,
+        mission: (!wps.is_empty()).then(|| mission.summary()),
         simulated_s: simulated,
         wall_s: wall,
         real_time_factor: simulated / wall.max(1e-12),
     };
     Ok(summary)
+}
+
+/// The monitor's limits for a scenario: the vehicle's envelope and the scenario's growth time.
+pub fn envelope_limits(scn: &Scenario) -> EnvelopeLimits {
+    let env = &scn.vehicle.envelope;
+    EnvelopeLimits {
+        pitch_max_rad: env.pitch_max_rad,
+        roll_max_rad: env.roll_max_rad,
+        depth_min_m: env.depth_min_m,
+        depth_max_m: env.depth_max_m(),
+        speed_min_mps: env.speed_min_fraction * scn.vehicle.design_speed_mps,
+        growth_time_s: scn.guidance.error_growth_s,
+        heading_error_min_rad: EnvelopeLimits::HEADING_ERROR_MIN_RAD,
+        depth_error_min_m: EnvelopeLimits::DEPTH_ERROR_MIN_M,
+        heading_hysteresis_rad: EnvelopeLimits::HEADING_HYSTERESIS_RAD,
+        depth_hysteresis_m: EnvelopeLimits::DEPTH_HYSTERESIS_M,
+        // The shaped references count as still below 2 % of their rate limits (a step
+        // command has rate 0).
+        heading_rate_still_radps: scn
+            .guidance
+            .limits
+            .map_or(0.0, |l| STILL_FRACTION * l.heading_rate_max_radps),
+        depth_rate_still_mps: scn
+            .guidance
+            .limits
+            .map_or(0.0, |l| STILL_FRACTION * l.depth_rate_max_mps),
+    }
+}
+
+/// A shaped reference below this fraction of its rate limit counts as still for the
+/// growth criterion.
+pub const STILL_FRACTION: f64 = 0.02;
+
+/// The speed through the water: |ν − Rᵀ v_c| with the current `cur` (NED).
+fn speed_through_water(x: &State, cur: &[f64; 3]) -> f64 {
+    let r = model::ned_from_body(x[IPHI], x[ITHETA], x[IPSI]);
+    let c = r.transpose() * Vector3::new(cur[0], cur[1], cur[2]);
+    let (u, v, w) = (x[IU] - c[0], x[IV] - c[1], x[IW] - c[2]);
+    (u * u + v * v + w * w).sqrt()
+}
+
+fn push_event(
+    events: &mut Vec<EnvelopeEvent>,
+    more: &mut usize,
+    time_s: f64,
+    reason: &'static str,
+    detail: String,
+) {
+    if events.len() < MAX_ENVELOPE_EVENTS {
+        events.push(EnvelopeEvent {
+            time_s,
+            reason,
+            detail,
+        });
+    } else {
+        *more += 1;
+    }
+}
+
+/// What a violation's value and limit were, for the summary.
+fn violation_detail(f: Violations, m: &EnvelopeMonitor, r: &Record) -> String {
+    let l = m.limits();
+    match f {
+        Violations::PITCH => format!(
+            "pitch {:.1} deg, limit {:.1} deg",
+            r.pitch_deg,
+            l.pitch_max_rad.to_degrees()
+        ),
+        Violations::ROLL => format!(
+            "roll {:.1} deg, limit {:.1} deg",
+            r.roll_deg,
+            l.roll_max_rad.to_degrees()
+        ),
+        Violations::SHALLOW => format!("depth {:.2} m, minimum {:.2} m", r.depth_m, l.depth_min_m),
+        Violations::SURFACE => format!("depth {:.3} m", r.depth_m),
+        Violations::DEEP => format!("depth {:.1} m, rated {:.1} m", r.depth_m, l.depth_max_m),
+        Violations::SLOW => format!(
+            "speed {:.2} m/s, minimum {:.2} m/s",
+            r.speed_mps, l.speed_min_mps
+        ),
+        Violations::HEADING_DIVERGING => format!(
+            "heading error {:.1} deg not falling for {:.0} s",
+            wrap_pi((r.heading_deg - r.heading_ref_deg).to_radians()).to_degrees(),
+            l.growth_time_s
+        ),
+        Violations::DEPTH_DIVERGING => format!(
+            "depth error {:.2} m not falling for {:.0} s",
+            r.depth_m - r.depth_ref_m,
+            l.growth_time_s
+        ),
+        _ => String::new(),
+    }
+}
+
+/// A mission's cross-track figures as it is flown.
+#[derive(Debug, Clone)]
+struct MissionTrack {
+    n: usize,
+    sum_sq: f64,
+    max_abs: f64,
+    leg: usize,
+    /// Sum and count of the cross-track error over the second half of the current leg.
+    half_sum: f64,
+    half_n: usize,
+    leg_offset_max: f64,
+    complete_at: Option<f64>,
+    active: bool,
+}
+
+impl MissionTrack {
+    fn new(n_waypoints: usize) -> Self {
+        MissionTrack {
+            n: 0,
+            sum_sq: 0.0,
+            max_abs: 0.0,
+            leg: 1,
+            half_sum: 0.0,
+            half_n: 0,
+            leg_offset_max: 0.0,
+            complete_at: None,
+            active: n_waypoints > 0,
+        }
+    }
+
+    fn close_leg(&mut self) {
+        if self.half_n > 0 {
+            let mean = self.half_sum / self.half_n as f64;
+            self.leg_offset_max = self.leg_offset_max.max(mean.abs());
+        }
+        self.half_sum = 0.0;
+        self.half_n = 0;
+    }
+
+    fn push(
+        &mut self,
+        wps: &[xrudder_core::guidance::los::Waypoint],
+        o: &xrudder_core::guidance::los::LosOutput,
+        north: f64,
+        east: f64,
+        t: f64,
+    ) {
+        if !self.active || self.complete_at.is_some() {
+            return;
+        }
+        if o.target != self.leg {
+            self.close_leg();
+            self.leg = o.target;
+        }
+        if o.complete {
+            self.close_leg();
+            self.complete_at = Some(t);
+            return;
+        }
+        let ye = o.cross_track_m;
+        self.n += 1;
+        self.sum_sq += ye * ye;
+        self.max_abs = self.max_abs.max(ye.abs());
+        // Along-track progress on the leg towards `target`.
+        let (a, b) = (wps[o.target - 1], wps[o.target]);
+        let (dn, de) = (b.north_m - a.north_m, b.east_m - a.east_m);
+        let len2 = dn * dn + de * de;
+        let s = ((north - a.north_m) * dn + (east - a.east_m) * de) / len2;
+        if s >= 0.5 {
+            self.half_sum += ye;
+            self.half_n += 1;
+        }
+    }
+
+    fn summary(&self) -> MissionSummary {
+        MissionSummary {
+            complete: self.complete_at.is_some(),
+            time_s: self.complete_at,
+            cross_track_rms_m: if self.n == 0 {
+                f64::NAN
+            } else {
+                (self.sum_sq / self.n as f64).sqrt()
+            },
+            cross_track_max_m: self.max_abs,
+            leg_offset_max_m: self.leg_offset_max,
+        }
+    }
 }

@@ -43,6 +43,18 @@ struct VehicleFile {
     linear_model: Option<LinearModelFile>,
     controller: ControllerFile,
     profiles: Option<ProfilesFile>,
+    envelope: Option<EnvelopeFile>,
+}
+
+/// `[envelope]`: the flight envelope (docs/vehicle-file.md, docs/guidance.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EnvelopeFile {
+    rated_depth_m: Option<f64>,
+    pitch_max_deg: Option<f64>,
+    roll_max_deg: Option<f64>,
+    depth_min_m: Option<f64>,
+    speed_min_fraction: Option<f64>,
 }
 
 /// `[profiles.<name>]`: what a plant profile changes in the vehicle.
@@ -621,7 +633,10 @@ impl Vehicle {
             roll: roll_weights(&c, "controller.roll", &cw.roll)?,
         };
 
+        let envelope = envelope(&c, f.envelope.as_ref(), length)?;
+
         Ok(Vehicle {
+            envelope,
             name: f.name,
             description: f.description,
             source: path.to_path_buf(),
@@ -964,5 +979,57 @@ pub(crate) fn roll_weights(c: &Checker, key: &str, w: &RollWeightsFile) -> Resul
         ],
         n: 2,
         input_max: bryson(c, &k("roll_fin_max_deg"), w.roll_fin_max_deg)?.to_radians(),
+    })
+}
+
+/// `[envelope]` with its defaults (docs/vehicle-file.md): |pitch|, |roll| ≤ 30°, depth ≥
+/// 0.5 m, speed ≥ 40 % of the design speed; `rated_depth_m` is required in the table (a file
+/// without the table has no rated depth).
+fn envelope(c: &Checker, f: Option<&EnvelopeFile>, length: f64) -> Result<Envelope> {
+    let d = Envelope::default();
+    let Some(f) = f else {
+        return Ok(d);
+    };
+    let rated = c.required(
+        "envelope.rated_depth_m",
+        f.rated_depth_m,
+        "in [envelope]: the vehicle's rated depth, m",
+    )?;
+    let rated = c.range("envelope.rated_depth_m", rated, 0.0, 11_000.0)?;
+    let angle = |key: &str, v: Option<f64>, default: f64| -> Result<f64> {
+        match v {
+            Some(v) => Ok(c.range(key, v, 1.0, 85.0)?.to_radians()),
+            None => Ok(default),
+        }
+    };
+    let pitch = angle("envelope.pitch_max_deg", f.pitch_max_deg, d.pitch_max_rad)?;
+    let roll = angle("envelope.roll_max_deg", f.roll_max_deg, d.roll_max_rad)?;
+    let depth_min = match f.depth_min_m {
+        Some(v) => c.range("envelope.depth_min_m", v, 0.0, rated)?,
+        None => d.depth_min_m,
+    };
+    if depth_min >= rated {
+        return Err(InputError::invalid(
+            c.file,
+            "envelope.rated_depth_m",
+            format!(
+                "must be deeper than envelope.depth_min_m = {} m, got {} m",
+                short(depth_min),
+                short(rated)
+            ),
+        )
+        .into());
+    }
+    let speed = match f.speed_min_fraction {
+        Some(v) => c.range("envelope.speed_min_fraction", v, 0.0, 0.95)?,
+        None => d.speed_min_fraction,
+    };
+    let _ = length;
+    Ok(Envelope {
+        pitch_max_rad: pitch,
+        roll_max_rad: roll,
+        depth_min_m: depth_min,
+        rated_depth_m: Some(rated),
+        speed_min_fraction: speed,
     })
 }

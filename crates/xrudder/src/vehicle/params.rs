@@ -449,6 +449,45 @@ pub struct Vehicle {
     pub profile_damping: ProfileDamping,
     /// The hull as the wave forces and the free surface see it.
     pub hull: HullGeometry,
+    /// The flight envelope (`[envelope]`).
+    pub envelope: Envelope,
+}
+
+/// The flight envelope of a vehicle (`[envelope]`, docs/guidance.md): what the autopilot
+/// never commands beyond and every run checks. The LQR weight `controller.vertical.
+/// pitch_max_deg` is a design weight (Bryson's scale of an acceptable pitch excursion), not a
+/// limit: the envelope's pitch limit is the one the runs are judged by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Envelope {
+    /// Largest |pitch|, rad.
+    pub pitch_max_rad: f64,
+    /// Largest |roll|, rad.
+    pub roll_max_rad: f64,
+    /// Smallest depth, m.
+    pub depth_min_m: f64,
+    /// The rated depth, m (`None` for a file without `[envelope]`: no depth limit).
+    pub rated_depth_m: Option<f64>,
+    /// Smallest speed through the water as a fraction of the design speed.
+    pub speed_min_fraction: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Envelope {
+            pitch_max_rad: 30f64.to_radians(),
+            roll_max_rad: 30f64.to_radians(),
+            depth_min_m: 0.5,
+            rated_depth_m: None,
+            speed_min_fraction: 0.4,
+        }
+    }
+}
+
+impl Envelope {
+    /// The largest depth, m (infinite without a rated depth).
+    pub fn depth_max_m(&self) -> f64 {
+        self.rated_depth_m.unwrap_or(f64::INFINITY)
+    }
 }
 
 /// The hull as a circular cylinder for the wave forces and the free surface (docs/math.md,

@@ -36,13 +36,13 @@ pub fn scenario(file: &str, preset: Option<&str>) -> Scenario {
     Scenario::from_file(&p, preset).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-/// A shipped scenario on the paper's plant ([`PlantProfile::Paper`], the plant
-/// `xrudder reproduce` flies): the tests that pin the paper's claims and the README's figures
+/// A shipped scenario in the paper's pinned configuration (the paper plant, no reference
+/// shaping, axis-priority saturation: what `xrudder reproduce` flies): the tests that pin the paper's claims and the README's figures
 /// of them use it.
 pub fn paper_scenario(file: &str, preset: Option<&str>) -> Scenario {
     let p = repo().join("scenarios").join(file);
     Scenario::parse(&p, preset)
-        .and_then(|s| s.with_profile(PlantProfile::Paper).build())
+        .and_then(|s| s.paper_configuration().build())
         .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 

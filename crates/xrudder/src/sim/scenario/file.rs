@@ -62,7 +62,11 @@ pub(super) struct ScenarioFile {
     #[serde(default = "default_control_dt")]
     pub(super) control_dt_s: f64,
     pub(super) initial: InitialFile,
+    #[serde(default)]
     pub(super) commands: Vec<CommandFile>,
+    #[serde(default)]
+    pub(super) waypoints: Vec<WaypointFile>,
+    pub(super) guidance: Option<GuidanceFile>,
     pub(super) seed: Option<u64>,
     #[serde(default)]
     pub(super) environment: EnvironmentFile,
@@ -77,6 +81,35 @@ pub(super) struct ScenarioFile {
     pub(super) sensors: Option<SensorsFile>,
     pub(super) estimator: Option<EstimatorFile>,
     pub(super) plant: Option<PlantFile>,
+}
+
+/// `[[waypoints]]`: a mission (docs/scenarios.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct WaypointFile {
+    pub(super) north_m: f64,
+    pub(super) east_m: f64,
+    pub(super) depth_m: f64,
+    pub(super) radius_m: Option<f64>,
+}
+
+/// `[guidance]`: reference shaping, line of sight and the loss-of-control criterion
+/// (docs/scenarios.md, docs/guidance.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct GuidanceFile {
+    pub(super) shaping: Option<bool>,
+    pub(super) heading_rate_max_dps: Option<f64>,
+    pub(super) heading_accel_max_dps2: Option<f64>,
+    pub(super) heading_omega_radps: Option<f64>,
+    pub(super) depth_rate_max_mps: Option<f64>,
+    pub(super) depth_accel_max_mps2: Option<f64>,
+    pub(super) depth_omega_radps: Option<f64>,
+    pub(super) pitch_ref_max_deg: Option<f64>,
+    pub(super) lookahead_m: Option<f64>,
+    pub(super) los_kappa: Option<f64>,
+    pub(super) acceptance_radius_m: Option<f64>,
+    pub(super) error_growth_s: Option<f64>,
 }
 
 /// `[plant]`: the plant profile (`docs/scenarios.md`).

@@ -24,6 +24,7 @@ use crate::vehicle::params::{ControllerWeights, PlantProfile, Vehicle};
 mod environment;
 mod faults;
 pub mod file;
+pub mod guidance;
 mod sensing;
 mod tuning;
 
@@ -85,7 +86,7 @@ impl Default for AllocationConfig {
         use xrudder_core::allocation::{Axis, Method, SaturationMode};
         AllocationConfig {
             method: Method::PseudoInverse,
-            saturation: SaturationMode::Priority,
+            saturation: SaturationMode::Balanced,
             priority: [Axis::Stern, Axis::Roll, Axis::Rudder],
             weights: [1.0; 4],
             rate_limited: false,
@@ -178,6 +179,8 @@ pub struct Scenario {
     pub sensors: Option<SensorConfig>,
     /// Kalman-filter settings, used with `sensors`.
     pub estimator: EstimatorConfig,
+    /// Reference shaping, the mission and the loss-of-control criterion.
+    pub guidance: guidance::Guidance,
 }
 
 /// A scenario file read and checked, its vehicle parsed but not yet built (calibration and
@@ -186,6 +189,8 @@ pub struct Scenario {
 pub struct ParsedScenario {
     vehicle: ParsedVehicle,
     scenario: Scenario,
+    /// Whether the file set `allocation.saturation`.
+    saturation_from_file: bool,
 }
 
 impl ParsedScenario {
@@ -202,10 +207,55 @@ impl ParsedScenario {
         self
     }
 
+    /// Fly the commands as steps, without reference shaping.
+    pub fn without_shaping(mut self) -> Self {
+        self.scenario.guidance.shaping = false;
+        self
+    }
+
+    /// The paper's pinned configuration (`reproduce`): the paper plant profile, no reference
+    /// shaping, and the saturation handling xrudder flew the paper with (axis priority) unless
+    /// the file chose one.
+    pub fn paper_configuration(mut self) -> Self {
+        if !self.saturation_from_file {
+            self.scenario.allocation.saturation =
+                xrudder_core::allocation::SaturationMode::Priority;
+        }
+        self.with_profile(PlantProfile::Paper).without_shaping()
+    }
+
     /// Build the vehicle (calibration, thrust trim): the scenario the simulator runs.
     pub fn build(self) -> Result<Scenario> {
         let mut scenario = self.scenario;
         scenario.vehicle = self.vehicle.build()?;
+        let v = &scenario.vehicle;
+        // The envelope must hold the vehicle's own trim.
+        let t = crate::vehicle::trim::trim(v)?;
+        let env = v.envelope;
+        for (key, angle, lim) in [
+            ("envelope.pitch_max_deg", t.eta[4], env.pitch_max_rad),
+            ("envelope.roll_max_deg", t.eta[3], env.roll_max_rad),
+        ] {
+            if angle.abs() > lim {
+                return Err(InputError::invalid(
+                    &v.source,
+                    key,
+                    format!(
+                        "{} deg excludes the vehicle's own trim ({} deg at the design speed)",
+                        short(lim.to_degrees()),
+                        short(angle.to_degrees())
+                    ),
+                )
+                .into());
+            }
+        }
+        scenario.guidance.limits = guidance::resolve(
+            &scenario.guidance,
+            v,
+            scenario.weights.horizontal.input_max,
+            scenario.weights.vertical.input_max,
+            &scenario.source,
+        )?;
         Ok(scenario)
     }
 }
@@ -281,7 +331,25 @@ impl Scenario {
         let detection = faults::detection(&c, f.fault_detection.as_ref(), timing.control_dt_s)?;
         let sensors = sensing::sensors(&c, path, f.sensors.as_ref())?;
         let estimator = sensing::estimator(&c, f.estimator.as_ref())?;
+        if f.commands.is_empty() && f.waypoints.is_empty() {
+            return Err(InputError::invalid(
+                path,
+                "commands",
+                "missing: a scenario needs [[commands]] or [[waypoints]]",
+            )
+            .into());
+        }
+        let guidance = guidance::parse(
+            &c,
+            path,
+            f.guidance.as_ref(),
+            &f.waypoints,
+            &initial,
+            &commands,
+            &vehicle,
+        )?;
         let scenario = Scenario {
+            guidance,
             sensors,
             estimator,
             faults,
@@ -303,6 +371,10 @@ impl Scenario {
         Ok(ParsedScenario {
             vehicle: parsed_vehicle,
             scenario,
+            saturation_from_file: f
+                .allocation
+                .as_ref()
+                .is_some_and(|a| a.saturation.is_some()),
         })
     }
 
