@@ -4,4 +4,5 @@
 
 pub mod l1;
 pub mod lqr;
+pub mod margins;
 pub mod mrac;
