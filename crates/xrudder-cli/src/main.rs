@@ -510,13 +510,14 @@ fn design(
     tuning: &Tuning,
 ) -> Result<()> {
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
+    let margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&report::design_json(&veh, &d))?
+            serde_json::to_string_pretty(&report::design_json(&veh, &d, &margins))?
         );
     } else {
-        print!("{}", report::design_text(&veh, &d));
+        print!("{}", report::design_text(&veh, &d, &margins));
     }
     Ok(())
 }
@@ -661,7 +662,8 @@ fn analyze(
     )?;
     let mut st = outputs::begin(out)?;
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
-    let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?;
+    let a = xrudder::report::analyze::analyze(&d, (lipschitz[0], lipschitz[1]))?
+        .with_margins(&d, control_dt);
     a.write(&veh, &mut st, "")?;
     let files = outputs::commit(st, "analyze")?;
     println!("vehicle: {}{}", veh.name, veh.preset_label());

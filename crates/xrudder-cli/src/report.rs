@@ -7,6 +7,7 @@ use nalgebra::DMatrix;
 use serde_json::{json, Value};
 use xrudder::design::l1::L1PlaneDesign;
 use xrudder::design::lqr::PlaneDesign;
+use xrudder::design::margins::{margins_text, LoopMargins};
 use xrudder::design::mrac::MracPlaneDesign;
 use xrudder::sim::controllers::Designs;
 use xrudder::sim::runner::Summary;
@@ -35,8 +36,8 @@ fn eig_text(p: &PlaneDesign) -> String {
     xrudder::linalg::poly::format_roots(&p.lqr.closed_loop_eigenvalues)
 }
 
-/// Human-readable design report.
-pub fn design_text(veh: &Vehicle, all: &Designs) -> String {
+/// Human-readable design report, ending with the margins of every plane and controller.
+pub fn design_text(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> String {
     let d = &all.lqr;
     let mut s = String::new();
     let _ = writeln!(s, "vehicle: {} ({})", veh.name, veh.source.display());
@@ -183,6 +184,8 @@ pub fn design_text(veh: &Vehicle, all: &Designs) -> String {
                 .unwrap_or_default()
         );
     }
+    s.push('\n');
+    s.push_str(&margins_text(margins));
     s
 }
 
@@ -239,9 +242,27 @@ fn plane_json(p: &PlaneDesign) -> Value {
     })
 }
 
-/// Machine-readable design report.
-pub fn design_json(veh: &Vehicle, all: &Designs) -> Value {
+/// The margins of one plane under one controller, as JSON (null when not listed).
+fn margins_of(margins: &[LoopMargins], controller: &str, plane: &str) -> Value {
+    margins
+        .iter()
+        .find(|m| m.controller == controller && m.plane == plane)
+        .map(LoopMargins::json)
+        .unwrap_or(Value::Null)
+}
+
+/// `obj` with `"margins"` added.
+fn with_margins(mut obj: Value, margins: Value) -> Value {
+    if let Some(o) = obj.as_object_mut() {
+        o.insert("margins".into(), margins);
+    }
+    obj
+}
+
+/// Machine-readable design report; each controller's plane has its `margins`.
+pub fn design_json(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Value {
     let d = &all.lqr;
+    let m = |c: &str, p: &str| margins_of(margins, c, p);
     json!({
         "vehicle": veh.name,
         "file": veh.source.display().to_string(),
@@ -252,12 +273,18 @@ pub fn design_json(veh: &Vehicle, all: &Designs) -> Value {
         "effectiveness_matrix": (0..3).map(|r| (0..4).map(|c| veh.effectiveness_matrix[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "trim": d.trim,
         "lqr": {
-            "vertical": plane_json(&d.vertical),
-            "horizontal": plane_json(&d.horizontal),
-            "roll": plane_json(&d.roll),
+            "vertical": with_margins(plane_json(&d.vertical), m("lqr", "vertical")),
+            "horizontal": with_margins(plane_json(&d.horizontal), m("lqr", "horizontal")),
+            "roll": with_margins(plane_json(&d.roll), m("lqr", "roll")),
         },
-        "l1ac": {"vertical": l1_json(&all.l1.0), "horizontal": l1_json(&all.l1.1)},
-        "mrac": {"vertical": mrac_json(&all.mrac.0), "horizontal": mrac_json(&all.mrac.1)},
+        "l1ac": {
+            "vertical": with_margins(l1_json(&all.l1.0), m("l1ac", "vertical")),
+            "horizontal": with_margins(l1_json(&all.l1.1), m("l1ac", "horizontal")),
+        },
+        "mrac": {
+            "vertical": with_margins(mrac_json(&all.mrac.0), m("mrac", "vertical")),
+            "horizontal": with_margins(mrac_json(&all.mrac.1), m("mrac", "horizontal")),
+        },
     })
 }
 

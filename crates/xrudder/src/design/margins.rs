@@ -368,10 +368,10 @@ pub struct Margins {
     pub closed_loop_spectral_radius: f64,
 }
 
-/// Points of the frequency grid, logarithmic in θ = ωT over [θ_MIN, π].
-const GRID_POINTS: usize = 3000;
-/// Lowest normalised frequency of the grid, rad: 1e-7 of Nyquist.
-const THETA_MIN: f64 = std::f64::consts::PI * 1e-7;
+/// Points per decade of the frequency grid (logarithmic in θ = ωT).
+const POINTS_PER_DECADE: f64 = 450.0;
+/// The grid starts at the lower of 1e-7 of the Nyquist frequency and this frequency, rad/s.
+const W_LOW_RADPS: f64 = 1e-5;
 
 fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     let mut flo = f(lo);
@@ -460,9 +460,12 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
     }
     let t = l.period_s;
     let pi = std::f64::consts::PI;
-    let ratio = (pi / THETA_MIN).ln() / (GRID_POINTS - 1) as f64;
-    let mut grid: Vec<f64> = (0..GRID_POINTS)
-        .map(|i| THETA_MIN * (ratio * i as f64).exp())
+    let theta_min = (pi * 1e-7).min(W_LOW_RADPS * t);
+    let decades = (pi / theta_min).log10();
+    let points = (decades * POINTS_PER_DECADE).ceil() as usize + 1;
+    let ratio = (pi / theta_min).ln() / (points - 1) as f64;
+    let mut grid: Vec<f64> = (0..points)
+        .map(|i| theta_min * (ratio * i as f64).exp())
         .collect();
     *grid.last_mut().expect("grid") = pi;
     let resp: Vec<Complex<f64>> = grid.iter().map(|&th| l.response(th)).collect();
@@ -484,7 +487,7 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
     if dc.re.is_finite() {
         real_crossings.push((0.0, Complex::new(dc.re, 0.0)));
     }
-    for i in 0..GRID_POINTS - 2 {
+    for i in 0..points - 2 {
         let (a, b) = (resp[i], resp[i + 1]);
         if a.im.is_finite()
             && b.im.is_finite()
@@ -499,7 +502,7 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
             }
         }
     }
-    let nyq = resp[GRID_POINTS - 1];
+    let nyq = resp[points - 1];
     if nyq.re.is_finite() {
         real_crossings.push((pi, Complex::new(nyq.re, 0.0)));
     }
@@ -509,10 +512,10 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
         if v.re < 0.0 {
             let factor = -1.0 / v.re;
             if factor > 1.0 {
-                if upper.map_or(true, |(f, _)| factor < f) {
+                if upper.is_none_or(|(f, _)| factor < f) {
                     upper = Some((factor, th));
                 }
-            } else if lower.map_or(true, |(f, _)| factor > f) {
+            } else if lower.is_none_or(|(f, _)| factor > f) {
                 lower = Some((factor, th));
             }
         }
@@ -529,7 +532,7 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
     // Gain crossovers: |L| = 1, where ln|L| changes sign.
     let lnmag = |th: f64| l.response(th).norm().ln();
     let mut crossovers: Vec<(f64, Complex<f64>)> = Vec::new();
-    for i in 0..GRID_POINTS - 1 {
+    for i in 0..points - 1 {
         let (a, b) = (resp[i].norm().ln(), resp[i + 1].norm().ln());
         if a.is_finite() && b.is_finite() && (a > 0.0) != (b > 0.0) {
             let th = bisect(lnmag, grid[i], grid[i + 1]);
@@ -543,12 +546,12 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
             continue;
         }
         let pm = (v.im.atan2(v.re).to_degrees()).rem_euclid(360.0) - 180.0;
-        if phase.map_or(true, |(p, _)| pm.abs() < p.abs()) {
+        if phase.is_none_or(|(p, _)| pm.abs() < p.abs()) {
             phase = Some((pm, th));
         }
         if th > 0.0 {
             let tau = pm.rem_euclid(360.0).to_radians() / (th / t);
-            if delay.map_or(true, |(d, _)| tau < d) {
+            if delay.is_none_or(|(d, _)| tau < d) {
                 delay = Some((tau, th));
             }
         }
@@ -566,27 +569,23 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
         }
     };
     let alpha: Vec<f64> = grid.iter().map(|&th| alpha_at(th)).collect();
-    let mut best = (pi, alpha[GRID_POINTS - 1]);
+    let mut best = (pi, alpha[points - 1]);
     if dc.re.is_finite() {
         let a0 = alpha_at(0.0);
         if a0 < best.1 {
             best = (0.0, a0);
         }
     }
-    for i in 0..GRID_POINTS {
+    for i in 0..points {
         let left = if i == 0 { f64::INFINITY } else { alpha[i - 1] };
-        let right = if i + 1 == GRID_POINTS {
+        let right = if i + 1 == points {
             f64::INFINITY
         } else {
             alpha[i + 1]
         };
         if alpha[i] <= left && alpha[i] <= right && alpha[i].is_finite() {
             let lo = if i == 0 { 0.0 } else { grid[i - 1] };
-            let hi = if i + 1 == GRID_POINTS {
-                pi
-            } else {
-                grid[i + 1]
-            };
+            let hi = if i + 1 == points { pi } else { grid[i + 1] };
             let (th, a) = golden_min(alpha_at, lo, hi);
             let (th, a) = if alpha[i] < a {
                 (grid[i], alpha[i])
@@ -674,20 +673,22 @@ impl LoopMargins {
             Ok(m) => {
                 let d = &m.disk;
                 format!(
-                    "{head}    gain {} (upper {}{}, lower {}{}), phase {}{}, delay {} ({} samples)\n    disk alpha {:.4}{}: gain [{}, {}], phase +-{:.2} deg\n",
-                    opt(m.gain_db, "dB", "inf (no phase crossover)"),
-                    opt(m.gain_upper_db, "dB", "inf"),
+                    "{head}    gain {} (upper {}{}, lower {}{}), phase {}{}, delay {}\n    disk alpha {:.4}{}: gain [{}, {}], phase +-{:.2} deg\n",
+                    opt(m.gain_db, "dB", "no limit (no phase crossover)"),
+                    opt(m.gain_upper_db, "dB", "no limit"),
                     at(m.gain_upper_w_radps),
-                    opt(m.gain_lower_db, "dB", "-inf"),
+                    opt(m.gain_lower_db, "dB", "no limit"),
                     at(m.gain_lower_w_radps),
-                    opt(m.phase_deg, "deg", "inf (|L| never crosses 1)"),
+                    opt(m.phase_deg, "deg", "no limit (|L| never reaches 1)"),
                     at(m.phase_w_radps),
-                    opt(m.delay_s, "s", "inf"),
-                    m.delay_samples.map(|v| format!("{v:.3}")).unwrap_or_else(|| "inf".into()),
+                    match (m.delay_s, m.delay_samples) {
+                        (Some(d), Some(n)) => format!("{d:.4} s ({n:.3} samples)"),
+                        _ => "no limit".to_string(),
+                    },
                     d.alpha,
                     at(Some(d.w_radps)),
-                    d.gain_lower_db.map(|v| format!("{v:.4} dB")).unwrap_or_else(|| "-inf dB".into()),
-                    opt(d.gain_upper_db, "dB", "inf"),
+                    d.gain_lower_db.map(|v| format!("{v:.4} dB")).unwrap_or_else(|| "zero gain".into()),
+                    opt(d.gain_upper_db, "dB", "no limit"),
                     d.phase_deg,
                 )
             }
@@ -777,4 +778,29 @@ pub fn design_margins(
         ));
     }
     out
+}
+
+/// `{controller: {plane: margins}}` of [`LoopMargins::json`] for a list of loops.
+pub fn margins_json(all: &[LoopMargins]) -> serde_json::Value {
+    let mut out = serde_json::Map::new();
+    for m in all {
+        let entry = out
+            .entry(m.controller)
+            .or_insert_with(|| serde_json::Value::Object(serde_json::Map::new()));
+        if let Some(o) = entry.as_object_mut() {
+            o.insert(m.plane.into(), m.json());
+        }
+    }
+    serde_json::Value::Object(out)
+}
+
+/// The text block of a list of loops: a heading, then [`LoopMargins::text`] of each.
+pub fn margins_text(all: &[LoopMargins]) -> String {
+    let mut s = String::from(
+        "Margins (sampled loop broken at the plane's virtual input; docs/margins.md):\n",
+    );
+    for m in all {
+        s.push_str(&m.text());
+    }
+    s
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
+use crate::design::margins::{design_margins, margins_json, margins_text, LoopMargins};
 use crate::error::{Error, Result};
 use crate::evaluate::analysis::{analyze_plane, attenuation_db, BodeTable, PlaneAnalysis};
 use crate::output::Staging;
@@ -20,6 +21,9 @@ pub struct VehicleAnalysis {
     pub planes: Vec<(PlaneAnalysis, BodeTable)>,
     /// Attenuation |1 − C(jω)| of a matched disturbance relative to LQR at 0.01, 0.03, 0.1, 1 rad/s, dB.
     pub attenuation_db: Vec<(f64, f64)>,
+    /// Margins of every plane and controller ([`VehicleAnalysis::with_margins`]); empty
+    /// unless asked for, and then left out of the text and JSON (`reproduce` has none).
+    pub margins: Vec<LoopMargins>,
 }
 
 /// Analyse both planes' L1 designs for Lipschitz bounds `(L_matched, L_unmatched)`.
@@ -34,6 +38,7 @@ pub fn analyze(d: &Designs, lipschitz: (f64, f64)) -> Result<VehicleAnalysis> {
     Ok(VehicleAnalysis {
         planes: vec![v, h],
         attenuation_db: attenuation,
+        margins: Vec::new(),
     })
 }
 
@@ -42,14 +47,27 @@ fn column<'a>(t: &'a BodeTable, name: &str) -> Option<&'a Vec<f64>> {
 }
 
 impl VehicleAnalysis {
+    /// The analysis with the gain, phase, delay and disk margins of every plane and
+    /// controller of `d` ([`design_margins`]; LQR at the controller period `control_dt_s`).
+    pub fn with_margins(mut self, d: &Designs, control_dt_s: f64) -> Self {
+        self.margins = design_margins(&d.lqr, &d.l1, &d.mrac, control_dt_s);
+        self
+    }
+
     /// `analysis.json`.
     pub fn json(&self, veh: &Vehicle) -> serde_json::Value {
-        json!({
+        let mut j = json!({
             "vehicle": veh.name,
             "preset": veh.preset,
             "planes": self.planes.iter().map(|(p, _)| serde_json::to_value(p).unwrap_or(serde_json::Value::Null)).collect::<Vec<_>>(),
             "matched_attenuation_vs_lqr_db": self.attenuation_db.iter().map(|(w, a)| json!({"w_radps": w, "db": a})).collect::<Vec<_>>(),
-        })
+        });
+        if !self.margins.is_empty() {
+            if let Some(o) = j.as_object_mut() {
+                o.insert("margins".into(), margins_json(&self.margins));
+            }
+        }
+        j
     }
 
     /// A text summary.
@@ -98,6 +116,9 @@ impl VehicleAnalysis {
             let _ = write!(s, " {a:.1} dB at {w} rad/s;");
         }
         s.push('\n');
+        if !self.margins.is_empty() {
+            s.push_str(&margins_text(&self.margins));
+        }
         s
     }
 
