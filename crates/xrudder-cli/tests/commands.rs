@@ -347,3 +347,65 @@ fn values_that_would_exhaust_time_or_memory_are_refused() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+/// `design` and `analyze` report the margins of every plane and controller (docs/margins.md):
+/// a text block, and `margins` objects with `gain_db`, `phase_deg`, `delay_s`, `disk`.
+#[test]
+fn design_and_analyze_report_margins() {
+    let v = "vehicles/paper-xrudder.toml";
+    let (code, text, err) = run(&["design", v]);
+    assert_eq!(code, 0, "{err}");
+    let block = text
+        .split("Margins (")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no Margins block:\n{text}"));
+    for head in [
+        "lqr vertical",
+        "lqr horizontal",
+        "lqr roll",
+        "l1ac vertical",
+        "l1ac horizontal",
+        "mrac vertical",
+        "mrac horizontal",
+    ] {
+        assert!(
+            block.contains(&format!("  {head} (")),
+            "{head} in:\n{block}"
+        );
+    }
+    let (code, out, err) = run(&["design", v, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let json: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    for (c, p) in [
+        ("lqr", "vertical"),
+        ("lqr", "horizontal"),
+        ("lqr", "roll"),
+        ("l1ac", "vertical"),
+        ("l1ac", "horizontal"),
+        ("mrac", "vertical"),
+        ("mrac", "horizontal"),
+    ] {
+        let m = &json[c][p]["margins"];
+        for key in ["gain_db", "phase_deg", "delay_s", "disk"] {
+            assert!(m.get(key).is_some(), "{c}.{p}.margins.{key} in {m}");
+        }
+        assert!(m["disk"]["alpha"].as_f64().unwrap() > 0.0, "{c}.{p}: {m}");
+        assert!(m["gain_db"].as_f64().unwrap() > 0.0, "{c}.{p}: {m}");
+    }
+    // Roll never reaches |L| = 1: no phase crossover, an infinite phase margin, null.
+    assert!(json["lqr"]["roll"]["margins"]["phase_deg"].is_null());
+    let dir = tmp("margins");
+    let (code, text, err) = run(&["analyze", v, "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        text.contains("Margins (") && text.contains("  l1ac horizontal ("),
+        "{text}"
+    );
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("analysis.json")).unwrap()).unwrap();
+    assert_eq!(
+        a["margins"]["l1ac"]["vertical"]["phase_deg"],
+        json["l1ac"]["vertical"]["margins"]["phase_deg"]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

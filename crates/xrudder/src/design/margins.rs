@@ -434,7 +434,7 @@ fn db(x: f64) -> f64 {
 ///
 /// [`MarginsError::Unstable`] when the nominal closed loop `1/(1 + L)` has a pole on or
 /// outside the unit circle (|z| ≥ 1 − 1e-9); [`MarginsError::Parameter`] when it is not well
-/// posed.
+/// posed or its frequency response is nowhere finite.
 pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
     let poles = l.closed_loop_poles()?;
     if poles.len() != l.a.nrows()
@@ -511,6 +511,9 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
     for &(th, v) in &real_crossings {
         if v.re < 0.0 {
             let factor = -1.0 / v.re;
+            if !factor.is_finite() {
+                continue;
+            }
             if factor > 1.0 {
                 if upper.is_none_or(|(f, _)| factor < f) {
                     upper = Some((factor, th));
@@ -598,6 +601,11 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
         }
     }
     let a = best.1;
+    if !a.is_finite() {
+        return Err(MarginsError::Parameter(
+            "the loop's frequency response is not finite on the grid".into(),
+        ));
+    }
     let disk = DiskMargin {
         alpha: a,
         w_radps: best.0 / t,
