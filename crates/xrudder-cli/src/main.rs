@@ -229,8 +229,9 @@ enum Command {
         doc: Option<PathBuf>,
     },
     /// Run a scenario over many seeds (waves, current variation, sensor noise) for each
-    /// controller; write montecarlo.csv and print mean and 5/50/95 % quantiles per metric.
-    /// Bit-identical for any number of threads.
+    /// controller; write montecarlo.csv (one row per run) and montecarlo-summary.csv, and
+    /// print per metric n (the runs where it is defined), mean and 5/50/95 % quantiles over
+    /// them, and the runs where it is undefined. Bit-identical for any number of threads.
     Montecarlo {
         /// Scenario file (TOML).
         scenario: PathBuf,
@@ -459,6 +460,8 @@ fn run(cli: Cli) -> Result<usize> {
             bar.finish();
             let mc = mc.with_context(|| in_file(&scn))?;
             let file = st.write("montecarlo.csv", mc.csv().as_bytes())?;
+            let summary_file =
+                st.write("montecarlo-summary.csv", mc.summary_csv(&kinds).as_bytes())?;
             outputs::commit(st, "montecarlo")?;
             println!(
                 "scenario: {}, {} seeds from {seed} x {} controllers = {} runs in {:.2} s on {threads} threads",
@@ -470,6 +473,7 @@ fn run(cli: Cli) -> Result<usize> {
             );
             print!("{}", mc.summary(&kinds));
             println!("wrote {}", file.display());
+            println!("wrote {}", summary_file.display());
             Ok(mc.failed().count())
         }
         Command::Reproduce {

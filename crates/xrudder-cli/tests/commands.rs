@@ -64,6 +64,7 @@ fn compare_writes_every_file_and_every_metric() {
         "mrac.csv",
         "metrics.json",
         "metrics.csv",
+        "segments.csv",
         "response.png",
         "response.svg",
         "rudder.png",
@@ -94,6 +95,28 @@ fn compare_writes_every_file_and_every_metric() {
             );
         }
     }
+    // Per command segment: heading 0 (hold) then 0 → 60°, depth one hold segment; the
+    // top-level figures are the last segment's.
+    for c in ["lqr", "l1ac", "mrac"] {
+        let seg = &json[c]["segments"];
+        let h = seg["heading"].as_array().unwrap();
+        assert_eq!(
+            (h.len(), seg["depth"].as_array().unwrap().len()),
+            (2, 1),
+            "{seg}"
+        );
+        // The logged command is 60° through radians (59.99999999999999).
+        let near = |k: &str, want: f64| (h[1][k].as_f64().unwrap() - want).abs() < 1e-12;
+        assert!(
+            near("from", 0.0) && near("to", 60.0) && near("step", 60.0),
+            "{seg}"
+        );
+        assert_eq!(h[1]["overshoot"], json[c]["heading_overshoot_deg"]);
+        assert_eq!(h[1]["settling_s"], json[c]["heading_settling_s"]);
+    }
+    let seg_csv = std::fs::read_to_string(out.join("segments.csv")).unwrap();
+    assert_eq!(seg_csv.lines().count(), 1 + 3 * 3, "{seg_csv}");
+    assert!(seg_csv.contains("\nlqr,heading,deg,1,"), "{seg_csv}");
     // The report is self-contained: figures inline, no external references.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(

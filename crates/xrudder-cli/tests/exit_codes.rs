@@ -80,6 +80,22 @@ fn montecarlo_counts_failed_cases_and_strict_exits_3() {
     let (code, stdout, stderr) = common::run_text(args(&head, out));
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     assert!(stdout.contains("FAILED l1ac: 2 of 2 runs"), "{stdout}");
+    // Undefined metrics are counted: no fault in this scenario, and no l1ac run completed.
+    let line = |ctrl: &str| {
+        stdout
+            .lines()
+            .find(|l| l.starts_with("depth_max_deviation_after_fault_m") && l.contains(ctrl))
+            .unwrap_or_else(|| panic!("{stdout}"))
+            .to_string()
+    };
+    assert!(line(" lqr ").ends_with("no fault: 2 / 2"), "{stdout}");
+    assert!(line(" l1ac ").ends_with("no fault: 0 / 0"), "{stdout}");
+    let summary = std::fs::read_to_string(dir.join("montecarlo-summary.csv")).unwrap();
+    assert!(
+        summary.contains("\nlqr,depth_max_deviation_after_fault_m,2,0,0,2,no fault,,,,\n")
+            && summary.contains("\nl1ac,pitch_max_deg,2,2,0,0,undefined,,,,\n"),
+        "{summary}"
+    );
     let csv = std::fs::read_to_string(dir.join("montecarlo.csv")).unwrap();
     assert_eq!(csv.lines().filter(|l| l.contains(",l1ac,")).count(), 2);
     assert_eq!(

@@ -300,7 +300,13 @@ fn analyze_and_montecarlo_write_their_lists_too() {
     assert!(g[0].1.contains(&"bode-vertical.png".to_string()));
     assert_eq!(
         g[1],
-        ("montecarlo".to_string(), vec!["montecarlo.csv".to_string()])
+        (
+            "montecarlo".to_string(),
+            vec![
+                "montecarlo-summary.csv".to_string(),
+                "montecarlo.csv".to_string()
+            ]
+        )
     );
     assert_clean(&out, &r);
 }

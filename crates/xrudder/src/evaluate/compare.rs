@@ -6,7 +6,9 @@ use std::fmt::Write as _;
 use xrudder_core::allocation::Method;
 
 use crate::error::Result;
-use crate::evaluate::metrics::{csv_field, push_metric, Metrics, MetricsSink, METRIC_NAMES};
+use crate::evaluate::metrics::{
+    csv_field, push_metric, Metrics, MetricsSink, Segment, Segments, METRIC_NAMES,
+};
 use crate::sim::controllers::{run_design_into, ControllerDesigns, ControllerKind, Design};
 use crate::sim::log::{Decimate, Log, Progress, Tee};
 use crate::sim::runner::Run;
@@ -67,6 +69,9 @@ pub struct Comparison {
     /// The runs that ran, in the order asked for, with their metrics (a run that diverged
     /// is here too, with its status in its summary and the rows before it diverged).
     pub runs: Vec<(RunSpec, Run, Metrics)>,
+    /// The command segments of each run (heading and depth, from every row), one per entry
+    /// of `runs`, in its order.
+    pub segments: Vec<Segments>,
     /// The runs that could not run because their controller's design was refused, with the
     /// reason.
     pub refused: Vec<(RunSpec, String)>,
@@ -100,6 +105,7 @@ pub fn compare_with(
     let total = per_run.saturating_mul(specs.len());
     let fault = scn.faults.first().map(|f| f.time_s);
     let mut runs = Vec::with_capacity(specs.len());
+    let mut segments = Vec::with_capacity(specs.len());
     let mut refused = Vec::new();
     for (i, s) in specs.iter().enumerate() {
         let mut sc = scn.clone();
@@ -113,28 +119,34 @@ pub fn compare_with(
                 continue;
             }
         };
-        let (run, m) = run_logged(&sc, design, fault, log_every, &|k| {
+        let (run, m, seg) = run_logged(&sc, design, fault, log_every, &|k| {
             progress(per_run.saturating_mul(i).saturating_add(k), total)
         })?;
         runs.push((s.clone(), run, m));
+        segments.push(seg);
     }
-    Ok(Comparison { runs, refused })
+    Ok(Comparison {
+        runs,
+        segments,
+        refused,
+    })
 }
 
-/// One run of a comparison: its log (one row in `log_every`) and the metrics of every row.
+/// One run of a comparison: its log (one row in `log_every`) and the metrics and command
+/// segments of every row.
 fn run_logged(
     scn: &Scenario,
     design: Design<'_>,
     fault: Option<f64>,
     log_every: usize,
     progress: &dyn Fn(usize),
-) -> Result<(Run, Metrics)> {
+) -> Result<(Run, Metrics, Segments)> {
     let mut log = Decimate::new(Log::new(), log_every);
     let mut m = MetricsSink::new(fault);
     let mut sink = Progress::new(Tee(&mut log, &mut m), |k, _| progress(k));
     let summary = run_design_into(scn, design, &mut sink)?;
     let log = log.into_inner();
-    Ok((Run { log, summary }, m.metrics()))
+    Ok((Run { log, summary }, m.metrics(), m.segments()))
 }
 
 fn json_number(v: f64) -> serde_json::Value {
@@ -180,18 +192,27 @@ impl Comparison {
     }
 
     /// `metrics.json`: controller name → metric name → value (null when undefined), with
-    /// `status` ("completed" or "failed") and `failure` (the reason, or null). A failed
-    /// run's metrics are null: they would describe a run that did not happen.
+    /// `status` ("completed" or "failed"), `failure` (the reason, or null) and `segments`
+    /// (`heading` and `depth`: a list of [`Segment`] objects, in time order). A failed run's
+    /// metrics and segments are null: they would describe a run that did not happen.
     pub fn metrics_json(&self) -> serde_json::Value {
         let mut top = serde_json::Map::new();
-        for (s, _, m) in &self.runs {
+        for (i, (s, _, m)) in self.runs.iter().enumerate() {
             let failure = self.failure(&s.name);
             let mut o = serde_json::Map::new();
             for (k, v) in METRIC_NAMES.iter().zip(m.values()) {
                 let v = if failure.is_some() { f64::NAN } else { v };
                 o.insert((*k).to_string(), json_number(v));
             }
+            let seg = match (&failure, self.segments.get(i)) {
+                (None, Some(seg)) => serde_json::json!({
+                    "heading": seg.heading.iter().map(segment_json).collect::<Vec<_>>(),
+                    "depth": seg.depth.iter().map(segment_json).collect::<Vec<_>>(),
+                }),
+                _ => serde_json::Value::Null,
+            };
             insert_status(&mut o, failure);
+            o.insert("segments".into(), seg);
             top.insert(s.name.clone(), serde_json::Value::Object(o));
         }
         for (s, why) in &self.refused {
@@ -200,6 +221,7 @@ impl Comparison {
                 o.insert(k.to_string(), serde_json::Value::Null);
             }
             insert_status(&mut o, Some(why.clone()));
+            o.insert("segments".into(), serde_json::Value::Null);
             top.insert(s.name.clone(), serde_json::Value::Object(o));
         }
         serde_json::Value::Object(top)
@@ -228,6 +250,36 @@ impl Comparison {
             s.push_str(&spec.name);
             s.push_str(&",".repeat(METRIC_NAMES.len()));
             let _ = writeln!(s, ",failed,{}", csv_field(why));
+        }
+        s
+    }
+
+    /// `segments.csv`: one row per command segment of every completed run: `controller`,
+    /// `channel` (`heading` or `depth`), `unit` (`deg` or `m`), `segment` (0, 1, … in time
+    /// order) and the [`Segment`] fields (an empty cell where undefined). A failed run has no
+    /// rows (its status is in `metrics.csv`).
+    pub fn segments_csv(&self) -> String {
+        let mut s = String::from(
+            "controller,channel,unit,segment,t0_s,t1_s,from,to,step,overshoot,settling_s,steady_error,max_deviation\n",
+        );
+        for (i, (spec, _, _)) in self.runs.iter().enumerate() {
+            let Some(seg) = self.segments.get(i) else {
+                continue;
+            };
+            if self.failure(&spec.name).is_some() {
+                continue;
+            }
+            for (channel, unit, list) in
+                [("heading", "deg", &seg.heading), ("depth", "m", &seg.depth)]
+            {
+                for (k, g) in list.iter().enumerate() {
+                    let _ = write!(s, "{},{channel},{unit},{k}", csv_field(&spec.name));
+                    for v in segment_values(g) {
+                        push_metric(&mut s, v);
+                    }
+                    s.push('\n');
+                }
+            }
         }
         s
     }
@@ -296,6 +348,40 @@ impl Comparison {
 
 /// The free-surface envelope metrics (broaching), left out of [`Comparison::paper_table`].
 pub const ENVELOPE_METRICS: [&str; 2] = ["broached_at_s", "min_depth_m"];
+
+/// A segment's fields in the order of `segments.csv`.
+fn segment_values(g: &Segment) -> [f64; 9] {
+    [
+        g.t0_s,
+        g.t1_s,
+        g.from,
+        g.to,
+        g.step,
+        g.overshoot,
+        g.settling_s,
+        g.steady_error,
+        g.max_deviation,
+    ]
+}
+
+fn segment_json(g: &Segment) -> serde_json::Value {
+    let keys = [
+        "t0_s",
+        "t1_s",
+        "from",
+        "to",
+        "step",
+        "overshoot",
+        "settling_s",
+        "steady_error",
+        "max_deviation",
+    ];
+    let mut o = serde_json::Map::new();
+    for (k, v) in keys.iter().zip(segment_values(g)) {
+        o.insert((*k).to_string(), json_number(v));
+    }
+    serde_json::Value::Object(o)
+}
 
 fn insert_status(o: &mut serde_json::Map<String, serde_json::Value>, failure: Option<String>) {
     let status = if failure.is_some() {

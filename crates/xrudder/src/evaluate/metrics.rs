@@ -1,15 +1,26 @@
 //! Performance metrics of a run (defined in `docs/metrics.md`).
 //!
-//! For each channel (heading, depth) the *step* is the last change of its command in the
-//! run: it starts at t0 with size Δ = target − previous command.
-//! - overshoot: max over t ≥ t0 of sign(Δ)·(y − target), at least 0 (0 if Δ = 0);
-//! - settling: the time after t0 of the last entry into the band |y − target| ≤ 5 % |Δ|
-//!   (0 if Δ = 0 or the output never leaves the band; NaN if it ends outside the band);
-//! - steady error: mean of y − target over the last 10 % of the run (signed);
-//! - max deviation: max |y − target| after t0 + settling (over the whole run if Δ = 0; NaN
-//!   if it never settles).
+//! For each channel (heading, depth) the command series is cut into *segments* at every
+//! change of the command (a heading change of a whole number of turns is no change). A
+//! segment from index a to the next change b (exclusive) has the step Δ = to − from, where
+//! `from` is the command before a (none for the first segment: Δ = 0) and, for heading, Δ is
+//! wrapped to (−180°, 180°] (a 180° step is +180°, to starboard, as
+//! `xrudder_core::autopilot::wrap_pi` maps ±π to +π). The output y is unwrapped continuously
+//! over the run (heading jumps of more than 180° between samples are taken as wraps) and the
+//! error of the segment is e = y − (from′ + Δ), with from′ the turn of `from` nearest to y at
+//! the segment's start: a monotonic 180° turn never shows a wrap artefact. Then
+//! - overshoot: max over the segment of sign(Δ)·e, at least 0 (0 if Δ = 0);
+//! - settling: the time after the segment's start of the last entry into the band
+//!   |e| ≤ 5 % |Δ| (0 if Δ = 0 or the output never leaves the band; NaN if the segment ends
+//!   outside the band);
+//! - steady error: mean of e over the last 10 % of the segment's samples (signed);
+//! - max deviation: max |e| after settling (over the whole segment if Δ = 0; NaN if it never
+//!   settles).
 //!
-//! Heading differences are wrapped to (−180°, 180°].
+//! The top-level figures of a run ([`Metrics`]) are those of each channel's last segment,
+//! except the steady error, which stays the mean over the last 10 % of the *run*.
+
+use std::borrow::Cow;
 
 use serde::Serialize;
 
@@ -20,7 +31,7 @@ use crate::sim::record::Record;
 /// Step-response figures of one channel.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct StepMetrics {
-    /// Overshoot beyond the target, in the signal's unit.
+    /// Overshoot beyond the target along the direction of the step, in the signal's unit.
     pub overshoot: f64,
     /// Settling time after the step, s.
     pub settling_s: f64,
@@ -28,6 +39,40 @@ pub struct StepMetrics {
     pub steady_error: f64,
     /// Largest |error| after settling.
     pub max_deviation: f64,
+}
+
+/// The figures of one command segment of a channel: from one change of its command to the
+/// next (or to the end of the run). Units are the channel's (deg for heading, m for depth).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Segment {
+    /// Time of the segment's first sample (the command change), s.
+    pub t0_s: f64,
+    /// Time of the next command change, or of the run's last sample for the last segment, s.
+    pub t1_s: f64,
+    /// The command before the segment, as logged (equal to `to` for the first segment).
+    pub from: f64,
+    /// The command during the segment, as logged.
+    pub to: f64,
+    /// The step Δ: `to − from`, for heading wrapped to (−180°, 180°] (180° is +180°).
+    pub step: f64,
+    /// Largest error beyond the target along the direction of the step, at least 0.
+    pub overshoot: f64,
+    /// Time after `t0_s` of the last entry into the band |error| ≤ 5 % |step| (NaN if the
+    /// segment ends outside the band).
+    pub settling_s: f64,
+    /// Mean error over the last 10 % of the segment's samples (signed).
+    pub steady_error: f64,
+    /// Largest |error| after settling (NaN if the segment never settles).
+    pub max_deviation: f64,
+}
+
+/// The command segments of a run's two channels, each in time order.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Segments {
+    /// Heading segments, deg.
+    pub heading: Vec<Segment>,
+    /// Depth segments, m.
+    pub depth: Vec<Segment>,
 }
 
 fn wrap180(x: f64) -> f64 {
@@ -40,82 +85,206 @@ fn wrap180(x: f64) -> f64 {
     v
 }
 
-/// Step metrics of `y` against its command `cmd` (same length as `t`); `angle` wraps the
-/// error to (−180°, 180°].
-pub fn step_metrics(t: &[f64], y: &[f64], cmd: &[f64], angle: bool) -> StepMetrics {
-    let n = t.len().min(y.len()).min(cmd.len());
-    if n == 0 {
-        return StepMetrics {
-            overshoot: f64::NAN,
-            settling_s: f64::NAN,
-            steady_error: f64::NAN,
-            max_deviation: f64::NAN,
-        };
+/// The commands of a channel differ (a whole number of turns is no difference for an angle).
+fn changed(a: f64, b: f64, angle: bool) -> bool {
+    let d = if angle { wrap180(b - a) } else { b - a };
+    d.abs() > 1e-12
+}
+
+/// The output unwrapped continuously: each jump between samples taken in (−180°, 180°]. A
+/// series without a jump of more than 180° (the simulator's heading is continuous) is
+/// borrowed as it is, so its values keep their bits.
+fn unwrapped(y: &[f64], angle: bool) -> Cow<'_, [f64]> {
+    let jumps = |w: &[f64]| wrap180(w[1] - w[0]) != w[1] - w[0];
+    if !angle || !y.windows(2).any(jumps) {
+        return Cow::Borrowed(y);
     }
-    let err = |i: usize| {
-        let e = y[i] - cmd[n - 1];
-        if angle {
-            wrap180(e)
-        } else {
-            e
-        }
-    };
-    // Last change of the command.
-    let mut k0 = 0usize;
-    for i in 1..n {
-        if (cmd[i] - cmd[i - 1]).abs() > 1e-12 {
-            k0 = i;
-        }
-    }
-    let delta = if k0 > 0 {
-        let d = cmd[n - 1] - cmd[k0 - 1];
-        if angle {
-            wrap180(d)
-        } else {
-            d
-        }
-    } else {
-        0.0
-    };
-    let t0 = t[k0];
-    let overshoot = if delta != 0.0 {
-        (k0..n)
-            .map(|i| delta.signum() * err(i))
-            .fold(0.0f64, f64::max)
-    } else {
-        0.0
-    };
-    let band = 0.05 * delta.abs();
-    let mut settle_idx = k0;
-    if delta != 0.0 {
-        for i in k0..n {
-            if err(i).abs() > band {
-                settle_idx = (i + 1).min(n - 1);
+    let mut turns = 0.0f64;
+    let mut out = Vec::with_capacity(y.len());
+    for (i, &v) in y.iter().enumerate() {
+        if i > 0 {
+            let d = v - y[i - 1];
+            if d.is_finite() {
+                turns += ((wrap180(d) - d) / 360.0).round();
             }
         }
+        out.push(v + 360.0 * turns);
     }
-    let settled = delta == 0.0 || err(n - 1).abs() <= band;
-    let settling_s = if delta == 0.0 {
-        0.0
-    } else if settled {
-        t[settle_idx] - t0
-    } else {
-        f64::NAN
-    };
-    let from = if delta == 0.0 { 0 } else { settle_idx };
-    let max_deviation = if settled {
-        (from..n).map(|i| err(i).abs()).fold(0.0f64, f64::max)
-    } else {
-        f64::NAN
-    };
-    let tail = (n / 10).max(1);
-    let steady_error = (n - tail..n).map(err).sum::<f64>() / tail as f64;
-    StepMetrics {
-        overshoot,
-        settling_s,
-        steady_error,
-        max_deviation,
+    Cow::Owned(out)
+}
+
+/// One channel cut into its command segments.
+struct Channel<'a> {
+    t: &'a [f64],
+    y: Cow<'a, [f64]>,
+    cmd: &'a [f64],
+    angle: bool,
+    /// Start index of every segment, ascending, the first 0; the last ends at `t.len()`.
+    starts: Vec<usize>,
+}
+
+/// What one segment's figures need.
+struct Span {
+    a: usize,
+    b: usize,
+    step: f64,
+    target: f64,
+}
+
+impl<'a> Channel<'a> {
+    fn new(t: &'a [f64], y: &'a [f64], cmd: &'a [f64], angle: bool) -> Self {
+        let n = t.len().min(y.len()).min(cmd.len());
+        let (t, y, cmd) = (&t[..n], &y[..n], &cmd[..n]);
+        let mut starts = Vec::new();
+        if n > 0 {
+            starts.push(0);
+        }
+        for i in 1..n {
+            if changed(cmd[i - 1], cmd[i], angle) {
+                starts.push(i);
+            }
+        }
+        Channel {
+            t,
+            y: unwrapped(y, angle),
+            cmd,
+            angle,
+            starts,
+        }
     }
+
+    /// Segment `k`: its bounds, its step and its target on the unwrapped output's scale.
+    fn span(&self, k: usize) -> Span {
+        let a = self.starts[k];
+        let b = self.starts.get(k + 1).copied().unwrap_or(self.t.len());
+        let to = self.cmd[a];
+        let from = if a > 0 { self.cmd[a - 1] } else { to };
+        let (step, target) = if self.angle {
+            // The target is from′ + Δ, from′ the turn of `from` nearest the output at the
+            // segment's start; written `to` + a whole number of turns, so that it is `to`
+            // itself, to the bit, when neither the output nor the step wraps.
+            let y0 = self.y[a];
+            let near = ((y0 - from - wrap180(y0 - from)) / 360.0).round();
+            let step = if a > 0 { wrap180(to - from) } else { 0.0 };
+            let wrapped = ((step - (to - from)) / 360.0).round();
+            (step, to + 360.0 * (near + wrapped))
+        } else {
+            (to - from, to)
+        };
+        Span { a, b, step, target }
+    }
+
+    fn err(&self, sp: &Span, i: usize) -> f64 {
+        self.y[i] - sp.target
+    }
+
+    /// Overshoot, settling time and max deviation of a segment.
+    fn step_figures(&self, sp: &Span) -> (f64, f64, f64) {
+        let (a, b, step) = (sp.a, sp.b, sp.step);
+        if step == 0.0 {
+            let dev = (a..b).map(|i| self.err(sp, i).abs()).fold(0.0f64, f64::max);
+            return (0.0, 0.0, dev);
+        }
+        let overshoot = (a..b)
+            .map(|i| step.signum() * self.err(sp, i))
+            .fold(0.0f64, f64::max);
+        let band = 0.05 * step.abs();
+        let mut settle = a;
+        for i in a..b {
+            if self.err(sp, i).abs() > band {
+                settle = (i + 1).min(b - 1);
+            }
+        }
+        if self.err(sp, b - 1).abs() > band {
+            return (overshoot, f64::NAN, f64::NAN);
+        }
+        let dev = (settle..b)
+            .map(|i| self.err(sp, i).abs())
+            .fold(0.0f64, f64::max);
+        (overshoot, self.t[settle] - self.t[a], dev)
+    }
+
+    /// Mean error against segment `sp`'s target over the last 10 % of the samples before `b`
+    /// counted from `a` (at least one).
+    fn tail_mean(&self, sp: &Span, a: usize, b: usize) -> f64 {
+        let tail = ((b - a) / 10).max(1);
+        (b - tail..b).map(|i| self.err(sp, i)).sum::<f64>() / tail as f64
+    }
+
+    fn segments(&self) -> Vec<Segment> {
+        (0..self.starts.len())
+            .map(|k| {
+                let sp = self.span(k);
+                let (overshoot, settling_s, max_deviation) = self.step_figures(&sp);
+                Segment {
+                    t0_s: self.t[sp.a],
+                    t1_s: self.t[sp.b.min(self.t.len() - 1)],
+                    from: if sp.a > 0 {
+                        self.cmd[sp.a - 1]
+                    } else {
+                        self.cmd[0]
+                    },
+                    to: self.cmd[sp.a],
+                    step: sp.step,
+                    overshoot,
+                    settling_s,
+                    steady_error: self.tail_mean(&sp, sp.a, sp.b),
+                    max_deviation,
+                }
+            })
+            .collect()
+    }
+
+    fn last_step(&self) -> StepMetrics {
+        let Some(k) = self.starts.len().checked_sub(1) else {
+            return StepMetrics {
+                overshoot: f64::NAN,
+                settling_s: f64::NAN,
+                steady_error: f64::NAN,
+                max_deviation: f64::NAN,
+            };
+        };
+        let sp = self.span(k);
+        let (overshoot, settling_s, max_deviation) = self.step_figures(&sp);
+        StepMetrics {
+            overshoot,
+            settling_s,
+            steady_error: self.tail_mean(&sp, 0, self.t.len()),
+            max_deviation,
+        }
+    }
+}
+
+/// Step metrics of the last command segment of `y` against its command `cmd` (same length
+/// as `t`); `angle` makes them wrap-aware (degrees). The steady error is over the last 10 %
+/// of the whole series.
+pub fn step_metrics(t: &[f64], y: &[f64], cmd: &[f64], angle: bool) -> StepMetrics {
+    Channel::new(t, y, cmd, angle).last_step()
+}
+
+/// Every command segment of `y` against its command `cmd`, in time order (none for an empty
+/// series); `angle` makes them wrap-aware (degrees).
+pub fn segments(t: &[f64], y: &[f64], cmd: &[f64], angle: bool) -> Vec<Segment> {
+    Channel::new(t, y, cmd, angle).segments()
+}
+
+fn both_segments(t: &[f64], h: &[f64], hc: &[f64], d: &[f64], dc: &[f64]) -> Segments {
+    Segments {
+        heading: segments(t, h, hc, true),
+        depth: segments(t, d, dc, false),
+    }
+}
+
+/// The command segments of a run log's heading and depth.
+pub fn run_segments(log: &Log) -> Segments {
+    let s = log.series();
+    both_segments(
+        s.time_s(),
+        s.heading_deg(),
+        s.heading_cmd_deg(),
+        s.depth_m(),
+        s.depth_cmd_m(),
+    )
 }
 
 /// Root mean square.
@@ -395,6 +564,11 @@ impl MetricsSink {
         self.online
             .finish(&self.t, &self.h, &self.hc, &self.d, &self.dc)
     }
+
+    /// The command segments of the rows so far (as [`run_segments`] of the log).
+    pub fn segments(&self) -> Segments {
+        both_segments(&self.t, &self.h, &self.hc, &self.d, &self.dc)
+    }
 }
 
 impl LogSink for MetricsSink {
@@ -551,6 +725,221 @@ mod tests {
         assert!((m.settling_s - 2.0).abs() < 1e-12, "{}", m.settling_s);
     }
 
+    /// Wrapped to (−180°, 180°] as a compass-style log would hold it.
+    fn wrapped(y: &[f64]) -> Vec<f64> {
+        y.iter().map(|v| wrap180(*v)).collect()
+    }
+
+    #[test]
+    fn a_monotonic_180_degree_turn_has_no_overshoot() {
+        // 0 → 180° at t = 1 s, y = 180 (1 − e^{−(t−1)/τ}), τ = 4 s, logged continuous and
+        // logged wrapped to (−180°, 180°]; also commanded as −180°, which is the same +180°
+        // step (starboard), as `wrap_pi` maps −π to +π.
+        let dt = 0.01;
+        let t = grid(6_001, dt);
+        let y: Vec<f64> = t
+            .iter()
+            .map(|t| {
+                if *t >= 1.0 {
+                    180.0 * (1.0 - (-(t - 1.0) / 4.0).exp())
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        for target in [180.0, -180.0] {
+            let cmd: Vec<f64> = t
+                .iter()
+                .map(|t| if *t >= 1.0 { target } else { 0.0 })
+                .collect();
+            for y in [y.clone(), wrapped(&y)] {
+                let m = step_metrics(&t, &y, &cmd, true);
+                assert_eq!(m.overshoot, 0.0, "{target}");
+                // τ ln 20 = 11.983 s, resolved to the 0.01 s grid (measured 11.99 s).
+                assert!(
+                    (m.settling_s - 4.0 * 20f64.ln()).abs() < 0.011,
+                    "{target}: {}",
+                    m.settling_s
+                );
+                // e(t) = −180 e^{−(t−1)/4}: its mean over the last 6 s, measured −1.64e-4.
+                assert!(
+                    m.steady_error < 0.0 && m.steady_error > -2e-3,
+                    "{}",
+                    m.steady_error
+                );
+                let seg = segments(&t, &y, &cmd, true);
+                assert_eq!(seg.len(), 2);
+                assert_eq!((seg[1].from, seg[1].to, seg[1].step), (0.0, target, 180.0));
+                assert_eq!(seg[1].overshoot, 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_turn_of_190_degrees_for_a_180_degree_command_overshoots_by_10() {
+        // 0 → 180° at t = 0.1 s; y ramps linearly to 190° at t = 10 s, back to 180° at
+        // t = 15 s and holds; logged wrapped (190° is −170°).
+        let t = grid(301, 0.1);
+        let cmd: Vec<f64> = (0..301).map(|i| if i >= 1 { 180.0 } else { 0.0 }).collect();
+        let y: Vec<f64> = (0..301)
+            .map(|i| match i {
+                0..=100 => 1.9 * i as f64,
+                101..=150 => 190.0 - 0.2 * (i - 100) as f64,
+                _ => 180.0,
+            })
+            .collect();
+        let m = step_metrics(&t, &wrapped(&y), &cmd, true);
+        assert_eq!(m.overshoot, 10.0);
+        // Band 9°: the last sample outside is y = 189.2 at t = 10.4 s, settled from 10.5 s.
+        assert!((m.settling_s - 10.4).abs() < 1e-9, "{}", m.settling_s);
+        assert!((m.max_deviation - 9.0).abs() < 1e-9, "{}", m.max_deviation);
+        assert_eq!(m.steady_error, 0.0);
+        // A 20° step to starboard from 170° to −170° (across south, ±180°), answered by a
+        // turn to 200° (logged −160°) and back to 190°: 10° of overshoot, not a wrap artefact.
+        let cmd: Vec<f64> = (0..301)
+            .map(|i| if i >= 1 { -170.0 } else { 170.0 })
+            .collect();
+        let y2: Vec<f64> = (0..301)
+            .map(|i| match i {
+                0..=100 => 170.0 + 3.0 * i as f64 / 10.0,
+                101..=150 => 200.0 - 2.0 * (i - 100) as f64 / 10.0,
+                _ => 190.0,
+            })
+            .collect();
+        let m = step_metrics(&t, &wrapped(&y2), &cmd, true);
+        assert_eq!(m.overshoot, 10.0);
+        // Band 1°: the last sample outside is 191.2° at t = 14.4 s; settled from 14.5 s.
+        assert!((m.settling_s - 14.4).abs() < 1e-9, "{}", m.settling_s);
+        assert_eq!(m.max_deviation, 1.0);
+        let seg = segments(&t, &wrapped(&y2), &cmd, true);
+        assert_eq!((seg[1].from, seg[1].to, seg[1].step), (170.0, -170.0, 20.0));
+    }
+
+    #[test]
+    fn a_minus_135_degree_turn_overshoots_as_its_damping_ratio_says() {
+        // From −60° to 165° (= −195°): a −135° step at t = 0.001 s, to port, answered by a
+        // second-order response with ζ = 0.5, ωn = 1: overshoot 135 e^{−ζπ/√(1−ζ²)} = 22.0095°,
+        // the peak at −216.9° (logged wrapped: +143.1°), past −180°.
+        let (z, wn) = (0.5f64, 1.0f64);
+        let wd = wn * (1.0 - z * z).sqrt();
+        let t = grid(40_001, 0.001);
+        let mut cmd = vec![165.0; t.len()];
+        cmd[0] = -60.0;
+        let y: Vec<f64> = t
+            .iter()
+            .map(|t| {
+                let s = 1.0
+                    - (-z * wn * t).exp()
+                        * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin());
+                -60.0 - 135.0 * s
+            })
+            .collect();
+        let m = step_metrics(&t, &wrapped(&y), &cmd, true);
+        let want = 135.0 * (-z * std::f64::consts::PI / (1.0 - z * z).sqrt()).exp();
+        assert!(
+            (m.overshoot - want).abs() < 2e-5, // measured 1.8e-6 (the 1 ms sampling of the peak)
+            "{} vs {want}",
+            m.overshoot
+        );
+        let seg = segments(&t, &wrapped(&y), &cmd, true);
+        assert_eq!(seg[1].step, -135.0);
+        // Inside the envelope's bound −ln(0.05 √(1−ζ²))/(ζωn) = 6.279 s; measured 5.289 s.
+        let bound = -(0.05 * (1.0 - z * z).sqrt()).ln() / (z * wn);
+        assert!(
+            m.settling_s > 5.0 && m.settling_s <= bound,
+            "{}",
+            m.settling_s
+        );
+        // e(t) decays as e^{−t/2}: measured 6.4e-7 over the last 4 s.
+        assert!(m.steady_error.abs() < 1e-5, "{}", m.steady_error);
+    }
+
+    #[test]
+    fn every_command_segment_has_its_own_figures() {
+        // Depth 0 m, then 2 m at t = 10 s, then 1 m at t = 30 s, to t = 50 s (dt 0.1 s).
+        // y: 0; a ramp 0 → 2.4 over 10–14 s, down to 2 at 16 s, hold; a ramp 2 → 1.02 over
+        // 30–35 s, hold at 1.02 (a steady error of +0.02 m, inside the 0.05 m band).
+        let n = 501;
+        let t = grid(n, 0.1);
+        let ti = |i: usize| i as f64 * 0.1;
+        let cmd: Vec<f64> = (0..n)
+            .map(|i| match i {
+                0..=99 => 0.0,
+                100..=299 => 2.0,
+                _ => 1.0,
+            })
+            .collect();
+        let y: Vec<f64> = (0..n)
+            .map(|i| {
+                let s = ti(i);
+                match i {
+                    0..=99 => 0.0,
+                    100..=140 => 0.6 * (s - 10.0),
+                    141..=160 => 2.4 - 0.2 * (s - 14.0),
+                    161..=299 => 2.0,
+                    300..=350 => 2.0 - 0.196 * (s - 30.0),
+                    _ => 1.02,
+                }
+            })
+            .collect();
+        let seg = segments(&t, &y, &cmd, false);
+        assert_eq!(seg.len(), 3);
+        // Exact up to the rounding of the grid and the ramps (measured ≤ 1.2e-15).
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        // 1: hold at 0.
+        let s = seg[0];
+        assert_eq!((s.t0_s, s.from, s.to, s.step), (0.0, 0.0, 0.0, 0.0));
+        assert!(close(s.t1_s, 10.0));
+        assert_eq!(
+            (s.overshoot, s.settling_s, s.steady_error, s.max_deviation),
+            (0.0, 0.0, 0.0, 0.0)
+        );
+        // 2: 0 → 2, overshoot 0.4; band 0.1 entered at t = 15.5 s for good.
+        let s = seg[1];
+        assert!(close(s.t0_s, 10.0) && close(s.t1_s, 30.0));
+        assert_eq!((s.from, s.to, s.step), (0.0, 2.0, 2.0));
+        assert!(close(s.overshoot, 0.4), "{}", s.overshoot);
+        assert!(close(s.settling_s, 5.5), "{}", s.settling_s);
+        assert_eq!(s.steady_error, 0.0);
+        assert!(close(s.max_deviation, 0.1), "{}", s.max_deviation);
+        // 3: 2 → 1 (down), no overshoot; |e| = 1 − 0.196 (t − 30) ≤ 0.05 from t = 34.9 s.
+        let s = seg[2];
+        assert!(close(s.t0_s, 30.0) && close(s.t1_s, 50.0));
+        assert_eq!((s.from, s.to, s.step), (2.0, 1.0, -1.0));
+        assert_eq!(s.overshoot, 0.0);
+        assert!(close(s.settling_s, 4.9), "{}", s.settling_s);
+        assert!(close(s.steady_error, 0.02), "{}", s.steady_error);
+        assert!(
+            close(s.max_deviation, 1.0 - 0.196 * 4.9),
+            "{}",
+            s.max_deviation
+        );
+        // The top-level figures are the last segment's, the steady error the run's tail.
+        let m = step_metrics(&t, &y, &cmd, false);
+        assert_eq!(
+            (m.overshoot, m.settling_s, m.max_deviation),
+            (s.overshoot, s.settling_s, s.max_deviation)
+        );
+        assert!(close(m.steady_error, 0.02));
+        // A segment that ends outside its band has no settling time nor max deviation.
+        let mut y2 = y.clone();
+        y2[299] = 2.5;
+        let s = segments(&t, &y2, &cmd, false)[1];
+        assert!(s.settling_s.is_nan() && s.max_deviation.is_nan());
+        assert!(close(s.overshoot, 0.5));
+    }
+
+    #[test]
+    fn a_whole_turn_of_the_command_is_no_new_segment() {
+        let t = grid(4, 1.0);
+        let cmd = vec![10.0, 370.0, 370.0, -350.0];
+        let y = vec![10.0, 10.0, 10.0, 10.0];
+        let seg = segments(&t, &y, &cmd, true);
+        assert_eq!(seg.len(), 1);
+        assert_eq!(seg[0].max_deviation, 0.0);
+        assert!(segments(&[], &[], &[], true).is_empty());
+    }
+
     #[test]
     fn metric_names_and_values_come_from_one_list() {
         let mut v = [0.0; N_METRICS];
@@ -664,6 +1053,43 @@ mod tests {
                 let (a, b) = (metrics(&log, fault), sink.metrics());
                 let bits = |m: &Metrics| m.values().map(f64::to_bits);
                 assert_eq!(bits(&a), bits(&b), "{file} {}", k.name());
+                // The segments: the same from the sink and the log; the top-level step
+                // figures are the last segment's.
+                let seg = run_segments(&log);
+                let seg_bits = |s: &Segments| -> Vec<u64> {
+                    s.heading
+                        .iter()
+                        .chain(&s.depth)
+                        .flat_map(|g| {
+                            [
+                                g.t0_s,
+                                g.t1_s,
+                                g.from,
+                                g.to,
+                                g.step,
+                                g.overshoot,
+                                g.settling_s,
+                                g.steady_error,
+                                g.max_deviation,
+                            ]
+                        })
+                        .map(f64::to_bits)
+                        .collect()
+                };
+                assert_eq!(seg_bits(&seg), seg_bits(&sink.segments()));
+                // fin-failure turns at 5 s; lake-heading at 10 s, after these 8 s.
+                let turns = usize::from(file == "fin-failure.toml");
+                assert_eq!(
+                    (seg.heading.len(), seg.depth.len()),
+                    (1 + turns, 1),
+                    "{file}"
+                );
+                let last = seg.heading[turns];
+                // The logged command is 60° through radians: 59.99999999999999.
+                assert_eq!(last.from, 0.0);
+                assert!((last.to - 60.0 * turns as f64).abs() < 1e-12, "{}", last.to);
+                assert_eq!(last.overshoot.to_bits(), a.heading_overshoot_deg.to_bits());
+                assert_eq!(last.settling_s.to_bits(), a.heading_settling_s.to_bits());
                 let want = batch_reference(&log, fault).map(f64::to_bits);
                 assert_eq!(
                     online_part(&a).map(f64::to_bits),

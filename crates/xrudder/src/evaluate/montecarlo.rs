@@ -199,35 +199,68 @@ impl MonteCarlo {
         s
     }
 
-    /// Per controller and metric: mean, 5 %, 50 % and 95 % quantiles (finite values only).
+    /// The statistics of one metric over one controller's cases.
+    pub fn stats(&self, kind: ControllerKind, metric: usize) -> MetricStats {
+        let mine = || self.cases.iter().filter(|c| c.kind == kind);
+        let runs = mine().count();
+        let failed = mine().filter(|c| c.failure.is_some()).count();
+        let mut v: Vec<f64> = mine()
+            .filter(|c| c.failure.is_none())
+            .map(|c| c.metrics.values()[metric])
+            .filter(|x| x.is_finite())
+            .collect();
+        v.sort_by(|a, b| a.total_cmp(b));
+        let mean = if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        MetricStats {
+            runs,
+            failed,
+            n: v.len(),
+            undefined: runs - failed - v.len(),
+            mean,
+            p5: quantile(&v, 0.05),
+            p50: quantile(&v, 0.5),
+            p95: quantile(&v, 0.95),
+        }
+    }
+
+    /// Per controller and metric: over the completed runs where the metric is defined (`n`
+    /// of them), the mean and the 5 %, 50 % and 95 % quantiles; then how many completed runs
+    /// left it undefined, out of the completed runs, with what that means for the metric
+    /// ([`undefined_meaning`]: `never settled: 200 / 200`). Failed runs are counted on the
+    /// `FAILED` lines.
     pub fn summary(&self, kinds: &[ControllerKind]) -> String {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<38} {:<5} {:>10} {:>10} {:>10} {:>10}",
-            "metric", "ctrl", "mean", "p5", "p50", "p95"
+            "{:<38} {:<5} {:>7} {:>10} {:>10} {:>10} {:>10}  undefined",
+            "metric", "ctrl", "n", "mean", "p5", "p50", "p95"
         );
+        let num = |v: f64| {
+            if v.is_finite() {
+                format!("{v:>10.4}")
+            } else {
+                format!("{:>10}", "-")
+            }
+        };
         for (m, name) in METRIC_NAMES.iter().enumerate() {
             for k in kinds {
-                let mut v: Vec<f64> = self
-                    .cases
-                    .iter()
-                    .filter(|c| c.kind == *k && c.failure.is_none())
-                    .map(|c| c.metrics.values()[m])
-                    .filter(|x| x.is_finite())
-                    .collect();
-                if v.is_empty() {
-                    continue;
-                }
-                v.sort_by(|a, b| a.total_cmp(b));
-                let mean = v.iter().sum::<f64>() / v.len() as f64;
+                let st = self.stats(*k, m);
                 let _ = writeln!(
                     s,
-                    "{name:<38} {:<5} {mean:>10.4} {:>10.4} {:>10.4} {:>10.4}",
+                    "{name:<38} {:<5} {:>7} {} {} {} {}  {}: {} / {}",
                     k.name(),
-                    quantile(&v, 0.05),
-                    quantile(&v, 0.5),
-                    quantile(&v, 0.95)
+                    st.n,
+                    num(st.mean),
+                    num(st.p5),
+                    num(st.p50),
+                    num(st.p95),
+                    undefined_meaning(name),
+                    st.undefined,
+                    st.runs - st.failed
                 );
             }
         }
@@ -247,11 +280,150 @@ impl MonteCarlo {
         }
         s
     }
+
+    /// `montecarlo-summary.csv`: one row per controller and metric: `controller`, `metric`,
+    /// `runs` (cases of the controller), `failed` (of them), `n` (completed runs where the
+    /// metric is defined: the statistics are over these), `undefined` (completed runs where
+    /// it is not), `undefined_means` ([`undefined_meaning`]), then `mean`, `p5`, `p50`, `p95`
+    /// (empty cells when `n` is 0).
+    pub fn summary_csv(&self, kinds: &[ControllerKind]) -> String {
+        let mut s = String::from(
+            "controller,metric,runs,failed,n,undefined,undefined_means,mean,p5,p50,p95\n",
+        );
+        for k in kinds {
+            for (m, name) in METRIC_NAMES.iter().enumerate() {
+                let st = self.stats(*k, m);
+                let _ = write!(
+                    s,
+                    "{},{name},{},{},{},{},{}",
+                    k.name(),
+                    st.runs,
+                    st.failed,
+                    st.n,
+                    st.undefined,
+                    undefined_meaning(name)
+                );
+                for v in [st.mean, st.p5, st.p50, st.p95] {
+                    push_metric(&mut s, v);
+                }
+                s.push('\n');
+            }
+        }
+        s
+    }
+}
+
+/// One metric's statistics over one controller's Monte Carlo cases
+/// ([`MonteCarlo::stats`]); `n + undefined + failed = runs`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricStats {
+    /// The controller's cases.
+    pub runs: usize,
+    /// Cases that failed (design refused or run diverged): no metric at all.
+    pub failed: usize,
+    /// Completed cases where the metric is defined: the statistics are over these.
+    pub n: usize,
+    /// Completed cases where the metric is undefined.
+    pub undefined: usize,
+    /// Mean over the `n` defined values (NaN when `n` is 0).
+    pub mean: f64,
+    /// 5 % quantile (NaN when `n` is 0).
+    pub p5: f64,
+    /// Median (NaN when `n` is 0).
+    pub p50: f64,
+    /// 95 % quantile (NaN when `n` is 0).
+    pub p95: f64,
+}
+
+/// What an undefined value of metric `name` means: `never settled` for the settling times
+/// and the deviations after settling, `no fault` for the figures after a fin fault, `never
+/// broached` for `broached_at_s`, `undefined` otherwise.
+pub fn undefined_meaning(name: &str) -> &'static str {
+    if name.ends_with("_settling_s")
+        || name == "heading_max_deviation_deg"
+        || name == "depth_max_deviation_m"
+    {
+        "never settled"
+    } else if name.contains("_after_fault_") {
+        "no fault"
+    } else if name == "broached_at_s" {
+        "never broached"
+    } else {
+        "undefined"
+    }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{quantile, worker_threads, MAX_THREADS};
+    use super::{quantile, worker_threads, Case, MonteCarlo, MAX_THREADS};
+    use crate::evaluate::metrics::{Metrics, METRIC_NAMES, N_METRICS};
+    use crate::sim::controllers::ControllerKind;
+
+    /// Four LQR cases: one failed, one that never settles in heading, two that settle in
+    /// 10 s and 20 s; every other metric 1, `broached_at_s` undefined in all.
+    fn cases() -> MonteCarlo {
+        let idx = |n: &str| METRIC_NAMES.iter().position(|m| *m == n).unwrap();
+        let case = |seed: u64, settling: f64, failure: Option<&str>| {
+            let mut v = [1.0; N_METRICS];
+            v[idx("heading_settling_s")] = settling;
+            v[idx("broached_at_s")] = f64::NAN;
+            Case {
+                seed,
+                kind: ControllerKind::Lqr,
+                metrics: Metrics::from_values(v),
+                failure: failure.map(str::to_string),
+            }
+        };
+        MonteCarlo {
+            cases: vec![
+                case(1, 10.0, None),
+                case(2, f64::NAN, None),
+                case(3, 20.0, None),
+                case(4, f64::NAN, Some("diverged")),
+            ],
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn undefined_metrics_are_counted_not_dropped() {
+        let mc = cases();
+        let settling = METRIC_NAMES
+            .iter()
+            .position(|m| *m == "heading_settling_s")
+            .unwrap();
+        let st = mc.stats(ControllerKind::Lqr, settling);
+        assert_eq!((st.runs, st.failed, st.n, st.undefined), (4, 1, 2, 1));
+        assert_eq!((st.mean, st.p50), (15.0, 15.0));
+        let text = mc.summary(&[ControllerKind::Lqr]);
+        let line = |name: &str| {
+            text.lines()
+                .find(|l| l.starts_with(&format!("{name} ")))
+                .unwrap_or_else(|| panic!("{name}: {text}"))
+                .to_string()
+        };
+        let l = line("heading_settling_s");
+        assert!(l.ends_with("never settled: 1 / 3"), "{l}");
+        assert!(l.contains(" 2 ") && l.contains("15.0000"), "{l}");
+        // A metric no run defines still has its line, with n = 0 and no statistics.
+        let l = line("broached_at_s");
+        assert!(
+            l.ends_with("never broached: 3 / 3") && l.contains(" - "),
+            "{l}"
+        );
+        assert!(line("pitch_max_deg").ends_with("undefined: 0 / 3"));
+        assert!(text.contains("FAILED lqr: 1 of 4 runs (first, seed 4: diverged)"));
+        let csv = mc.summary_csv(&[ControllerKind::Lqr]);
+        assert_eq!(csv.lines().count(), 1 + N_METRICS);
+        assert!(
+            csv.contains("\nlqr,heading_settling_s,4,1,2,1,never settled,15,10.5,15,19.5\n"),
+            "{csv}"
+        );
+        assert!(
+            csv.contains("\nlqr,broached_at_s,4,1,0,3,never broached,,,,\n"),
+            "{csv}"
+        );
+    }
 
     #[test]
     fn worker_threads_are_bounded_by_the_cases_and_the_maximum() {

@@ -148,7 +148,7 @@ impl Comparison {
         figs
     }
 
-    /// Stage every run's CSV, `metrics.json`, `metrics.csv` and the figures (PNG and SVG) in
+    /// Stage every run's CSV, `metrics.json`, `metrics.csv`, `segments.csv` and the figures (PNG and SVG) in
     /// `st`, under `dir` (relative to its output directory, `""` for the top); with
     /// `report`, also `report.html`. Returns the files' final paths (they are in place once
     /// `st` is committed).
@@ -175,6 +175,7 @@ impl Comparison {
             .map_err(|e| Error::Numerical(e.to_string()))?;
         files.push(st.write(&rel("metrics.json"), json.as_bytes())?);
         files.push(st.write(&rel("metrics.csv"), self.metrics_csv().as_bytes())?);
+        files.push(st.write(&rel("segments.csv"), self.segments_csv().as_bytes())?);
         let figs = self.figures(scn);
         let mut rendered = Vec::with_capacity(figs.len());
         for (stem, f) in &figs {
