@@ -67,7 +67,13 @@ pub struct LineOfSight {
     target: usize,
     integral: f64,
     complete: bool,
+    /// The last (along-track, cross-track) position on the current leg.
+    last: Option<(f64, f64)>,
 }
+
+/// The integral advances only while the course over the ground is within this angle of the
+/// leg (anti-windup: not while the vehicle turns onto a leg or swings across it).
+pub const INTEGRAL_COURSE_GATE_RAD: f64 = 15.0 * core::f64::consts::PI / 180.0;
 
 impl LineOfSight {
     /// A follower heading for waypoint 1 (the leg from waypoint 0). `None` if Δ is not
@@ -82,6 +88,7 @@ impl LineOfSight {
             target: 1,
             integral: 0.0,
             complete: false,
+            last: None,
         })
     }
 
@@ -126,6 +133,7 @@ impl LineOfSight {
             if self.target + 1 < n {
                 self.target += 1;
                 self.integral = 0.0;
+                self.last = None;
             } else {
                 self.complete = true;
             }
@@ -134,9 +142,22 @@ impl LineOfSight {
         let alpha = RealField::atan2(b.east_m - a.east_m, b.north_m - a.north_m);
         let (sa, ca) = (ComplexField::sin(alpha), ComplexField::cos(alpha));
         let ye = -(north_m - a.north_m) * sa + (east_m - a.east_m) * ca;
+        let along = (north_m - a.north_m) * ca + (east_m - a.east_m) * sa;
         let c = self.config;
         let delta = c.lookahead_m;
-        if ye.is_finite() && dt.is_finite() && dt > 0.0 && !self.complete {
+        // The course over the ground relative to the leg, from the last position.
+        let on_course = match self.last {
+            Some((s0, y0)) if along.is_finite() && ye.is_finite() => {
+                let (ds, dy) = (along - s0, ye - y0);
+                ds > 0.0
+                    && ComplexField::abs(dy) <= ds * ComplexField::tan(INTEGRAL_COURSE_GATE_RAD)
+            }
+            _ => false,
+        };
+        if along.is_finite() && ye.is_finite() {
+            self.last = Some((along, ye));
+        }
+        if on_course && dt.is_finite() && dt > 0.0 && !self.complete {
             let arg = ye + c.kappa * self.integral;
             self.integral += dt * delta * ye / (delta * delta + arg * arg);
         }

@@ -145,6 +145,44 @@ impl Comparison {
                 .panel(surge)
                 .panel(sway),
         ));
+        let wps = &scn.guidance.waypoints;
+        if !wps.is_empty() {
+            // A mission: the track over the ground with the planned path, and the cross-track
+            // error.
+            let mut track = Panel::new("Track", "east (m)", "north (m)");
+            track = track.series(
+                Series::new(
+                    "waypoints",
+                    wps.iter().map(|w| w.east_m).collect(),
+                    wps.iter().map(|w| w.north_m).collect(),
+                    6,
+                )
+                .dashed(),
+            );
+            for i in 0..self.runs.len() {
+                let sr = self.series(i);
+                track = track.series(Series::new(
+                    self.runs[i].0.name.clone(),
+                    sr.y_m().to_vec(),
+                    sr.x_m().to_vec(),
+                    i % PALETTE.len(),
+                ));
+            }
+            let mut xt = Panel::new(
+                "Cross-track error",
+                "time (s)",
+                "cross-track (m, starboard)",
+            );
+            for s in lines(LogSeries::cross_track_m, 1.0) {
+                xt = xt.series(s);
+            }
+            figs.push((
+                "track".to_string(),
+                Figure::new(title("track and cross-track error"))
+                    .panel(track)
+                    .panel(xt),
+            ));
+        }
         figs
     }
 
