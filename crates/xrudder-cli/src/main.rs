@@ -9,7 +9,9 @@ use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
 use xrudder::input::short;
-use xrudder::sim::controllers::{design_all, run_design_into, ControllerDesigns, ControllerKind};
+use xrudder::sim::controllers::{
+    design_all_with, run_design_into, ControllerDesigns, ControllerKind,
+};
 use xrudder_core::allocation::Method;
 
 use long_run::Long;
@@ -76,6 +78,10 @@ struct Tuning {
     /// Plant profile: default or paper (overrides the scenario's `[plant] profile`).
     #[arg(long, value_parser = file_name::<PlantProfile>)]
     plant: Option<PlantProfile>,
+    /// LQR design: sampled (a discrete LQR at the controller period, the default) or
+    /// continuous (the paper's); overrides the scenario's `controller.lqr_design`.
+    #[arg(long, value_parser = file_name::<xrudder::design::lqr::LqrMode>)]
+    lqr_design: Option<xrudder::design::lqr::LqrMode>,
 }
 
 impl Tuning {
@@ -604,6 +610,9 @@ fn load_scenario(
     if let Some(m) = tuning.allocation {
         scn.allocation.method = m;
     }
+    if let Some(m) = tuning.lqr_design {
+        scn.lqr_mode = m;
+    }
     Ok(scn)
 }
 
@@ -708,8 +717,15 @@ fn design_vehicle(
     let (mut l1, mut mrac) = (L1Config::default(), MracConfig::default());
     tuning.apply(&mut l1, &mut mrac)?;
     l1.ts_s = adaptation_period(control_dt, tuning.l1_ts)?;
-    let d = design_all(&veh, &veh.controller, &l1, &mrac, control_dt)
-        .with_context(|| format!("{}", path.display()))?;
+    let d = design_all_with(
+        &veh,
+        &veh.controller,
+        &l1,
+        &mrac,
+        control_dt,
+        tuning.lqr_design.unwrap_or_default(),
+    )
+    .with_context(|| format!("{}", path.display()))?;
     Ok((veh, d))
 }
 

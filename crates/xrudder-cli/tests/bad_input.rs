@@ -846,7 +846,17 @@ fn good_design_json_parses() {
         "K entries not numbers: {row:?}"
     );
     // On the literal Table 1 the gains are README's test vectors (quoted to 6 decimals).
-    let out = design(&v, &["--json", "--preset", "paper-literal"]);
+    // The paper's continuous design (the default is a discrete LQR at the period).
+    let out = design(
+        &v,
+        &[
+            "--json",
+            "--preset",
+            "paper-literal",
+            "--lqr-design",
+            "continuous",
+        ],
+    );
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     for (plane, want) in [

@@ -7,7 +7,7 @@ use nalgebra::{Complex, DMatrix, SVector};
 use xrudder_core::plane::LqrGains;
 
 use crate::error::{Error, Result};
-use crate::linalg::{solve_care, solve_dare, DesignError, RiccatiSolution};
+use crate::linalg::{solve_care, solve_dare, zoh, DesignError, RiccatiSolution};
 use crate::vehicle::linearise::{plane_models, PlaneModel};
 use crate::vehicle::params::{ControllerWeights, PlaneWeights, Vehicle};
 use crate::vehicle::trim::{trim, Trim};
@@ -134,6 +134,25 @@ pub struct PlaneDesign {
     pub u_trim: f64,
     /// Command limit, rad.
     pub u_max: f64,
+    /// The period the gain was designed for (a discrete LQR on the plane held by a ZOH
+    /// over it), or `None` for the continuous LQR. `lqr.closed_loop_eigenvalues` are those of
+    /// the continuous A − B K either way; `sampled_radius` is the sampled loop's.
+    pub period_s: Option<f64>,
+    /// Spectral radius of Φ − Γ K of the sampled loop at `period_s` (`None` for the continuous
+    /// design).
+    pub sampled_radius: Option<f64>,
+}
+
+/// Which LQR the autopilot is designed with (scenario key `controller.lqr_design`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LqrMode {
+    /// A discrete LQR at the controller period T on the ZOH plane model (the default: the
+    /// gain is optimal for the loop that actually runs).
+    #[default]
+    Sampled,
+    /// The paper's continuous LQR (eq. 13), applied every T (`reproduce` pins it).
+    Continuous,
 }
 
 impl PlaneDesign {
@@ -183,6 +202,7 @@ fn plane(
     x_trim: Vec<f64>,
     u_trim: f64,
     u_max: f64,
+    period_s: Option<f64>,
 ) -> Result<PlaneDesign> {
     let ctx = |error| Error::Design {
         context: format!("{name} LQR"),
@@ -190,7 +210,27 @@ fn plane(
     };
     let q = bryson(w.maxima()).map_err(ctx)?;
     let r = 1.0 / (w.input_max * w.input_max);
-    let sol = lqr(&model.a, &model.b, &q, &DMatrix::from_element(1, 1, r)).map_err(ctx)?;
+    let rm = DMatrix::from_element(1, 1, r);
+    let (sol, sampled_radius) = match period_s {
+        None => (lqr(&model.a, &model.b, &q, &rm).map_err(ctx)?, None),
+        Some(t) => {
+            // The same Bryson weights on the sampled plane: Σ (x'Qx + u'Ru) T, whose gain is
+            // that of Σ (x'Qx + u'Ru) (a common factor T does not change it).
+            let (ad, bd) = zoh(&model.a, &model.b, t);
+            let mut d = dlqr(&ad, &bd, &q, &rm).map_err(ctx)?;
+            let radius = d
+                .closed_loop_eigenvalues
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            // The continuous A − B K of the sampled gain, for the continuous-time views (the
+            // L1 and MRAC reference models build on it).
+            d.closed_loop_eigenvalues = crate::linalg::eigenvalues(&(&model.a - &model.b * &d.k));
+            d.closed_loop_eigenvalues
+                .sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
+            (d, Some(radius))
+        }
+    };
     Ok(PlaneDesign {
         model,
         q,
@@ -199,11 +239,36 @@ fn plane(
         x_trim,
         u_trim,
         u_max,
+        period_s,
+        sampled_radius,
     })
 }
 
-/// Design the LQR autopilot of `veh` with weights `weights` (usually `veh.controller`).
+/// Design the continuous LQR autopilot of `veh` with weights `weights` (usually
+/// `veh.controller`): the paper's design (eq. 13).
 pub fn design_lqr(veh: &Vehicle, weights: &ControllerWeights) -> Result<LqrDesign> {
+    design_lqr_with(veh, weights, LqrMode::Continuous, 0.0)
+}
+
+/// Design the LQR autopilot of `veh` in `mode`: [`LqrMode::Sampled`] is a discrete LQR at the
+/// controller period `control_dt_s` on each plane held by a ZOH over it.
+pub fn design_lqr_with(
+    veh: &Vehicle,
+    weights: &ControllerWeights,
+    mode: LqrMode,
+    control_dt_s: f64,
+) -> Result<LqrDesign> {
+    let period = match mode {
+        LqrMode::Continuous => None,
+        LqrMode::Sampled => {
+            if !(control_dt_s.is_finite() && control_dt_s > 0.0) {
+                return Err(Error::Numerical(format!(
+                    "a sampled LQR needs a positive controller period, got {control_dt_s} s"
+                )));
+            }
+            Some(control_dt_s)
+        }
+    };
     let t = trim(veh)?;
     let pm = plane_models(veh, &t);
     let u_max = veh.fins.max_rad;
@@ -214,6 +279,7 @@ pub fn design_lqr(veh: &Vehicle, weights: &ControllerWeights) -> Result<LqrDesig
         vec![t.nu[2], t.nu[4], t.eta[4], 0.0],
         t.virtual_deflection[1],
         u_max,
+        period,
     )?;
     let hd = plane(
         "horizontal-plane",
@@ -222,6 +288,7 @@ pub fn design_lqr(veh: &Vehicle, weights: &ControllerWeights) -> Result<LqrDesig
         vec![0.0, 0.0, 0.0],
         t.virtual_deflection[0],
         u_max,
+        period,
     )?;
     let rd = plane(
         "roll",
@@ -230,6 +297,7 @@ pub fn design_lqr(veh: &Vehicle, weights: &ControllerWeights) -> Result<LqrDesig
         vec![0.0, 0.0],
         t.virtual_deflection[2],
         u_max,
+        period,
     )?;
     Ok(LqrDesign {
         trim: t,

@@ -812,3 +812,62 @@ pub fn margins_text(all: &[LoopMargins]) -> String {
     }
     s
 }
+
+/// A design may refuse its period only above this, s (and only from the sampled-loop
+/// criterion of [`sampled_check`]).
+pub const REFUSAL_PERIOD_MIN_S: f64 = 0.2;
+
+/// The largest |pole| of a loop's closed loop `1/(1 + L)`.
+fn spectral_radius(l: &SampledLoop) -> Result<f64, MarginsError> {
+    Ok(l.closed_loop_poles()?
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max))
+}
+
+/// The sampled-loop criterion of a controller's design at its period `control_dt_s`: each
+/// plane's loop as it runs (the LQR state feedback, or the L1 law of [`l1_loop`]; MRAC's is
+/// the LQR's with its gains at their initial value) must have its closed-loop poles inside
+/// the unit circle. `Err` says which plane's loop is unstable and its spectral radius; the
+/// caller refuses the design with it only when `control_dt_s` >
+/// [`REFUSAL_PERIOD_MIN_S`].
+pub fn sampled_check(
+    lqr: &LqrDesign,
+    l1: Option<&(L1PlaneDesign, L1PlaneDesign)>,
+    control_dt_s: f64,
+) -> Result<(), String> {
+    let mut planes: Vec<(&str, Result<SampledLoop, MarginsError>)> = Vec::new();
+    match l1 {
+        Some(d) => {
+            for (name, p, l) in [
+                ("vertical", &lqr.vertical, &d.0),
+                ("horizontal", &lqr.horizontal, &d.1),
+            ] {
+                planes.push((name, l1_loop(&p.model.a, &p.model.b, &p.lqr.k, l)));
+            }
+        }
+        None => {
+            for (name, p) in [
+                ("vertical", &lqr.vertical),
+                ("horizontal", &lqr.horizontal),
+                ("roll", &lqr.roll),
+            ] {
+                planes.push((
+                    name,
+                    state_feedback_loop(&p.model.a, &p.model.b, &p.lqr.k, control_dt_s),
+                ));
+            }
+        }
+    }
+    for (name, l) in planes {
+        let rho = l.and_then(|l| spectral_radius(&l)).map_err(|e| {
+            format!("the {name}-plane sampled loop at T = {control_dt_s} s cannot be formed: {e}")
+        })?;
+        if rho.is_nan() || rho >= 1.0 {
+            return Err(format!(
+                "the {name}-plane loop sampled at T = {control_dt_s} s is unstable: its closed-loop spectral radius is {rho:.4} (>= 1)"
+            ));
+        }
+    }
+    Ok(())
+}

@@ -11,7 +11,8 @@ use xrudder_core::mrac::MracPlane;
 use xrudder_core::plane::LqrPlane;
 
 use crate::design::l1::{design_l1_plane, L1Config, L1PlaneDesign};
-use crate::design::lqr::{design_lqr, LqrDesign};
+use crate::design::lqr::{design_lqr_with, LqrDesign, LqrMode};
+use crate::design::margins::{sampled_check, REFUSAL_PERIOD_MIN_S};
 use crate::design::mrac::{design_mrac_plane, MracConfig, MracPlaneDesign};
 use crate::error::{Error, Result};
 use crate::sim::log::{Log, LogSink};
@@ -55,7 +56,8 @@ pub struct Designs {
     pub mrac: (MracPlaneDesign, MracPlaneDesign),
 }
 
-/// Design LQR, L1 and MRAC for `veh` with controller period `control_dt_s`.
+/// Design LQR, L1 and MRAC for `veh` with controller period `control_dt_s`, on the paper's
+/// continuous LQR ([`design_all_with`] chooses).
 pub fn design_all(
     veh: &Vehicle,
     weights: &ControllerWeights,
@@ -63,7 +65,19 @@ pub fn design_all(
     mrac: &MracConfig,
     control_dt_s: f64,
 ) -> Result<Designs> {
-    let lqr = design_lqr(veh, weights)?;
+    design_all_with(veh, weights, l1, mrac, control_dt_s, LqrMode::Continuous)
+}
+
+/// [`design_all`] on the LQR of `mode` (a sampled one is designed at `control_dt_s`).
+pub fn design_all_with(
+    veh: &Vehicle,
+    weights: &ControllerWeights,
+    l1: &L1Config,
+    mrac: &MracConfig,
+    control_dt_s: f64,
+    mode: LqrMode,
+) -> Result<Designs> {
+    let lqr = design_lqr_with(veh, weights, mode, control_dt_s)?;
     let l1 = design_l1_pair(&lqr, l1, control_dt_s)?;
     let mrac = design_mrac_pair(&lqr, weights, mrac, control_dt_s)?;
     Ok(Designs { lqr, l1, mrac })
@@ -154,7 +168,8 @@ impl ControllerDesigns {
     /// and [`ControllerDesigns::get`] refuses them).
     pub fn new(scn: &Scenario, kinds: &[ControllerKind]) -> Self {
         let dt = scn.timing.control_dt_s;
-        let lqr = design_lqr(&scn.vehicle, &scn.weights).map_err(|e| e.to_string());
+        let lqr = design_lqr_with(&scn.vehicle, &scn.weights, scn.lqr_mode, dt)
+            .map_err(|e| e.to_string());
         let not_asked = || "not designed: the controller was not asked for".to_string();
         let (l1, mrac) = match &lqr {
             Ok(lqr) => (
@@ -173,6 +188,31 @@ impl ControllerDesigns {
                 Err(format!("the LQR it builds on was refused: {e}")),
                 Err(format!("the LQR it builds on was refused: {e}")),
             ),
+        };
+        // The sampled-loop criterion: above REFUSAL_PERIOD_MIN_S a controller whose loop at T
+        // is unstable is refused with the computed reason (never from a fixed cap).
+        let refuse = dt > REFUSAL_PERIOD_MIN_S;
+        let check = |lqr: &LqrDesign, l1| sampled_check(lqr, l1, dt);
+        let (lqr, l1, mrac) = match lqr {
+            Ok(d) if refuse => {
+                let base = check(&d, None);
+                let l1 = match (l1, &base) {
+                    (Ok(l), Ok(())) => check(&d, Some(&l)).map(|()| l),
+                    (Ok(_), Err(e)) => Err(format!("the LQR it builds on: {e}")),
+                    (Err(e), _) => Err(e),
+                };
+                let mrac = match (mrac, &base) {
+                    (Ok(_), Err(e)) => Err(format!(
+                        "with its adaptive gains at their initial value it is the LQR loop: {e}"
+                    )),
+                    (m, _) => m,
+                };
+                match base {
+                    Ok(()) => (Ok(d), l1, mrac),
+                    Err(e) => (Err(e.clone()), Err(e.clone()), Err(e)),
+                }
+            }
+            other => (other, l1, mrac),
         };
         ControllerDesigns { lqr, l1, mrac }
     }
@@ -203,12 +243,13 @@ impl ControllerDesigns {
 
 /// [`design_all`] with a scenario's vehicle, weights, controller parameters and period.
 pub fn design_scenario(scn: &Scenario) -> Result<Designs> {
-    design_all(
+    design_all_with(
         &scn.vehicle,
         &scn.weights,
         &scn.l1,
         &scn.mrac,
         scn.timing.control_dt_s,
+        scn.lqr_mode,
     )
 }
 

@@ -265,6 +265,7 @@ pub(super) struct WavesFile {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct ControllerOverrideFile {
+    pub(super) lqr_design: Option<crate::design::lqr::LqrMode>,
     pub(super) vertical: Option<VerticalWeightsFile>,
     pub(super) horizontal: Option<HorizontalWeightsFile>,
     pub(super) roll: Option<RollWeightsFile>,

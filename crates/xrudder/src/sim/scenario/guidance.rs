@@ -354,7 +354,7 @@ pub fn resolve(
     if need_turn && !(rate.is_finite() && rate > 0.0 && tau.is_finite() && tau > 0.0) {
         // A property of the vehicle, not a bad key of the scenario: a numerical failure.
         return Err(crate::Error::Numerical(format!(
-            "{}: the vehicle of {} does not settle into a turn at 70 % rudder (60 s open loop from its trim), so the reference shaping has no turn rate to derive: give guidance.heading_rate_max_dps, heading_accel_max_dps2, heading_omega_radps, depth_accel_max_mps2 and depth_omega_radps in the scenario, or guidance.shaping = false",
+            "{}: the vehicle of {} does not settle into a turn at 70 % rudder (40 s open loop from its trim), so the reference shaping has no turn rate to derive: give guidance.heading_rate_max_dps, heading_accel_max_dps2, heading_omega_radps, depth_accel_max_mps2 and depth_omega_radps in the scenario, or guidance.shaping = false",
             path.display(),
             vehicle.source.display()
         )));
@@ -408,16 +408,20 @@ pub fn resolve(
     }))
 }
 
+/// The plant step of the open-loop runs that derive the shaping limits, s (RK4; the fin servo's
+/// 0.1 s lag is the fastest dynamics of the shipped vehicles).
+pub const OPEN_LOOP_DT_S: f64 = 0.02;
+
 /// The steady turn rate (rad/s) of `vehicle` at 70 % of `rudder_max_rad` and the time to 63 %
-/// of it (s): 60 s open loop from the level trim at 50 m (deep enough for any surface effect),
+/// of it (s): 40 s open loop from the level trim at 50 m (deep enough for any surface effect),
 /// the rate the mean |ψ̇| of the last 10 s. NaN if the run ends early.
 pub fn turn(vehicle: &Vehicle, rudder_max_rad: f64) -> (f64, f64) {
     let setup = Setup {
         depth_m: 50.0,
         depth_window_m: 45.0,
-        dt_s: 0.01,
+        dt_s: OPEN_LOOP_DT_S,
         sample_dt_s: 0.1,
-        duration_s: 60.0,
+        duration_s: 40.0,
     };
     let d = TURN_RUDDER_FRACTION * rudder_max_rad;
     let Ok(run) = openloop::run(vehicle, &setup, |_, _| Command::Deflect([d, 0.0, 0.0])) else {
@@ -450,15 +454,15 @@ pub fn turn(vehicle: &Vehicle, rudder_max_rad: f64) -> (f64, f64) {
 }
 
 /// The steady depth rate (m/s, magnitude) of `vehicle` with 70 % of `stern_max_rad` on the
-/// stern plane: 40 s open loop from the level trim at 50 m, the mean |ζ̇| over the last 10 s
+/// stern plane: 30 s open loop from the level trim at 50 m, the mean |ζ̇| over the last 10 s
 /// (NaN if the run ends early, e.g. pitched past 60°).
 pub fn dive_rate(vehicle: &Vehicle, stern_max_rad: f64) -> f64 {
     let setup = Setup {
         depth_m: 50.0,
         depth_window_m: 45.0,
-        dt_s: 0.01,
+        dt_s: OPEN_LOOP_DT_S,
         sample_dt_s: 0.1,
-        duration_s: 40.0,
+        duration_s: 30.0,
     };
     let d = TURN_RUDDER_FRACTION * stern_max_rad;
     let Ok(run) = openloop::run(vehicle, &setup, |_, _| Command::Deflect([0.0, d, 0.0])) else {

@@ -181,6 +181,8 @@ pub struct Scenario {
     pub estimator: EstimatorConfig,
     /// Reference shaping, the mission and the loss-of-control criterion.
     pub guidance: guidance::Guidance,
+    /// Which LQR the autopilot is designed with (`controller.lqr_design`).
+    pub lqr_mode: crate::design::lqr::LqrMode,
 }
 
 /// A scenario file read and checked, its vehicle parsed but not yet built (calibration and
@@ -213,14 +215,15 @@ impl ParsedScenario {
         self
     }
 
-    /// The paper's pinned configuration (`reproduce`): the paper plant profile, no reference
-    /// shaping, and the saturation handling xrudder flew the paper with (axis priority) unless
+    /// The paper's pinned configuration (`reproduce`): the paper plant profile, the paper's
+    /// continuous LQR, no reference shaping, and the saturation handling xrudder flew the paper with (axis priority) unless
     /// the file chose one.
     pub fn paper_configuration(mut self) -> Self {
         if !self.saturation_from_file {
             self.scenario.allocation.saturation =
                 xrudder_core::allocation::SaturationMode::Priority;
         }
+        self.scenario.lqr_mode = crate::design::lqr::LqrMode::Continuous;
         self.with_profile(PlantProfile::Paper).without_shaping()
     }
 
@@ -349,6 +352,7 @@ impl Scenario {
             &vehicle,
         )?;
         let scenario = Scenario {
+            lqr_mode: f.controller.lqr_design.unwrap_or_default(),
             guidance,
             sensors,
             estimator,
