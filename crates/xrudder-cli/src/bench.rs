@@ -165,6 +165,22 @@ fn steps(quick: bool, t: &Timed) {
         "mrac step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
         step_ns(&mut mrac_autopilot(d, veh), batches)
     );
+    // The same steps with the scenario's reference shaping (both reference models and the
+    // LQR's state reference), as the runner flies them by default.
+    if let Some(sh) = xrudder::sim::controllers::shaper(&t.scn, t.scn.timing.control_dt_s) {
+        println!(
+            "lqr  step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(&mut lqr_autopilot(d, veh).with_shaping(sh), batches)
+        );
+        println!(
+            "l1ac step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(&mut l1_autopilot(d, veh).with_shaping(sh), batches)
+        );
+        println!(
+            "mrac step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(&mut mrac_autopilot(d, veh).with_shaping(sh), batches)
+        );
+    }
 }
 
 const PER_BATCH: usize = 100_000;

@@ -482,7 +482,7 @@ fn run(cli: Cli) -> Result<usize> {
             print!("{}", mc.summary(&kinds));
             println!("wrote {}", file.display());
             println!("wrote {}", summary_file.display());
-            Ok(mc.failed().count())
+            Ok(mc.failed().count() + mc.lost().count())
         }
         Command::Reproduce {
             scenarios,

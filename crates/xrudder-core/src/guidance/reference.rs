@@ -12,14 +12,14 @@
 //! i.e. to starboard) and the output is the continuous (unwrapped) reference.
 //!
 //! PX4 style: a pure step function, `dt` per call, no allocation. Each call integrates in
-//! sub-steps of at most 0.01/ω (explicit Euler on the jerk; the limits applied in each
+//! sub-steps of at most 0.02/ω (explicit Euler on the jerk; the limits applied in each
 //! sub-step), so the result does not depend on the caller's period beyond the sampling of
 //! the command.
 
 use crate::autopilot::wrap_pi;
 
 /// Largest ω·h of one integration sub-step.
-const SUBSTEP_OMEGA_DT: f64 = 0.01;
+const SUBSTEP_OMEGA_DT: f64 = 0.02;
 /// Most sub-steps in one call (a call with a longer `dt` advances by at most this many).
 const MAX_SUBSTEPS: usize = 1000;
 
@@ -251,7 +251,8 @@ mod tests {
     #[test]
     fn the_result_barely_depends_on_the_call_period() {
         // The sub-steps make 0.05 s, 0.1 s and 0.2 s calls agree to the discretisation
-        // (sub-steps of 0.017, 0.02 and 0.02 s here): measured 1.5e-7 m apart after 40 s.
+        // (sub-steps of 0.025, 0.033 and 0.04 s here): measured 3.8e-7 and 2.9e-7 m apart
+        // after 40 s.
         let mut vals = [0.0; 3];
         for (i, dt) in [0.05, 0.1, 0.2].into_iter().enumerate() {
             let mut m = ReferenceModel::new(config(false), 0.0).unwrap();

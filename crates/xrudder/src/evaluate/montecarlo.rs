@@ -23,6 +23,10 @@ pub struct Case {
     /// Why the case failed (its controller's design was refused, or the run diverged), or
     /// `None` when it completed.
     pub failure: Option<String>,
+    /// The run left its envelope or lost control (false for a refused design).
+    pub lost_control: bool,
+    /// The first envelope event of a lost run (time, reason).
+    pub first_violation: Option<(f64, &'static str)>,
 }
 
 /// All cases, in (seed, controller) order.
@@ -92,7 +96,7 @@ pub fn monte_carlo_with_progress(
     let jobs: Vec<(u64, ControllerKind)> = (0..runs as u64)
         .flat_map(|i| kinds.iter().map(move |k| (base_seed.wrapping_add(i), *k)))
         .collect();
-    type Outcome = Result<(Metrics, Option<String>)>;
+    type Outcome = Result<(Metrics, Option<String>, bool, Option<(f64, &'static str)>)>;
     let slots: Vec<Mutex<Option<Outcome>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -116,10 +120,19 @@ pub fn monte_carlo_with_progress(
                 // Only the metrics are kept: no log, the metrics accumulate as the rows come.
                 let mut sink = MetricsSink::new(fault);
                 let r = match d.get(kind) {
-                    Err(why) => Ok((sink.metrics(), Some(format!("design refused: {why}")))),
+                    Err(why) => Ok((
+                        sink.metrics(),
+                        Some(format!("design refused: {why}")),
+                        false,
+                        None,
+                    )),
                     Ok(design) => run_design_into(&sc, design, &mut sink).map(|summary| {
                         let failure = summary.status.failed().then(|| summary.status.to_string());
-                        (sink.metrics(), failure)
+                        let first = summary
+                            .envelope_violations
+                            .first()
+                            .map(|e| (e.time_s, e.reason));
+                        (sink.metrics(), failure, summary.lost_control, first)
                     }),
                 };
                 if let Ok(mut slot) = slots[i].lock() {
@@ -144,12 +157,14 @@ pub fn monte_carlo_with_progress(
             .map_err(|_| Error::Numerical("monte carlo: a worker thread panicked".into()))?
             .take()
             .ok_or_else(|| Error::Numerical("monte carlo: a case was not run".into()))?;
-        let (metrics, failure) = r?;
+        let (metrics, failure, lost_control, first_violation) = r?;
         cases.push(Case {
             seed: *seed,
             kind: *kind,
             metrics,
             failure,
+            lost_control,
+            first_violation,
         });
     }
     Ok(MonteCarlo {
@@ -175,23 +190,39 @@ impl MonteCarlo {
         self.cases.iter().filter(|c| c.failure.is_some())
     }
 
-    /// One row per case: seed, controller, every metric, then `status` (`completed` or
+    /// The completed cases that lost control.
+    pub fn lost(&self) -> impl Iterator<Item = &Case> {
+        self.cases
+            .iter()
+            .filter(|c| c.failure.is_none() && c.lost_control)
+    }
+
+    /// One row per case: seed, controller, every metric, `lost_control` and
+    /// `first_violation` (`time_s reason`, empty if none), then `status` (`completed` or
     /// `failed`) and `failure` (the reason; the metric cells of a failed case are empty).
     pub fn csv(&self) -> String {
         let mut s = String::from("seed,controller,");
         s.push_str(&METRIC_NAMES.join(","));
-        s.push_str(",status,failure\n");
+        s.push_str(",lost_control,first_violation,status,failure\n");
         for c in &self.cases {
             let _ = write!(s, "{},{}", c.seed, c.kind.name());
+            let first = c
+                .first_violation
+                .map(|(t, r)| format!("{t} {r}"))
+                .unwrap_or_default();
+            let mut lost = String::new();
+            let _ = write!(lost, ",{},{}", c.lost_control, csv_field(&first));
             match &c.failure {
                 None => {
                     for v in c.metrics.values() {
                         push_metric(&mut s, v);
                     }
+                    s.push_str(&lost);
                     s.push_str(",completed,\n");
                 }
                 Some(why) => {
                     s.push_str(&",".repeat(METRIC_NAMES.len()));
+                    s.push_str(&lost);
                     let _ = writeln!(s, ",failed,{}", csv_field(why));
                 }
             }
@@ -276,6 +307,33 @@ impl MonteCarlo {
                     first.seed,
                     first.failure.as_deref().unwrap_or_default()
                 );
+            }
+        }
+        for k in kinds {
+            let completed = self
+                .cases
+                .iter()
+                .filter(|c| c.kind == *k && c.failure.is_none())
+                .count();
+            let mut lost = self.lost().filter(|c| c.kind == *k);
+            match lost.next() {
+                Some(first) => {
+                    let n = 1 + lost.count();
+                    let (t, why) = first.first_violation.unwrap_or((f64::NAN, ""));
+                    let _ = writeln!(
+                        s,
+                        "LOST CONTROL {}: {n} of {completed} completed runs (first, seed {}: {why} at t = {t:.2} s)",
+                        k.name(),
+                        first.seed
+                    );
+                }
+                None => {
+                    let _ = writeln!(
+                        s,
+                        "lost control {}: 0 of {completed} completed runs",
+                        k.name()
+                    );
+                }
             }
         }
         s
@@ -372,6 +430,9 @@ mod tests {
                 kind: ControllerKind::Lqr,
                 metrics: Metrics::from_values(v),
                 failure: failure.map(str::to_string),
+                // The case that never settles also left its envelope.
+                lost_control: seed == 2,
+                first_violation: (seed == 2).then_some((31.5, "heading error growing")),
             }
         };
         MonteCarlo {
@@ -441,5 +502,26 @@ mod tests {
         assert_eq!(quantile(&v, 0.5), 50.0);
         assert_eq!(quantile(&[1.0, 2.0], 0.5), 1.5);
         assert!(quantile(&[], 0.5).is_nan());
+    }
+
+    #[test]
+    fn lost_runs_are_counted_per_controller_and_listed_in_the_csv() {
+        let mc = cases();
+        assert_eq!(mc.lost().count(), 1);
+        let summary = mc.summary(&[ControllerKind::Lqr]);
+        assert!(
+            summary.contains(
+                "LOST CONTROL lqr: 1 of 3 completed runs (first, seed 2: heading error growing at t = 31.50 s)"
+            ),
+            "{summary}"
+        );
+        let csv = mc.csv();
+        let row2 = csv.lines().find(|l| l.starts_with("2,lqr,")).unwrap();
+        assert!(
+            row2.ends_with(",true,31.5 heading error growing,completed,"),
+            "{row2}"
+        );
+        let row1 = csv.lines().find(|l| l.starts_with("1,lqr,")).unwrap();
+        assert!(row1.ends_with(",false,,completed,"), "{row1}");
     }
 }
