@@ -10,9 +10,11 @@
 //! - the heading error (continuous, so circling keeps growing) or the depth error growing
 //!   for longer than the set time while its reference is still: an episode starts when
 //!   |error| is above its threshold and lasts while |error| stays within a hysteresis band
-//!   below the episode's peak; while the reference moves faster than its "still" rate the
-//!   episode is reset (a follower lags a moving reference by design; an error that keeps
-//!   growing once the reference has stopped is a vehicle out of control);
+//!   below the episode's peak; it counts once it has lasted longer than the set time and the
+//!   error has grown by at least the threshold since the episode began (a steady offset, e.g.
+//!   a heading error a current leaves, is not a loss); while the reference moves faster than
+//!   its "still" rate the episode is reset (a follower lags a moving reference by design; an
+//!   error that keeps growing once the reference has stopped is a vehicle out of control);
 //! - a sample that is not finite.
 
 use crate::autopilot::wrap_pi;
@@ -162,6 +164,8 @@ struct Growth {
     /// The last wrapped input (heading only).
     last_input: f64,
     started: bool,
+    /// |error| when the episode began.
+    start: f64,
     /// Peak |error| of the episode.
     peak: f64,
     /// How long the episode has lasted, s.
@@ -192,23 +196,22 @@ impl Growth {
         }
         self.last_input = e;
         let a = self.value.abs();
-        if moving {
-            // The reference is on its way: lag is not loss.
-            self.time = 0.0;
-            self.peak = a;
-            return false;
-        }
-        if a < min || a < self.peak - hyst {
-            // Below the threshold or falling: no episode.
+        if moving || a < min || a < self.peak - hyst {
+            // The reference is on its way (lag is not loss), or the error is below the
+            // threshold or falling: a new episode would start from here.
             self.time = 0.0;
             self.peak = if a < min { 0.0 } else { a };
+            self.start = self.peak;
             return false;
+        }
+        if self.time == 0.0 && self.start == 0.0 {
+            self.start = a;
         }
         if a > self.peak {
             self.peak = a;
         }
         self.time += dt;
-        self.time > limit_s
+        self.time > limit_s && self.peak - self.start >= min
     }
 }
 
@@ -449,15 +452,20 @@ mod tests {
             };
             assert!(m.update(&s, dt).is_empty(), "at {t}");
         }
-        // The same error, but the vehicle stops following when the reference stops: the
-        // error held at 4 m is flagged 30 s after the reference stopped.
+        // The vehicle stops following when the reference stops and the error keeps growing
+        // (0.1 m/s from 4 m at t = 60 s): flagged 30 s after the reference stopped, with
+        // the error 3 m larger.
         let mut m = EnvelopeMonitor::new(limits());
         let mut first = None;
         for k in 0..1500 {
             let t = k as f64 * dt;
             let mut s = level();
             s.depth_ref_rate_mps = if t < 60.0 { 0.4 } else { 0.0 };
-            s.depth_error_m = -4.0 * (1.0 - (-t / 10.0).exp());
+            s.depth_error_m = if t < 60.0 {
+                -4.0 * t / 60.0
+            } else {
+                -4.0 - 0.1 * (t - 60.0)
+            };
             if m.update(&s, dt).contains(Violations::DEPTH_DIVERGING) && first.is_none() {
                 first = Some(t);
             }
@@ -467,21 +475,31 @@ mod tests {
     }
 
     #[test]
-    fn a_depth_error_held_above_its_threshold_counts_as_growth() {
-        // A depth error that stays at 2 m (neither falling below its peak by 0.2 m nor
-        // under 1 m) lasts past 30 s: a vehicle that cannot reach its depth.
+    fn a_steady_offset_is_not_growth_and_a_drift_is() {
+        // A heading error held at 11° (what a cross current leaves an LQR) for 200 s: not
+        // growing, never flagged.
+        let mut m = EnvelopeMonitor::new(limits());
+        for _ in 0..2000 {
+            let mut s = level();
+            s.heading_error_rad = 11f64.to_radians();
+            assert!(m.update(&s, 0.1).is_empty());
+        }
+        // A depth error drifting from 0 at 0.05 m/s: above 1 m from t = 20 s, grown by 1 m
+        // (to 2 m) at t = 40 s, and the episode longer than 30 s after t = 50 s: flagged at
+        // the first call past both, 30.5 s into the episode (calls every 0.5 s count their
+        // dt from the first, at t = 20 s).
         let mut m = EnvelopeMonitor::new(limits());
         let dt = 0.5;
         let mut first = None;
-        for k in 0..100 {
+        for k in 0..200 {
+            let t = k as f64 * dt;
             let mut s = level();
-            s.depth_error_m = 2.0;
+            s.depth_error_m = 0.05 * t;
             if m.update(&s, dt).contains(Violations::DEPTH_DIVERGING) && first.is_none() {
-                first = Some(k as f64 * dt);
+                first = Some(t);
             }
         }
-        // The first call opens the episode with dt counted: 61 calls = 30.5 s > 30 s.
-        assert_eq!(first, Some(30.0));
+        assert_eq!(first, Some(50.0));
         assert_eq!(Violations::DEPTH_DIVERGING.reason(), "depth error growing");
         assert_eq!(Violations::PITCH.with(Violations::ROLL).reason(), "");
     }
