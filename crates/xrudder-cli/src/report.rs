@@ -125,6 +125,17 @@ pub fn design_text(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Str
                 .join(", "),
             p.r
         );
+        match (p.period_s, p.sampled_radius) {
+            (Some(t), Some(rho)) => {
+                let _ = writeln!(
+                    s,
+                    "  LQR: discrete at T = {t} s on the ZOH plane (sampled closed-loop spectral radius {rho:.6})"
+                );
+            }
+            _ => {
+                let _ = writeln!(s, "  LQR: continuous (the paper's eq. 13)");
+            }
+        }
         let _ = write!(s, "  K =\n{}", fmt_matrix(&p.lqr.k));
         let _ = writeln!(s, "  eig(A - B K) = {}", eig_text(p));
         let _ = writeln!(s, "  Riccati residual = {:.2e}", p.lqr.residual);
@@ -235,6 +246,9 @@ fn plane_json(p: &PlaneDesign) -> Value {
         "K": rows(&p.lqr.k),
         "S": rows(&p.lqr.s),
         "closed_loop_eigenvalues": p.lqr.closed_loop_eigenvalues.iter().map(|e| [e.re, e.im]).collect::<Vec<_>>(),
+        "lqr_design": if p.period_s.is_some() { "sampled" } else { "continuous" },
+        "period_s": p.period_s,
+        "sampled_spectral_radius": p.sampled_radius,
         "riccati_residual": p.lqr.residual,
         "x_trim": p.x_trim,
         "u_trim_rad": p.u_trim,
