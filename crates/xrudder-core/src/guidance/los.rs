@@ -313,6 +313,117 @@ mod tests {
         );
     }
 
+    /// What a turn-rate-limited point vehicle does on `path`: speed `u` through the water,
+    /// heading turned towards the command at most `rate` rad/s, current (cn, ce), starting at
+    /// waypoint 0 heading `psi0`. Besides the follower's own integral, a shadow integral
+    /// advances by the same law at every step, ungated (what the integral would have wound up
+    /// to without [`INTEGRAL_COURSE_GATE_RAD`]); both are read at the end of each leg.
+    struct Flight {
+        track: alloc_free::Track,
+        out: LosOutput,
+        /// Per leg (index of its target waypoint): the largest |y_e| on it, the follower's
+        /// integral and the shadow integral at its end (or at the end of the flight).
+        legs: [(f64, f64, f64); 8],
+    }
+
+    fn fly_turning(
+        los: &mut LineOfSight,
+        path: &[Waypoint],
+        u: f64,
+        rate: f64,
+        current: (f64, f64),
+        psi0: f64,
+        t: f64,
+    ) -> Flight {
+        let dt = 0.1;
+        let (mut n, mut e, mut psi) = (path[0].north_m, path[0].east_m, psi0);
+        let mut track = alloc_free::Track::default();
+        let mut legs = [(0.0f64, 0.0f64, 0.0f64); 8];
+        let mut shadow = 0.0;
+        let mut target = los.target();
+        let mut out = los.update(path, n, e, dt);
+        for k in 0..(t / dt) as usize {
+            out = los.update(path, n, e, dt);
+            if out.target != target {
+                target = out.target;
+                shadow = 0.0;
+            }
+            if out.complete {
+                break;
+            }
+            let ye = out.cross_track_m;
+            let delta = los.config.lookahead_m;
+            let arg = ye + los.config.kappa * shadow;
+            shadow += dt * delta * ye / (delta * delta + arg * arg);
+            let leg = &mut legs[out.target];
+            leg.0 = leg.0.max(ye.abs());
+            leg.1 = los.integral;
+            leg.2 = shadow;
+            let step = wrap_pi(out.heading_rad - psi);
+            psi = wrap_pi(psi + step.clamp(-rate * dt, rate * dt));
+            n += dt * (u * ComplexField::cos(psi) + current.0);
+            e += dt * (u * ComplexField::sin(psi) + current.1);
+            track.push(k as f64 * dt, ye, out.target);
+        }
+        Flight { track, out, legs }
+    }
+
+    #[test]
+    fn the_course_gate_keeps_a_turn_overshoot_out_of_the_integral_and_a_current_is_still_removed() {
+        // 1.5 m/s, at most 6 deg/s of turn (a turning radius of 14 m, over twice the 6 m
+        // lookahead): north 100 m, then a 90 deg turn onto a 300 m leg east, overshooting it.
+        let path = [wp(0.0, 0.0), wp(100.0, 0.0), wp(100.0, 300.0)];
+        let cfg = LosConfig {
+            lookahead_m: 6.0,
+            kappa: 0.5,
+        };
+        let rate = 6.0f64.to_radians();
+        let mut los = LineOfSight::new(cfg).unwrap();
+        let f = fly_turning(&mut los, &path, 1.5, rate, (0.0, 0.0), 0.0, 200.0);
+        assert_eq!(f.out.target, 2, "{:?}", f.out);
+        let (overshoot, integral, shadow) = f.legs[2];
+        // Measured: the turn overshoots the east leg by 9.35 m; ungated, the integral would
+        // have wound up to -5.42 m on it (an offset of κ y_int = 2.7 m to unwind), gated it
+        // ends at -6.3e-6 m, and |y_e| over the last 20 s is at most 1.06e-5 m.
+        assert!(overshoot > 5.0, "no overshoot to test: {overshoot} m");
+        assert!(
+            shadow < -2.0,
+            "the turn would not have wound up the integral: {shadow}"
+        );
+        assert!(integral.abs() < 1e-4, "gated integral {integral} m");
+        assert!(
+            f.track.max_abs_recent() < 2e-4,
+            "lasting offset {} m",
+            f.track.max_abs_recent()
+        );
+
+        // The same flight in a 0.3 m/s current to the north (across the east leg): the
+        // integral still takes the crab angle's offset out. At rest on the leg the command
+        // must be the crab angle asin(0.3/1.5) to port: κ y_int = −Δ tan(crab).
+        let mut los = LineOfSight::new(cfg).unwrap();
+        let f = fly_turning(&mut los, &path, 1.5, rate, (0.3, 0.0), 0.0, 200.0);
+        assert_eq!(f.out.target, 2, "{:?}", f.out);
+        let (overshoot, integral, shadow) = f.legs[2];
+        let expected = -6.0 * ComplexField::tan(libm_free_asin(0.2)) / 0.5;
+        // Measured: overshoot 14.06 m, the ungated integral would be -9.39 m, the gated one
+        // is 5.9e-6 m from −Δ tan(crab)/κ = −2.449 m, and |y_e| over the last 20 s is at most
+        // 3.5e-5 m.
+        assert!(overshoot > 5.0, "no overshoot to test: {overshoot} m");
+        assert!(
+            shadow < -5.0,
+            "the turn would not have wound up the integral: {shadow}"
+        );
+        assert!(
+            (integral - expected).abs() < 1e-4,
+            "integral {integral} m, the crab needs {expected} m"
+        );
+        assert!(
+            f.track.max_abs_recent() < 7e-4,
+            "lasting offset {} m",
+            f.track.max_abs_recent()
+        );
+    }
+
     fn libm_free_asin(x: f64) -> f64 {
         RealField::atan2(x, ComplexField::sqrt(1.0 - x * x))
     }
