@@ -214,7 +214,7 @@ pub(super) fn parse(
         return Err(InputError::invalid(
             path,
             "waypoints",
-            "a scenario flies either [[commands]] or [[waypoints]], not both",
+            "a scenario flies either commands (its [[commands]] entries) or waypoints (its [[waypoints]] entries), not both",
         )
         .into());
     }

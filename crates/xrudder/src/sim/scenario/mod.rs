@@ -241,9 +241,10 @@ impl ParsedScenario {
                     &v.source,
                     key,
                     format!(
-                        "{} deg excludes the vehicle's own trim ({} deg at the design speed)",
-                        short(lim.to_degrees()),
-                        short(angle.to_degrees())
+                        "{} deg excludes the vehicle's own trim ({:.2} deg at the design speed)",
+                        // The limit as the file gave it, not its round trip through radians.
+                        short((lim.to_degrees() * 1e9).round() / 1e9),
+                        angle.to_degrees()
                     ),
                 )
                 .into());
