@@ -331,6 +331,11 @@ fn vehicle_of(files: &[Shipped], scenario: &Shipped) -> String {
 
 /// A mutation of `f`: the new text, a description and what an exit-2 message must name.
 fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
+    if chance(rng, 0.2) {
+        if let Some(m) = mutate_guided(rng, f) {
+            return m;
+        }
+    }
     let t = &f.text;
     let keyed: Vec<&Leaf> = f.leaves.iter().filter(|l| l.key.is_some()).collect();
     match rng.next_u64() % 100 {
@@ -452,6 +457,223 @@ fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
                 format!("byte {at} = {b:#04x}"),
                 Expect::File,
             )
+        }
+    }
+}
+
+/// The keys of `[envelope]` (vehicles), `[guidance]` and each `[[waypoints]]` entry
+/// (scenarios), with values worth trying besides [`NUMBERS`]: each side of the limits the
+/// parsers check, and values a vehicle cannot fly (a pitch limit below the trim, a depth rate
+/// above U sin(pitch_max), an acceptance radius longer than a leg).
+const GUIDED: &[(&str, &str, &[&str])] = &[
+    (
+        "envelope",
+        "rated_depth_m",
+        &["0.4", "1", "4.9", "5", "100", "11000", "11001"],
+    ),
+    (
+        "envelope",
+        "pitch_max_deg",
+        &["0.5", "1", "1.5", "2", "3", "85", "86"],
+    ),
+    ("envelope", "roll_max_deg", &["0.5", "1", "2", "85", "90"]),
+    (
+        "envelope",
+        "depth_min_m",
+        &["0", "1.9", "2.1", "5.1", "99", "100", "101"],
+    ),
+    (
+        "envelope",
+        "speed_min_fraction",
+        &["0", "0.9", "0.95", "0.96", "1"],
+    ),
+    ("guidance", "shaping", &["true", "false", "1"]),
+    (
+        "guidance",
+        "heading_rate_max_dps",
+        &["0.01", "1", "5", "20", "50", "200"],
+    ),
+    (
+        "guidance",
+        "heading_accel_max_dps2",
+        &["0.001", "0.5", "5", "1e3"],
+    ),
+    (
+        "guidance",
+        "heading_omega_radps",
+        &["0.01", "0.5", "10", "10.5"],
+    ),
+    (
+        "guidance",
+        "depth_rate_max_mps",
+        &["0.01", "0.3", "0.77", "0.8", "2"],
+    ),
+    ("guidance", "depth_accel_max_mps2", &["0.001", "0.1", "10"]),
+    (
+        "guidance",
+        "depth_omega_radps",
+        &["0.01", "0.5", "10", "10.5"],
+    ),
+    (
+        "guidance",
+        "pitch_ref_max_deg",
+        &["0.5", "5", "15", "30", "31", "60"],
+    ),
+    ("guidance", "lookahead_m", &["0.01", "1", "6", "1e4", "1e5"]),
+    ("guidance", "los_kappa", &["0", "0.5", "10", "11"]),
+    (
+        "guidance",
+        "acceptance_radius_m",
+        &["0.01", "5", "99", "100", "200", "1e4"],
+    ),
+    (
+        "guidance",
+        "error_growth_s",
+        &["0.5", "1", "2", "1e5", "1e6"],
+    ),
+    ("waypoints", "north_m", &["0", "1", "200", "1e7", "1.1e7"]),
+    ("waypoints", "east_m", &["0", "100", "-1e7", "-1.1e7"]),
+    (
+        "waypoints",
+        "depth_m",
+        &["0", "0.4", "0.5", "20", "100", "101"],
+    ),
+    (
+        "waypoints",
+        "radius_m",
+        &["0.01", "5", "99", "100", "150", "1e4", "1e5"],
+    ),
+];
+
+/// The start of the line after the one that contains byte `pos`.
+fn next_line(text: &str, pos: usize) -> usize {
+    line_end(text, pos)
+}
+
+/// Byte offsets of the lines that are exactly `header` (`[guidance]`, `[[waypoints]]`).
+fn headers(text: &str, header: &str) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    for line in text.split_inclusive('\n') {
+        if line.split('#').next().unwrap_or("").trim() == header {
+            out.push(at);
+        }
+        at += line.len();
+    }
+    out
+}
+
+/// The end of the table whose header starts at `start`: the next line that opens a table, or
+/// the end of the file.
+fn table_end(text: &str, start: usize) -> usize {
+    let mut at = next_line(text, start);
+    while at < text.len() {
+        if text[at..].starts_with('[') {
+            return at;
+        }
+        at = next_line(text, at);
+    }
+    text.len()
+}
+
+/// A mutation aimed at the envelope, guidance and mission keys (issue 12): one of their keys
+/// set to a value of [`GUIDED`] (replaced when the file has it, added otherwise, with its table
+/// if need be), an entry of an array of tables deleted or given twice, or a `[[waypoints]]`
+/// entry added to a scenario of commands (or a `[[commands]]` entry to a mission). `None` when
+/// nothing applies to the file.
+fn mutate_guided(rng: &mut impl rand::Rng, f: &Shipped) -> Option<(String, String, Expect)> {
+    let t = &f.text;
+    let is_vehicle = f.rel.starts_with("vehicles/");
+    let wps = headers(t, "[[waypoints]]");
+    match rng.next_u64() % 6 {
+        // A key set to a chosen value.
+        0..=3 => {
+            let table = if is_vehicle {
+                "envelope"
+            } else if !wps.is_empty() && chance(rng, 0.5) {
+                "waypoints"
+            } else {
+                "guidance"
+            };
+            let keys: Vec<&(&str, &str, &[&str])> =
+                GUIDED.iter().filter(|(tb, _, _)| *tb == table).collect();
+            let (_, key, values) = **pick(rng, &keys);
+            let v = if chance(rng, 0.6) {
+                *pick(rng, values)
+            } else if chance(rng, 0.7) {
+                *pick(rng, NUMBERS)
+            } else {
+                *pick(rng, OTHER_TYPES)
+            };
+            let (prefix, header) = if table == "waypoints" {
+                let k = (rng.next_u64() % wps.len() as u64) as usize;
+                (format!("waypoints[{k}]"), Some(wps[k]))
+            } else {
+                let h = headers(t, &format!("[{table}]"));
+                (table.to_string(), h.first().copied())
+            };
+            let path = format!("{prefix}.{key}");
+            let text = if let Some(l) = f.leaves.iter().find(|l| l.path == path) {
+                splice(t, l.value.clone(), v)
+            } else if let Some(h) = header {
+                let at = next_line(t, h);
+                splice(t, at..at, &format!("{key} = {v}\n"))
+            } else {
+                format!("{t}\n[{table}]\n{key} = {v}\n")
+            };
+            Some((text, format!("{path} = {v}"), Expect::Key(path)))
+        }
+        // An entry of an array of tables deleted or given twice.
+        4 => {
+            let mut entries = Vec::new();
+            for name in ["waypoints", "commands", "faults"] {
+                for (k, h) in headers(t, &format!("[[{name}]]")).into_iter().enumerate() {
+                    entries.push((name, k, h));
+                }
+            }
+            if entries.is_empty() {
+                return None;
+            }
+            let (name, k, h) = *pick(rng, &entries);
+            let end = table_end(t, h);
+            let (text, what) = if chance(rng, 0.5) {
+                (splice(t, h..end, ""), format!("delete {name}[{k}]"))
+            } else {
+                let mut entry = t[h..end].to_string();
+                if !entry.ends_with('\n') {
+                    entry.push('\n');
+                }
+                let sep = if t[..end].ends_with('\n') { "" } else { "\n" };
+                (
+                    splice(t, end..end, &format!("{sep}{entry}")),
+                    format!("duplicate {name}[{k}]"),
+                )
+            };
+            Some((text, what, Expect::Key(name.to_string())))
+        }
+        // A mission and commands together.
+        _ => {
+            if is_vehicle {
+                return None;
+            }
+            if wps.is_empty() {
+                let depth = *pick(rng, &["2.0", "5.0", "0.1", "1e4"]);
+                let text = format!(
+                    "{t}\n[[waypoints]]\nnorth_m = 150.0\neast_m = 0.0\ndepth_m = {depth}\n"
+                );
+                Some((
+                    text,
+                    format!("add waypoints[0] at depth {depth}"),
+                    Expect::Key("waypoints".into()),
+                ))
+            } else {
+                let text = format!("{t}\n[[commands]]\ntime_s = 0.0\nheading_deg = 10.0\n");
+                Some((
+                    text,
+                    "add commands[0]".into(),
+                    Expect::Key("commands".into()),
+                ))
+            }
         }
     }
 }
@@ -1266,4 +1488,52 @@ fn the_oracles_catch_bad_outcomes() {
     ));
     assert!(long_number(&format!("got {}", 1e300)));
     assert!(!long_number("got 1e300, 12345678901234567890"));
+}
+
+/// The mutations aimed at issue 12's keys keep the TOML syntax and reach every key of
+/// [`GUIDED`] (in both vehicles' `[envelope]`, in `[guidance]` and in the survey's waypoints),
+/// the deletion and doubling of a waypoint and a mission given commands.
+#[test]
+fn the_guided_mutations_reach_every_envelope_guidance_and_waypoint_key() {
+    let files = shipped();
+    assert!(
+        files
+            .iter()
+            .any(|f| f.rel == "scenarios/survey-lawnmower.toml"),
+        "the shipped mission is fuzzed"
+    );
+    let mut seen = std::collections::BTreeSet::new();
+    for f in &files {
+        let mut rng = xrudder::random::stream(7, f.rel.len() as u64);
+        for _ in 0..400 {
+            let Some((text, what, expect)) = mutate_guided(&mut rng, f) else {
+                continue;
+            };
+            assert!(
+                DeTable::parse(&text).is_ok(),
+                "{}: `{what}` broke the syntax:\n{text}",
+                f.rel
+            );
+            let Expect::Key(path) = expect else {
+                panic!("{what}: a guided mutation expects a key");
+            };
+            // `waypoints[3].radius_m` counts as `waypoints.radius_m`.
+            let general = match path.split_once('[') {
+                Some((head, tail)) => format!("{head}{}", &tail[tail.find(']').unwrap() + 1..]),
+                None => path.clone(),
+            };
+            seen.insert((f.rel.starts_with("vehicles/"), general));
+            seen.insert((false, what.split(' ').next().unwrap().to_string()));
+        }
+    }
+    for (table, key, _) in GUIDED {
+        let on_vehicle = *table == "envelope";
+        assert!(
+            seen.contains(&(on_vehicle, format!("{table}.{key}"))),
+            "{table}.{key} is never mutated: {seen:?}"
+        );
+    }
+    for what in ["delete", "duplicate", "add"] {
+        assert!(seen.contains(&(false, what.to_string())), "no `{what}`");
+    }
 }

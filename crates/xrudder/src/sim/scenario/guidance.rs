@@ -209,7 +209,12 @@ pub(super) fn parse(
             check_depth(c, path, &format!("commands[{k}].depth_m"), d, &env)?;
         }
     }
-    let waypoints = waypoints(c, path, wps, initial, radius_default, &env)?;
+    let radius_from = if g.acceptance_radius_m.is_some() {
+        "guidance.acceptance_radius_m".to_string()
+    } else {
+        format!("{ACCEPTANCE_LENGTHS} x physical.length_m of the vehicle: guidance.acceptance_radius_m is not given")
+    };
+    let waypoints = waypoints(c, path, wps, initial, (radius_default, &radius_from), &env)?;
     if !waypoints.is_empty() && !commands.is_empty() {
         return Err(InputError::invalid(
             path,
@@ -255,7 +260,7 @@ fn waypoints(
     path: &Path,
     files: &[WaypointFile],
     initial: &Initial,
-    radius_default: f64,
+    (radius_default, default_from): (f64, &str),
     env: &Envelope,
 ) -> Result<Vec<Waypoint>> {
     if files.is_empty() {
@@ -268,27 +273,32 @@ fn waypoints(
         depth_m: initial.depth_m,
         radius_m: radius_default,
     });
+    // The keys that place waypoint `k` (`None`: the start), for messages that relate them.
+    let place = |k: Option<usize>| match k {
+        None => "the initial position (initial.north_m, initial.east_m)".to_string(),
+        Some(j) => format!("waypoints[{j}] (waypoints[{j}].north_m, waypoints[{j}].east_m)"),
+    };
     for (k, w) in files.iter().enumerate() {
         let key = |n: &str| format!("waypoints[{k}].{n}");
         let north = c.range(&key("north_m"), w.north_m, -1e7, 1e7)?;
         let east = c.range(&key("east_m"), w.east_m, -1e7, 1e7)?;
         check_depth(c, path, &key("depth_m"), w.depth_m, env)?;
-        let radius = match w.radius_m {
-            Some(r) => c.range(&key("radius_m"), c.positive(&key("radius_m"), r)?, 0.0, 1e4)?,
-            None => radius_default,
+        let (radius, radius_from) = match w.radius_m {
+            Some(r) => (
+                c.range(&key("radius_m"), c.positive(&key("radius_m"), r)?, 0.0, 1e4)?,
+                key("radius_m"),
+            ),
+            None => (radius_default, default_from.to_string()),
         };
         let prev = out[out.len() - 1];
         let leg = (north - prev.north_m).hypot(east - prev.east_m);
-        let from = if k == 0 {
-            "the initial position".to_string()
-        } else {
-            format!("waypoints[{}]", k - 1)
-        };
+        let from = place(k.checked_sub(1));
+        let here = format!("{}, {}", key("north_m"), key("east_m"));
         if leg == 0.0 {
             return Err(InputError::invalid(
                 path,
                 key("north_m"),
-                format!("the same position as {from}: a leg needs two distinct points"),
+                format!("{here}: the same position as {from}: a leg needs two distinct points"),
             )
             .into());
         }
@@ -297,8 +307,9 @@ fn waypoints(
                 path,
                 key("radius_m"),
                 format!(
-                    "the acceptance radius {} m is not shorter than the {} m leg from {from} (set radius_m or guidance.acceptance_radius_m)",
-                    short(radius),
+                    "the acceptance radius {} m ({radius_from}) is not shorter than the {} m leg from {from} to {here} (set radius_m or guidance.acceptance_radius_m)",
+                    // 3 lengths of 2.2 m print as 6.6, not 6.6000000000000005.
+                    short((radius * 1e9).round() / 1e9),
                     short(leg)
                 ),
             )
@@ -312,7 +323,7 @@ fn waypoints(
             return Err(InputError::invalid(
                 path,
                 key("north_m"),
-                format!("the same position as waypoints[{j}]"),
+                format!("{here}: the same position as {}", place(Some(j))),
             )
             .into());
         }
