@@ -3,7 +3,8 @@
 //!
 //! Each case is either one mutation of one shipped file (a number replaced by an extreme, a
 //! value of another type, a key deleted, duplicated or added, an array made shorter or
-//! longer, the file truncated or a byte flipped), run through `design`, `analyze`,
+//! longer, the file truncated or a byte flipped; about one mutation in five aims at issue 12's
+//! keys instead: [`mutate_guided`]), run through `design`, `analyze`,
 //! `simulate`, `compare` or `montecarlo`, or the shipped files with one or two random tuning
 //! flags. The case's seed decides everything: the same seed gives the same cases.
 //!
