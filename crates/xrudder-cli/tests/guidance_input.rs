@@ -104,13 +104,13 @@ const WP2: &str = "north_m = 0.0\neast_m = 100.0\ndepth_m = 5.0";
 
 #[test]
 fn a_non_finite_waypoint_position_is_refused() {
-    for (value, key) in [("nan", "north_m"), ("inf", "east_m")] {
+    for (from, to, key) in [
+        ("north_m = 200.0", "north_m = nan", "north_m"),
+        ("east_m = 0.0", "east_m = inf", "east_m"),
+    ] {
         let sb = Sandbox::new("wp-nonfinite");
         let s = sb.scenario(SURVEY);
-        let to = WP0.replace(
-            &format!("{key} = {}", if key == "north_m" { "200.0" } else { "0.0" }),
-            &format!("{key} = {value}"),
-        );
+        let to = WP0.replace(from, to);
         replace_once(&s, WP0, &to);
         let out = sb.simulate(&s);
         assert_input_error(&out, &s, &[&format!("waypoints[0].{key}"), "finite"]);
@@ -220,6 +220,9 @@ fn an_acceptance_radius_longer_than_a_leg_is_refused() {
             "waypoints[1].radius_m",
             "guidance.acceptance_radius_m",
             "100 m leg from waypoints[0]",
+            // The rule relates the radius and both ends' positions: all are named.
+            "waypoints[0].east_m",
+            "waypoints[1].north_m",
         ],
     );
 
@@ -321,4 +324,21 @@ fn an_envelope_that_excludes_the_trim_is_refused() {
     replace_once(&v, "pitch_max_deg = 30.0", "pitch_max_deg = 2.0");
     let out = sb.simulate(&sb.scenario("remus-depth-heading.toml"));
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+}
+
+#[test]
+fn a_rated_depth_above_the_shallowest_depth_is_refused_naming_both() {
+    // rated_depth_m 0.4 m with depth_min_m 0.5 m: the rule relates the two keys.
+    let sb = Sandbox::new("rated-shallow");
+    let v = sb.vehicle("paper-xrudder.toml");
+    replace_once(&v, "rated_depth_m = 100.0", "rated_depth_m = 0.4");
+    let out = run(["design".as_ref(), v.as_os_str()]);
+    assert_input_error(
+        &out,
+        &v,
+        &[
+            "key `envelope.rated_depth_m`",
+            "deeper than envelope.depth_min_m = 0.5 m",
+        ],
+    );
 }

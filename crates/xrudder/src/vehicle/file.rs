@@ -1005,7 +1005,8 @@ fn envelope(c: &Checker, f: Option<&EnvelopeFile>, length: f64) -> Result<Envelo
     let pitch = angle("envelope.pitch_max_deg", f.pitch_max_deg, d.pitch_max_rad)?;
     let roll = angle("envelope.roll_max_deg", f.roll_max_deg, d.roll_max_rad)?;
     let depth_min = match f.depth_min_m {
-        Some(v) => c.range("envelope.depth_min_m", v, 0.0, rated)?,
+        // Its relation to the rated depth is checked below, naming both keys.
+        Some(v) => c.range("envelope.depth_min_m", v, 0.0, 11_000.0)?,
         None => d.depth_min_m,
     };
     if depth_min >= rated {
