@@ -546,11 +546,6 @@ const GUIDED: &[(&str, &str, &[&str])] = &[
     ),
 ];
 
-/// The start of the line after the one that contains byte `pos`.
-fn next_line(text: &str, pos: usize) -> usize {
-    line_end(text, pos)
-}
-
 /// Byte offsets of the lines that are exactly `header` (`[guidance]`, `[[waypoints]]`).
 fn headers(text: &str, header: &str) -> Vec<usize> {
     let mut out = Vec::new();
@@ -567,12 +562,12 @@ fn headers(text: &str, header: &str) -> Vec<usize> {
 /// The end of the table whose header starts at `start`: the next line that opens a table, or
 /// the end of the file.
 fn table_end(text: &str, start: usize) -> usize {
-    let mut at = next_line(text, start);
+    let mut at = line_end(text, start);
     while at < text.len() {
         if text[at..].starts_with('[') {
             return at;
         }
-        at = next_line(text, at);
+        at = line_end(text, at);
     }
     text.len()
 }
@@ -617,7 +612,7 @@ fn mutate_guided(rng: &mut impl rand::Rng, f: &Shipped) -> Option<(String, Strin
             let text = if let Some(l) = f.leaves.iter().find(|l| l.path == path) {
                 splice(t, l.value.clone(), v)
             } else if let Some(h) = header {
-                let at = next_line(t, h);
+                let at = line_end(t, h);
                 splice(t, at..at, &format!("{key} = {v}\n"))
             } else {
                 format!("{t}\n[{table}]\n{key} = {v}\n")
