@@ -252,6 +252,12 @@ impl EnvelopeMonitor {
         self.active
     }
 
+    /// The heading error as the monitor tracks it, unwrapped by increments since the start,
+    /// rad (a circling vehicle's keeps growing).
+    pub fn heading_error_rad(&self) -> f64 {
+        self.heading.value
+    }
+
     /// Check one sample, `dt` after the last; returns the criteria violated now.
     pub fn update(&mut self, s: &EnvelopeSample, dt: f64) -> Violations {
         let l = &self.limits;

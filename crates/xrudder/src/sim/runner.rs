@@ -846,12 +846,13 @@ fn violation_detail(f: Violations, m: &EnvelopeMonitor, r: &Record) -> String {
             r.speed_mps, l.speed_min_mps
         ),
         Violations::HEADING_DIVERGING => format!(
-            "heading error {:.1} deg not falling for {:.0} s",
-            wrap_pi((r.heading_deg - r.heading_ref_deg).to_radians()).to_degrees(),
+            "heading error {:.1} deg (unwrapped: {:.1} turns) growing for more than {:.0} s",
+            m.heading_error_rad().to_degrees(),
+            m.heading_error_rad() / std::f64::consts::TAU,
             l.growth_time_s
         ),
         Violations::DEPTH_DIVERGING => format!(
-            "depth error {:.2} m not falling for {:.0} s",
+            "depth error {:.2} m growing for more than {:.0} s",
             r.depth_m - r.depth_ref_m,
             l.growth_time_s
         ),

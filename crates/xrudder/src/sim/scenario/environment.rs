@@ -184,9 +184,12 @@ pub(super) fn parse(
                     WaveError::NoComponents(_) | WaveError::TooManyComponents(_) => k("components"),
                     WaveError::TooSteep { .. } => k("hs_m"),
                 };
-                return Err(
-                    InputError::invalid(path, key, shorten_numbers(&err.to_string())).into(),
-                );
+                let mut msg = shorten_numbers(&err.to_string());
+                if matches!(err, WaveError::TooSteep { .. }) {
+                    // Steepness is hs_m and tp_s together: name the other key in full too.
+                    msg = msg.replace("tp_s", &k("tp_s"));
+                }
+                return Err(InputError::invalid(path, key, msg).into());
             }
             Some(sea)
         }
