@@ -260,6 +260,20 @@ enum Command {
     /// fins at trim, turning circles, zig-zags 10/10 and 20/20, stern-plane dives; print the
     /// figures (or JSON), write manoeuvre.json and track figures to DIR.
     Manoeuvre(manoeuvre::Args),
+    /// Fly a fault grid (a campaign file such as campaigns/fault-grid.toml: fins × fault
+    /// modes × manoeuvres × controllers, baseline and candidate allocators), write
+    /// faultgrid.csv (one row per run) and print the worst cases; exit 1 when a case breaks
+    /// the file's criteria (docs/allocation.md, "The stuck-fin grid").
+    Faultgrid {
+        /// Campaign file (TOML).
+        campaign: PathBuf,
+        /// Worker threads, 1 to 256 (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
@@ -411,6 +425,11 @@ fn run(cli: Cli) -> Result<usize> {
             &tuning,
         )
         .map(|()| 0),
+        Command::Faultgrid {
+            campaign,
+            threads,
+            out,
+        } => fault_grid(&campaign, threads, &out, quiet).map(|()| 0),
         Command::Montecarlo {
             scenario,
             runs,
@@ -754,4 +773,106 @@ fn check_kinds(kinds: &[ControllerKind]) -> Result<Vec<ControllerKind>> {
         })?;
     }
     Ok(kinds.to_vec())
+}
+
+/// `xrudder faultgrid`: run the grid, write `faultgrid.csv`, print the worst figures per
+/// manoeuvre and controller and every case that breaks the criteria (then exit 1).
+fn fault_grid(campaign: &Path, threads: Option<usize>, out: &Path, quiet: bool) -> Result<()> {
+    use xrudder::evaluate::faultgrid::{fault_label, run_grid, FaultGrid};
+    if let Some(t) = threads {
+        usage((1..=256).contains(&t), || {
+            format!("--threads must be within [1, 256], got {t}")
+        })?;
+    }
+    let grid = FaultGrid::from_file(campaign)?;
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let cases = grid.cases();
+    let mut st = outputs::begin(out)?;
+    if !quiet {
+        eprintln!("faultgrid: {} runs on {threads} threads", cases.len());
+    }
+    let r =
+        run_grid(&grid, &cases, threads).with_context(|| format!("in {}", campaign.display()))?;
+    let file = st.write("faultgrid.csv", r.csv(&grid).as_bytes())?;
+    outputs::commit(st, "faultgrid")?;
+    println!(
+        "campaign: {}, {} runs in {:.1} s on {threads} threads",
+        grid.name,
+        r.cases.len(),
+        r.wall_s
+    );
+    println!(
+        "{:<14} {:<5} {:>10} {:>10} {:>12} {:>12} {:>6}",
+        "manoeuvre", "ctrl", "max e_psi", "max e_z", "int ratio psi", "int ratio z", "lost"
+    );
+    for (m, man) in grid.manoeuvres.iter().enumerate() {
+        for kind in &grid.controllers {
+            let pairs: Vec<_> = r
+                .pairs(&grid)
+                .into_iter()
+                .filter(|(c, _)| {
+                    c.spec.manoeuvre == m && c.spec.kind == *kind && !c.spec.may_lose_control
+                })
+                .collect();
+            let worst = |f: &dyn Fn(&xrudder::evaluate::faultgrid::Figures) -> f64| {
+                pairs.iter().map(|(c, _)| f(&c.figures)).fold(0.0, f64::max)
+            };
+            let ratio = |f: &dyn Fn(&xrudder::evaluate::faultgrid::Figures) -> f64| {
+                pairs
+                    .iter()
+                    .filter_map(|(c, b)| b.map(|b| f(&c.figures) / f(&b.figures)))
+                    .fold(0.0, f64::max)
+            };
+            let lost = pairs.iter().filter(|(c, _)| c.figures.lost_control).count();
+            println!(
+                "{:<14} {:<5} {:>10.3} {:>10.4} {:>12.4} {:>12.4} {:>6}",
+                man.name,
+                kind.name(),
+                worst(&|f| f.heading_max_deg),
+                worst(&|f| f.depth_max_m),
+                ratio(&|f| f.heading_integral_deg_s),
+                ratio(&|f| f.depth_integral_m_s),
+                lost
+            );
+        }
+    }
+    let may: Vec<_> = r
+        .pairs(&grid)
+        .into_iter()
+        .filter(|(c, _)| c.spec.may_lose_control)
+        .collect();
+    if !may.is_empty() {
+        let lost = may.iter().filter(|(c, _)| c.figures.lost_control).count();
+        println!(
+            "cases that may lose control: {} of {} reported a loss of control",
+            lost,
+            may.len()
+        );
+    }
+    println!("wrote {}", file.display());
+    let v = r.violations(&grid);
+    for x in &v {
+        println!(
+            "FAIL {} fin {} {} {}: {}",
+            grid.manoeuvres[x.case.manoeuvre].name,
+            x.case.fin,
+            fault_label(&x.case.asked),
+            x.case.kind.name(),
+            x.what
+        );
+    }
+    if v.is_empty() {
+        println!("every case meets the criteria");
+        Ok(())
+    } else {
+        anyhow::bail!(
+            "{} case(s) break the criteria of {}",
+            v.len(),
+            campaign.display()
+        )
+    }
 }

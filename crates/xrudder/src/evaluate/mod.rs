@@ -2,6 +2,7 @@
 
 pub mod analysis;
 pub mod compare;
+pub mod faultgrid;
 pub mod manoeuvre;
 pub mod metrics;
 pub mod montecarlo;
