@@ -211,6 +211,14 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         }
         if h != self.allocator.health() {
             self.allocator.set_health(h);
+            // The reference follows what the tail can still do (1 when the allocator does
+            // not act on the health, as the blind pseudo-inverse).
+            // Deeper needs a positive stern plane (nose down), a heading increase a negative
+            // rudder (N > 0, docs/allocation.md).
+            if let Some(s) = &mut self.shaper {
+                let [rudder, stern, _] = self.allocator.authority();
+                s.derate(stern, (rudder.1, rudder.0));
+            }
         }
     }
 

@@ -39,6 +39,96 @@ impl Allocator {
     }
 }
 
+impl Allocator {
+    /// What is left of each axis' authority with the fin health the allocator acts on, as
+    /// fractions of the healthy tail's, `[rudder, stern, roll]`, each `(positive, negative)`
+    /// direction: for axis k, the largest deflection of that axis alone (the others held at
+    /// zero, the fixed fins' lift cancelled by the free fins) that keeps every fin within
+    /// ±δ_max, divided by the same with every fin healthy and the plain pseudo-inverse
+    /// (`δ_max / max_i |T⁺ e_k|_i`). Each is within [0, 1]; all are 1 when the method does
+    /// not act on the health (every method but
+    /// [`Method::FailureAware`](super::Method::FailureAware)) or every fin is healthy. A fin
+    /// stuck at its limit leaves 0 in the directions it cannot be cancelled in.
+    pub fn authority(&self) -> [(f64, f64); 3] {
+        let nominal = self.fixed.iter().all(Option::is_none) && self.t_eff == self.t;
+        if self.method != super::Method::FailureAware || nominal {
+            return [(1.0, 1.0); 3];
+        }
+        let m = self.fin_max;
+        let (lo, hi) = ([-m; N_FINS], [m; N_FINS]);
+        let zero = nalgebra::SVector::<f64, 3>::zeros();
+        let raw0 = super::pseudo_inverse::solve(&self.t_eff, &zero, &self.fixed, &self.p).2;
+        // Without the fixed fins cancelled there is no reach.
+        let cancelled = super::pseudo_inverse::within(&raw0, &self.fixed, &lo, &hi);
+        let mut out = [(1.0, 1.0); 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            let healthy_col: nalgebra::SVector<f64, N_FINS> = self.t_pinv.column(k).into();
+            let peak = healthy_col.amax();
+            if !(peak > 0.0) {
+                continue;
+            }
+            let healthy = m / peak;
+            let col: nalgebra::SVector<f64, N_FINS> = self.p.column(k).into();
+            let frac = |dir: &nalgebra::SVector<f64, N_FINS>| {
+                let f = if cancelled {
+                    super::saturation::max_step(dir, &raw0, &lo, &hi, healthy) / healthy
+                } else {
+                    0.0
+                };
+                if f.is_finite() {
+                    f.clamp(0.0, 1.0)
+                } else {
+                    0.0
+                }
+            };
+            *o = (frac(&col), frac(&(-col)));
+        }
+        out
+    }
+}
+
+/// The saturation rule of the failure-aware method once it knows of a failed fin: the
+/// configured rule ([`SaturationMode`](super::SaturationMode)) on the depth and heading
+/// demands alone (in the configured order, roll taken out of it), then the roll demand with
+/// the room that is left. With a fin gone the tail can seldom hold the roll trim (a
+/// propeller's torque) and both planes at once, and roll is the one axis the hull restores
+/// by itself (the metacentric height, BG), while depth and heading have no restoring: so
+/// roll gives way first. The healthy tail keeps the configured rule unchanged.
+pub(super) fn roll_last(
+    mode: super::SaturationMode,
+    order: [super::Axis; 3],
+    r: &nalgebra::SVector<f64, 3>,
+    base: &nalgebra::SVector<f64, N_FINS>,
+    p: &SMatrix<f64, 4, 3>,
+    lo: &[f64; N_FINS],
+    hi: &[f64; N_FINS],
+) -> nalgebra::SVector<f64, N_FINS> {
+    use super::{Axis, SaturationMode};
+    let mut planes_first = [Axis::Stern, Axis::Rudder, Axis::Roll];
+    let mut n = 0;
+    for a in order {
+        if a != Axis::Roll {
+            planes_first[n] = a;
+            n += 1;
+        }
+    }
+    planes_first[2] = Axis::Roll;
+    let mut planes = *r;
+    planes[Axis::Roll.index()] = 0.0;
+    let from = match mode {
+        SaturationMode::Scale => super::saturation::scale(&planes, base, p, lo, hi),
+        SaturationMode::Priority => {
+            super::priority::prioritize(planes_first, &planes, base, p, lo, hi)
+        }
+        SaturationMode::Balanced => {
+            super::saturation::balanced(planes_first, &planes, base, p, lo, hi)
+        }
+    };
+    let mut roll = nalgebra::SVector::<f64, 3>::zeros();
+    roll[Axis::Roll.index()] = r[Axis::Roll.index()];
+    super::priority::prioritize(planes_first, &roll, &from, p, lo, hi)
+}
+
 /// The working effectiveness `T_eff`, the fixed fins (angle) and the free fins for the fin
 /// health `health`.
 pub(super) fn working_set(
@@ -128,6 +218,49 @@ mod tests {
             .with_method(Method::Redistributed);
         b.set_health([FinHealth::Floating; N_FINS]);
         assert_eq!(b.working_effectiveness(), b.effectiveness());
+    }
+
+    #[test]
+    fn authority_left_by_a_failed_fin() {
+        let m = 0.4;
+        let mut a = Allocator::x_rudder(m)
+            .expect("valid")
+            .with_method(Method::FailureAware);
+        assert_eq!(a.authority(), [(1.0, 1.0); 3]);
+        // Fin 1 stuck at 0.6 m: the free fins 2–4 cancel it at [−0.6 m, −0.6 m, 0.6 m] (hand
+        // solution of the 3×3 minor). A unit deflection of one axis alone moves two free
+        // fins by ±2 (rudder: fins 2 and 3 by +2; stern: 3 by +2, 4 by −2; roll: 2 by +2, 4
+        // by −2), each from 0.6 m short of the limit on its way: (1 + 0.6) m / 2 = 0.8 m of
+        // the healthy 1.0 m (δ_max / 1) in the positive direction, (1 − 0.6) m / 2 = 0.2 m in
+        // the negative one.
+        a.set_health([
+            FinHealth::Stuck(0.6 * m),
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+        ]);
+        for (up, down) in a.authority() {
+            assert!(close(up, 0.8, TOL) && close(down, 0.2, TOL), "{up} {down}");
+        }
+        // Floating (no lift, at 0): half either way.
+        a.set_health([
+            FinHealth::Floating,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+        ]);
+        let (up, down) = a.authority()[1];
+        assert!(close(up, 0.5, TOL) && close(down, 0.5, TOL), "{up} {down}");
+        // Stuck at the limit: nothing left one way; a blind method keeps its full authority.
+        a.set_health([
+            FinHealth::Stuck(m),
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+        ]);
+        assert!(a.authority()[1].1.abs() < TOL);
+        let b = a.with_method(Method::PseudoInverse);
+        assert_eq!(b.authority(), [(1.0, 1.0); 3]);
     }
 
     #[test]

@@ -321,6 +321,17 @@ impl Allocator {
         // (not on the fins the redistribution clamped).
         let fins_v = match exact {
             Some(x) => x,
+            // A failed fin the method knows of: depth and heading first, roll with what is
+            // left (`failure_aware::roll_last`).
+            None if self.method == Method::FailureAware && !nominal => failure_aware::roll_last(
+                self.mode,
+                self.priority,
+                &residual,
+                &base,
+                &self.p,
+                &lo,
+                &hi,
+            ),
             None => match self.mode {
                 SaturationMode::Scale => saturation::scale(&residual, &base, &self.p, &lo, &hi),
                 SaturationMode::Priority => {

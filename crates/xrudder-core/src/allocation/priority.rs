@@ -27,7 +27,7 @@ pub enum Axis {
 
 impl Axis {
     /// Row index of this axis in `T` (column index in `T⁺`).
-    fn index(self) -> usize {
+    pub(super) fn index(self) -> usize {
         match self {
             Axis::Rudder => 0,
             Axis::Stern => 1,

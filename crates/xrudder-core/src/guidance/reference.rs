@@ -67,7 +67,14 @@ pub struct ReferenceModel {
     state: Reference,
     command: f64,
     status: ReferenceStatus,
+    /// Rate limit factors up and down, acceleration limit factor.
+    scale: (f64, f64, f64),
 }
+
+/// The smallest factor [`ReferenceModel::scale_limits`] takes: a reference that still moves
+/// (a tenth of the configured rate) even when a stuck fin leaves an axis no authority in
+/// one direction.
+pub const SCALE_MIN: f64 = 0.1;
 
 impl ReferenceModel {
     /// A model at rest at `x0`, commanded to `x0`. `None` if a parameter is not finite or
@@ -89,6 +96,7 @@ impl ReferenceModel {
             },
             command: x0,
             status: ReferenceStatus::default(),
+            scale: (1.0, 1.0, 1.0),
         })
     }
 
@@ -103,6 +111,32 @@ impl ReferenceModel {
             self.command = x0;
         }
         self.status = ReferenceStatus::default();
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &ReferenceConfig {
+        &self.config
+    }
+
+    /// Scale the limits: the rate may reach `rate_max · up` upwards (increasing value) and
+    /// `rate_max · down` downwards, the acceleration `accel_max · accel` either way (the
+    /// state is kept; a rate beyond the new limit is brought within it at the next
+    /// [`ReferenceModel::update`]). Each factor is bounded to [`SCALE_MIN`, 1]; a non-finite
+    /// one counts as 1. `(1, 1, 1)` restores the configuration's limits.
+    pub fn scale_limits(&mut self, up: f64, down: f64, accel: f64) {
+        let f = |x: f64| {
+            if x.is_finite() {
+                x.clamp(SCALE_MIN, 1.0)
+            } else {
+                1.0
+            }
+        };
+        self.scale = (f(up), f(down), f(accel));
+    }
+
+    /// The scale factors of [`ReferenceModel::scale_limits`]: (up, down, acceleration).
+    pub fn scale(&self) -> (f64, f64, f64) {
+        self.scale
     }
 
     /// The reference now, without advancing it.
@@ -132,6 +166,11 @@ impl ReferenceModel {
             return self.state;
         }
         let c = self.config;
+        let (r_up, r_down, a_max) = (
+            c.rate_max * self.scale.0,
+            c.rate_max * self.scale.1,
+            c.accel_max * self.scale.2,
+        );
         let w = c.omega_radps;
         let k = 2.0 * c.zeta + 1.0;
         let mut n = 1usize;
@@ -147,14 +186,14 @@ impl ReferenceModel {
             }
             let jerk = w * w * w * e - k * w * w * s.rate - k * w * s.accel;
             s.value += h * s.rate;
-            s.rate = (s.rate + h * s.accel).clamp(-c.rate_max, c.rate_max);
-            s.accel = (s.accel + h * jerk).clamp(-c.accel_max, c.accel_max);
+            s.rate = (s.rate + h * s.accel).clamp(-r_down, r_up);
+            s.accel = (s.accel + h * jerk).clamp(-a_max, a_max);
             // At the rate limit the acceleration may not push further out.
-            if (s.rate >= c.rate_max && s.accel > 0.0) || (s.rate <= -c.rate_max && s.accel < 0.0) {
+            if (s.rate >= r_up && s.accel > 0.0) || (s.rate <= -r_down && s.accel < 0.0) {
                 s.accel = 0.0;
             }
         }
-        status.limited = s.rate.abs() >= c.rate_max || s.accel.abs() >= c.accel_max;
+        status.limited = s.rate >= r_up || s.rate <= -r_down || s.accel.abs() >= a_max;
         self.status = status;
         self.state
     }

@@ -90,6 +90,25 @@ impl Shaper {
         &self.config
     }
 
+    /// Scale the depth and heading models' limits
+    /// ([`ReferenceModel::scale_limits`]): `depth` and `heading` are the (up, down) rate
+    /// factors (up: deeper, or heading increasing), the acceleration taking the smaller of
+    /// the two. The autopilot does this when a declared fin failure leaves the planes less
+    /// authority ([`Allocator::authority`](crate::allocation::Allocator::authority)), so the
+    /// reference does not run away from a vehicle that can no longer follow it; `(1, 1)`
+    /// restores the configured limits.
+    pub fn derate(&mut self, depth: (f64, f64), heading: (f64, f64)) {
+        self.depth
+            .scale_limits(depth.0, depth.1, depth.0.min(depth.1));
+        self.heading
+            .scale_limits(heading.0, heading.1, heading.0.min(heading.1));
+    }
+
+    /// The depth and heading models' scale factors (up, down, acceleration).
+    pub fn derating(&self) -> ((f64, f64, f64), (f64, f64, f64)) {
+        (self.depth.scale(), self.heading.scale())
+    }
+
     /// Start again from the next measurement.
     pub fn reset(&mut self) {
         self.started = false;
