@@ -854,24 +854,41 @@ fn fault_grid(campaign: &Path, threads: Option<usize>, out: &Path, quiet: bool) 
         );
     }
     println!("wrote {}", file.display());
-    let v = r.violations(&grid);
-    for x in &v {
-        println!(
-            "FAIL {} fin {} {} {}: {}",
+    let verdict = r.verdict(&grid);
+    let line = |x: &xrudder::evaluate::faultgrid::Violation| {
+        format!(
+            "{} fin {} {} {}: {}",
             grid.manoeuvres[x.case.manoeuvre].name,
             x.case.fin,
             fault_label(&x.case.asked),
             x.case.kind.name(),
             x.what
+        )
+    };
+    for (x, i) in &verdict.known {
+        println!("known failure [{i}] {}", line(x));
+    }
+    for i in &verdict.stale {
+        println!(
+            "note: known_failures[{i}] matched no failing case: {}",
+            grid.known_failures[*i].reason
         );
     }
-    if v.is_empty() {
-        println!("every case meets the criteria");
+    for x in &verdict.unexpected {
+        println!("FAIL {}", line(x));
+    }
+    println!(
+        "{} known failure(s), {} unexpected",
+        verdict.known.len(),
+        verdict.unexpected.len()
+    );
+    if verdict.unexpected.is_empty() {
+        println!("every other case meets the criteria");
         Ok(())
     } else {
         anyhow::bail!(
-            "{} case(s) break the criteria of {}",
-            v.len(),
+            "{} case(s) break the criteria of {} and are not known failures",
+            verdict.unexpected.len(),
             campaign.display()
         )
     }

@@ -50,6 +50,20 @@ struct GridFile {
     criteria: CriteriaFile,
     manoeuvres: Vec<ManoeuvreFile>,
     faults: Vec<FaultFile>,
+    #[serde(default)]
+    known_failures: Vec<KnownFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KnownFile {
+    manoeuvres: Option<Vec<String>>,
+    fins: Option<Vec<usize>>,
+    mode: Option<ModeName>,
+    angles_deg: Option<Vec<f64>>,
+    factors: Option<Vec<f64>>,
+    controllers: Option<Vec<ControllerKind>>,
+    reason: String,
 }
 
 #[derive(Debug, Deserialize)]
@@ -58,6 +72,10 @@ struct CriteriaFile {
     heading_max_deg: f64,
     depth_max_m: f64,
     integral_margin: f64,
+    #[serde(default)]
+    heading_integral_floor_deg_s: f64,
+    #[serde(default)]
+    depth_integral_floor_m_s: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -87,6 +105,10 @@ pub struct Criteria {
     /// The candidate's post-fault integrals may exceed the baseline's by this fraction
     /// (0.01: 1 %).
     pub integral_margin: f64,
+    /// ... plus this much of ∫|e_ψ| dt, deg·s (a resolution below which neither is worse).
+    pub heading_integral_floor_deg_s: f64,
+    /// ... plus this much of ∫|e_z| dt, m·s.
+    pub depth_integral_floor_m_s: f64,
 }
 
 /// One manoeuvre of the grid: a scenario (vehicle, commands, timing) without faults.
@@ -107,6 +129,62 @@ pub struct GridFault {
     /// The case passes if the candidate's run reports a loss of control (`lost_control`,
     /// or a diverged run) instead of meeting the criteria.
     pub may_lose_control: bool,
+}
+
+/// Cases the candidate is known to fail, with the reason (`[[known_failures]]`): each
+/// given key narrows the entry (an absent one matches every case); a stuck angle matches
+/// the angle the file asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KnownFailure {
+    /// Manoeuvre indices (`None`: all).
+    pub manoeuvres: Option<Vec<usize>>,
+    /// Fins, 1-based (`None`: all).
+    pub fins: Option<Vec<usize>>,
+    /// Faults as asked (`None`: all); a mode without angles or factors matches all of them.
+    pub faults: Option<FaultMatch>,
+    /// Controllers (`None`: all).
+    pub controllers: Option<Vec<ControllerKind>>,
+    /// Why the case fails.
+    pub reason: String,
+}
+
+/// The fault part of a [`KnownFailure`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum FaultMatch {
+    /// Stuck at any of these angles (rad; empty: any angle).
+    Stuck(Vec<f64>),
+    /// Floating.
+    Floating,
+    /// Any of these factors (empty: any).
+    Effectiveness(Vec<f64>),
+}
+
+impl KnownFailure {
+    /// Whether `case` is one of the entry's.
+    pub fn matches(&self, case: &CaseSpec) -> bool {
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-9;
+        let fault = match (&self.faults, case.asked) {
+            (None, _) => true,
+            (Some(FaultMatch::Stuck(v)), FaultMode::Stuck(a)) => {
+                v.is_empty() || v.iter().any(|x| near(*x, a))
+            }
+            (Some(FaultMatch::Floating), FaultMode::Floating) => true,
+            (Some(FaultMatch::Effectiveness(v)), FaultMode::Effectiveness(e)) => {
+                v.is_empty() || v.iter().any(|x| near(*x, e))
+            }
+            _ => false,
+        };
+        fault
+            && self
+                .manoeuvres
+                .as_ref()
+                .is_none_or(|m| m.contains(&case.manoeuvre))
+            && self.fins.as_ref().is_none_or(|f| f.contains(&case.fin))
+            && self
+                .controllers
+                .as_ref()
+                .is_none_or(|c| c.contains(&case.kind))
+    }
 }
 
 /// A campaign file, read and checked, its manoeuvre scenarios built.
@@ -136,6 +214,8 @@ pub struct FaultGrid {
     pub manoeuvres: Vec<Manoeuvre>,
     /// Faults (each applied to every fin).
     pub faults: Vec<GridFault>,
+    /// Cases the candidate is known to fail.
+    pub known_failures: Vec<KnownFailure>,
 }
 
 impl FaultGrid {
@@ -181,6 +261,18 @@ impl FaultGrid {
                 f.criteria.integral_margin,
                 0.0,
                 10.0,
+            )?,
+            heading_integral_floor_deg_s: c.range(
+                "criteria.heading_integral_floor_deg_s",
+                f.criteria.heading_integral_floor_deg_s,
+                0.0,
+                1e6,
+            )?,
+            depth_integral_floor_m_s: c.range(
+                "criteria.depth_integral_floor_m_s",
+                f.criteria.depth_integral_floor_m_s,
+                0.0,
+                1e6,
             )?,
         };
         if f.manoeuvres.is_empty() {
@@ -277,7 +369,84 @@ impl FaultGrid {
                 }
             }
         }
+        let mut known_failures = Vec::with_capacity(f.known_failures.len());
+        for (k, kf) in f.known_failures.iter().enumerate() {
+            let key = |n: &str| format!("known_failures[{k}].{n}");
+            let manoeuvres = match &kf.manoeuvres {
+                None => None,
+                Some(names) => {
+                    let mut v = Vec::with_capacity(names.len());
+                    for (j, n) in names.iter().enumerate() {
+                        let i = manoeuvres
+                            .iter()
+                            .position(|m| &m.name == n)
+                            .ok_or_else(|| {
+                                bad(
+                                    &format!("{}[{j}]", key("manoeuvres")),
+                                    format!("\"{n}\" is not the name of a [[manoeuvres]] entry"),
+                                )
+                            })?;
+                        v.push(i);
+                    }
+                    Some(v)
+                }
+            };
+            if let Some(fins) = &kf.fins {
+                for (j, fin) in fins.iter().enumerate() {
+                    if !(1..=4).contains(fin) {
+                        return Err(bad(
+                            &format!("{}[{j}]", key("fins")),
+                            format!("must be 1, 2, 3 or 4, got {fin}"),
+                        ));
+                    }
+                }
+            }
+            let list = |name: &str, v: &Option<Vec<f64>>, lo: f64, hi: f64| -> Result<Vec<f64>> {
+                let mut out = Vec::new();
+                for (j, x) in v.iter().flatten().enumerate() {
+                    out.push(c.range(&format!("{}[{j}]", key(name)), *x, lo, hi)?);
+                }
+                Ok(out)
+            };
+            let used = match kf.mode {
+                Some(ModeName::Stuck) => "angles_deg",
+                Some(ModeName::Effectiveness) => "factors",
+                _ => "",
+            };
+            for (name, v) in [("angles_deg", &kf.angles_deg), ("factors", &kf.factors)] {
+                if v.is_some() && name != used {
+                    return Err(bad(&key(name), "is not used by this mode".into()));
+                }
+            }
+            let faults = match kf.mode {
+                None => None,
+                Some(ModeName::Floating) => Some(FaultMatch::Floating),
+                Some(ModeName::Stuck) => Some(FaultMatch::Stuck(
+                    list("angles_deg", &kf.angles_deg, -90.0, 90.0)?
+                        .into_iter()
+                        .map(f64::to_radians)
+                        .collect(),
+                )),
+                Some(ModeName::Effectiveness) => Some(FaultMatch::Effectiveness(list(
+                    "factors",
+                    &kf.factors,
+                    0.0,
+                    1.0,
+                )?)),
+            };
+            if kf.reason.trim().is_empty() {
+                return Err(bad(&key("reason"), "must say why the cases fail".into()));
+            }
+            known_failures.push(KnownFailure {
+                manoeuvres,
+                fins: kf.fins.clone(),
+                faults,
+                controllers: kf.controllers.clone(),
+                reason: kf.reason.clone(),
+            });
+        }
         Ok(FaultGrid {
+            known_failures,
             name: f.name,
             description: f.description,
             source: path.to_path_buf(),
@@ -565,7 +734,44 @@ pub struct Violation {
     pub what: String,
 }
 
+/// The violations of a grid sorted by the campaign's `[[known_failures]]`.
+#[derive(Debug, Clone, Default)]
+pub struct Verdict {
+    /// Violations no known failure covers: the grid fails.
+    pub unexpected: Vec<Violation>,
+    /// Violations a known failure covers, with the index of the first that does.
+    pub known: Vec<(Violation, usize)>,
+    /// Known-failure entries that matched a case of this run but no violation (they may be
+    /// fixed: remove them).
+    pub stale: Vec<usize>,
+}
+
 impl GridResult {
+    /// [`GridResult::violations`] sorted by the known failures.
+    pub fn verdict(&self, grid: &FaultGrid) -> Verdict {
+        let mut v = Verdict::default();
+        let mut used = vec![false; grid.known_failures.len()];
+        for x in self.violations(grid) {
+            match grid.known_failures.iter().position(|k| k.matches(&x.case)) {
+                Some(i) => {
+                    used[i] = true;
+                    v.known.push((x, i));
+                }
+                None => v.unexpected.push(x),
+            }
+        }
+        for (i, k) in grid.known_failures.iter().enumerate() {
+            let ran = self
+                .cases
+                .iter()
+                .any(|c| c.spec.method == grid.candidate && k.matches(&c.spec));
+            if ran && !used[i] {
+                v.stale.push(i);
+            }
+        }
+        v
+    }
+
     /// The candidate's result of each case next to the baseline's of the same case
     /// (manoeuvre, fin, fault, controller).
     pub fn pairs(&self, grid: &FaultGrid) -> Vec<(&CaseResult, Option<&CaseResult>)> {
@@ -624,7 +830,9 @@ impl GridResult {
                 Some(b) => {
                     let k = 1.0 + cr.integral_margin;
                     let bf = &b.figures;
-                    if f.heading_integral_deg_s > k * bf.heading_integral_deg_s {
+                    if f.heading_integral_deg_s
+                        > k * bf.heading_integral_deg_s + cr.heading_integral_floor_deg_s
+                    {
                         what.push(format!(
                             "int |e_psi| {:.3} deg s > {} x baseline {:.3}",
                             f.heading_integral_deg_s,
@@ -632,7 +840,9 @@ impl GridResult {
                             bf.heading_integral_deg_s
                         ));
                     }
-                    if f.depth_integral_m_s > k * bf.depth_integral_m_s {
+                    if f.depth_integral_m_s
+                        > k * bf.depth_integral_m_s + cr.depth_integral_floor_m_s
+                    {
                         what.push(format!(
                             "int |e_z| {:.4} m s > {} x baseline {:.4}",
                             f.depth_integral_m_s,
