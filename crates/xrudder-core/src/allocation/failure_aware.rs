@@ -64,7 +64,7 @@ impl Allocator {
         for (k, o) in out.iter_mut().enumerate() {
             let healthy_col: nalgebra::SVector<f64, N_FINS> = self.t_pinv.column(k).into();
             let peak = healthy_col.amax();
-            if !(peak > 0.0) {
+            if peak.is_nan() || peak <= 0.0 {
                 continue;
             }
             let healthy = m / peak;

@@ -229,6 +229,25 @@ mod tests {
     }
 
     #[test]
+    fn scaled_limits_are_per_direction_and_restored() {
+        let mut m = ReferenceModel::new(config(false), 0.0).expect("valid");
+        m.scale_limits(0.5, 1.0, 0.25);
+        assert_eq!(m.scale(), (0.5, 1.0, 0.25));
+        // Up: the rate stops at 0.5 × 0.2, the acceleration at 0.25 × 0.1.
+        let (v, a, _) = run(&mut m, 10.0, 60.0, 0.1);
+        assert!((v - 0.1).abs() < 1e-12 && a <= 0.025 + 1e-12, "{v} {a}");
+        // Down: the full 0.2.
+        let (v, _, _) = run(&mut m, -10.0, 200.0, 0.1);
+        assert!((v - 0.2).abs() < 1e-12, "{v}");
+        // Bounded to [SCALE_MIN, 1]; a NaN counts as 1; (1, 1, 1) restores the limits.
+        m.scale_limits(0.0, 2.0, f64::NAN);
+        assert_eq!(m.scale(), (SCALE_MIN, 1.0, 1.0));
+        m.scale_limits(1.0, 1.0, 1.0);
+        let (v, _, _) = run(&mut m, 10.0, 200.0, 0.1);
+        assert!((v - 0.2).abs() < 1e-12, "{v}");
+    }
+
+    #[test]
     fn a_small_step_follows_the_linear_model_without_overshoot() {
         // Unsaturated (0.01 m with limits far above what it needs): the linear model's step
         // response, y(t) = 1 − e^{−t}(1 + t + t²/2) for ω = 1, ζ = 1 (triple pole at −1; the
