@@ -11,64 +11,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Output;
 
-use common::{describe, run, workspace_root};
+use common::{describe, replace_once, run, workspace_root, Sandbox};
 
-/// A temporary copy of `vehicles/` and `scenarios/`, removed on drop.
-struct Sandbox {
-    root: PathBuf,
-}
-
-impl Sandbox {
-    fn new(tag: &str) -> Sandbox {
-        let root = common::temp_dir("xrudder-bad-input", tag);
-        let ws = workspace_root();
-        for sub in ["vehicles", "scenarios"] {
-            let dst = root.join(sub);
-            std::fs::create_dir_all(&dst).expect("create sandbox dir");
-            for entry in std::fs::read_dir(ws.join(sub)).expect("read shipped dir") {
-                let p = entry.expect("dir entry").path();
-                if p.extension().is_some_and(|e| e == "toml") {
-                    std::fs::copy(&p, dst.join(p.file_name().unwrap())).expect("copy shipped file");
-                }
-            }
-        }
-        Sandbox { root }
-    }
-
-    fn vehicle(&self, name: &str) -> PathBuf {
-        self.root.join("vehicles").join(name)
-    }
-
-    fn scenario(&self, name: &str) -> PathBuf {
-        self.root.join("scenarios").join(name)
-    }
-
-    fn out_dir(&self) -> PathBuf {
-        self.root.join("out")
-    }
-}
-
-impl Drop for Sandbox {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.root);
-    }
-}
-
-/// Replace exactly one occurrence of `from` by `to` in the file (fails if `from` is not there
-/// exactly once, so that a change of the shipped files does not silently void a test).
-fn replace_once(path: &Path, from: &str, to: &str) {
-    let text = std::fs::read_to_string(path).expect("read toml");
-    let n = text.matches(from).count();
-    assert_eq!(
-        n,
-        1,
-        "expected `{from}` exactly once in {}, found {n}",
-        path.display()
-    );
-    std::fs::write(path, text.replacen(from, to, 1)).expect("write toml");
+fn sandbox(tag: &str) -> Sandbox {
+    Sandbox::new("xrudder-bad-input", tag)
 }
 
 /// Delete the (single) line whose trimmed text starts with `prefix`.
@@ -150,7 +99,7 @@ fn assert_input_error(out: &Output, file: &Path, needles: &[&str]) {
 
 #[test]
 fn missing_mass_kg_is_named() {
-    let sb = Sandbox::new("missing-mass");
+    let sb = sandbox("missing-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     delete_line(&v, "mass_kg =");
     let out = design(&v, &[]);
@@ -159,7 +108,7 @@ fn missing_mass_kg_is_named() {
 
 #[test]
 fn wrong_type_mass_kg_is_named() {
-    let sb = Sandbox::new("wrong-type-mass");
+    let sb = sandbox("wrong-type-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "mass_kg = 68.0", "mass_kg = \"heavy\"");
     let out = design(&v, &[]);
@@ -168,7 +117,7 @@ fn wrong_type_mass_kg_is_named() {
 
 #[test]
 fn unknown_key_in_physical_is_named() {
-    let sb = Sandbox::new("unknown-key");
+    let sb = sandbox("unknown-key");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "[physical]\n", "[physical]\nmasss_kg = 1.0\n");
     let out = design(&v, &[]);
@@ -181,7 +130,7 @@ fn unknown_key_in_physical_is_named() {
 
 #[test]
 fn negative_mass_is_rejected() {
-    let sb = Sandbox::new("negative-mass");
+    let sb = sandbox("negative-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "mass_kg = 68.0", "mass_kg = -68.0");
     let out = design(&v, &[]);
@@ -190,7 +139,7 @@ fn negative_mass_is_rejected() {
 
 #[test]
 fn negative_mass_is_rejected_remus() {
-    let sb = Sandbox::new("negative-mass-remus");
+    let sb = sandbox("negative-mass-remus");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "mass_kg = 30.48", "mass_kg = -30.48");
     let out = design(&v, &[]);
@@ -199,7 +148,7 @@ fn negative_mass_is_rejected_remus() {
 
 #[test]
 fn unknown_preset_on_command_line() {
-    let sb = Sandbox::new("preset-flag");
+    let sb = sandbox("preset-flag");
     let v = sb.vehicle("paper-xrudder.toml");
     let out = design(&v, &["--preset", "nonsense"]);
     assert_input_error(
@@ -217,7 +166,7 @@ fn unknown_preset_on_command_line() {
 
 #[test]
 fn unknown_preset_in_file() {
-    let sb = Sandbox::new("preset-file");
+    let sb = sandbox("preset-file");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "preset = \"paper-corrected\"", "preset = \"nonsense\"");
     let out = design(&v, &[]);
@@ -236,7 +185,7 @@ fn unknown_preset_in_file() {
 
 #[test]
 fn unknown_preset_on_simulate_command_line() {
-    let sb = Sandbox::new("preset-simulate");
+    let sb = sandbox("preset-simulate");
     let s = sb.scenario("paper-depth.toml");
     let out = simulate(&s, &sb.out_dir(), &["--preset", "nonsense"]);
     assert_input_error(
@@ -253,7 +202,7 @@ fn unknown_preset_on_simulate_command_line() {
 
 #[test]
 fn preset_for_vehicle_without_presets() {
-    let sb = Sandbox::new("preset-remus");
+    let sb = sandbox("preset-remus");
     let v = sb.vehicle("remus100.toml");
     let out = design(&v, &["--preset", "paper-literal"]);
     assert_input_error(
@@ -265,7 +214,7 @@ fn preset_for_vehicle_without_presets() {
 
 #[test]
 fn indefinite_mass_matrix_is_rejected() {
-    let sb = Sandbox::new("indefinite-mass");
+    let sb = sandbox("indefinite-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "z_qdot_kgm = -6.4", "z_qdot_kgm = -500.0");
     replace_once(&v, "m_wdot_kgm = -6.4", "m_wdot_kgm = -500.0");
@@ -275,7 +224,7 @@ fn indefinite_mass_matrix_is_rejected() {
 
 #[test]
 fn asymmetric_added_mass_cross_terms_are_rejected() {
-    let sb = Sandbox::new("asymmetric-mass");
+    let sb = sandbox("asymmetric-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "y_rdot_kgm = 6.4", "y_rdot_kgm = 7.0");
     let out = design(&v, &[]);
@@ -288,7 +237,7 @@ fn asymmetric_added_mass_cross_terms_are_rejected() {
 
 #[test]
 fn positive_added_mass_diagonal_is_rejected() {
-    let sb = Sandbox::new("positive-added-mass");
+    let sb = sandbox("positive-added-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "z_wdot_kg = -71.0", "z_wdot_kg = 71.0");
     let out = design(&v, &[]);
@@ -297,7 +246,7 @@ fn positive_added_mass_diagonal_is_rejected() {
 
 #[test]
 fn unknown_fin_model_is_rejected() {
-    let sb = Sandbox::new("fin-model");
+    let sb = sandbox("fin-model");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "model = \"virtual\"", "model = \"flapping\"");
     let out = design(&v, &[]);
@@ -310,7 +259,7 @@ fn unknown_fin_model_is_rejected() {
 
 #[test]
 fn lift_fins_with_linear_model_are_rejected() {
-    let sb = Sandbox::new("fin-model-lift");
+    let sb = sandbox("fin-model-lift");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "model = \"virtual\"", "model = \"lift\"");
     let out = design(&v, &[]);
@@ -320,7 +269,7 @@ fn lift_fins_with_linear_model_are_rejected() {
 #[test]
 fn stall_keys_are_checked() {
     // The stall and its fall must end before the flat plate's 45° peak.
-    let sb = Sandbox::new("stall-range");
+    let sb = sandbox("stall-range");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "stall_drop_deg = 5.0", "stall_drop_deg = 30.0");
     let out = design(&v, &[]);
@@ -330,7 +279,7 @@ fn stall_keys_are_checked() {
         &["fins.stall_drop_deg", "30", "fins.stall_deg", "at most 20"],
     );
     // A lever arm is the virtual model's: the per-fin model uses the fin's position.
-    let sb = Sandbox::new("stall-lever-lift");
+    let sb = sandbox("stall-lever-lift");
     let v = sb.vehicle("remus100.toml");
     replace_once(
         &v,
@@ -344,12 +293,12 @@ fn stall_keys_are_checked() {
         &["fins.stall_lever_m", "must not be given", "lift"],
     );
     // Post-stall parameters without a stall angle say so.
-    let sb = Sandbox::new("stall-missing");
+    let sb = sandbox("stall-missing");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "stall_deg = 30.0", "");
     let out = design(&v, &[]);
     assert_input_error(&out, &v, &["fins.stall_drop_deg", "without fins.stall_deg"]);
-    let sb = Sandbox::new("stall-fraction");
+    let sb = sandbox("stall-fraction");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "post_stall_fraction = 0.5", "post_stall_fraction = 1.5");
     let out = design(&v, &[]);
@@ -358,7 +307,7 @@ fn stall_keys_are_checked() {
 
 #[test]
 fn fractional_deflection_sign_is_rejected() {
-    let sb = Sandbox::new("deflection-sign");
+    let sb = sandbox("deflection-sign");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -375,7 +324,7 @@ fn fractional_deflection_sign_is_rejected() {
 
 #[test]
 fn effectiveness_above_one_is_rejected() {
-    let sb = Sandbox::new("effectiveness");
+    let sb = sandbox("effectiveness");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -388,7 +337,7 @@ fn effectiveness_above_one_is_rejected() {
 
 #[test]
 fn wrong_number_of_fins_is_rejected() {
-    let sb = Sandbox::new("fin-count");
+    let sb = sandbox("fin-count");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -401,7 +350,7 @@ fn wrong_number_of_fins_is_rejected() {
 
 #[test]
 fn linear_coefficient_forbidden_with_linear_model() {
-    let sb = Sandbox::new("z-uw");
+    let sb = sandbox("z-uw");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -418,7 +367,7 @@ fn linear_coefficient_forbidden_with_linear_model() {
 
 #[test]
 fn unknown_linear_from_is_rejected() {
-    let sb = Sandbox::new("linear-from");
+    let sb = sandbox("linear-from");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -441,7 +390,7 @@ fn unknown_linear_from_is_rejected() {
 
 #[test]
 fn missing_linear_coefficient_with_coefficients() {
-    let sb = Sandbox::new("missing-z-uw");
+    let sb = sandbox("missing-z-uw");
     let v = sb.vehicle("remus100.toml");
     delete_line(&v, "z_uw =");
     let out = design(&v, &[]);
@@ -450,7 +399,7 @@ fn missing_linear_coefficient_with_coefficients() {
 
 #[test]
 fn nonexistent_vehicle_file() {
-    let sb = Sandbox::new("no-vehicle");
+    let sb = sandbox("no-vehicle");
     let v = sb.vehicle("does-not-exist.toml");
     let out = design(&v, &[]);
     assert_input_error(&out, &v, &[&*v.to_string_lossy(), "cannot read"]);
@@ -458,7 +407,7 @@ fn nonexistent_vehicle_file() {
 
 #[test]
 fn vehicle_file_that_is_not_toml() {
-    let sb = Sandbox::new("not-toml");
+    let sb = sandbox("not-toml");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "[physical]\n", "[physical\n");
     let out = design(&v, &[]);
@@ -471,7 +420,7 @@ fn vehicle_file_that_is_not_toml() {
 
 #[test]
 fn scenario_missing_vehicle_file() {
-    let sb = Sandbox::new("scn-vehicle");
+    let sb = sandbox("scn-vehicle");
     let s = sb.scenario("paper-depth.toml");
     replace_once(
         &s,
@@ -484,7 +433,7 @@ fn scenario_missing_vehicle_file() {
 
 #[test]
 fn scenario_control_dt_not_a_multiple_of_plant_dt() {
-    let sb = Sandbox::new("scn-control-dt");
+    let sb = sandbox("scn-control-dt");
     let s = sb.scenario("paper-depth.toml");
     replace_once(&s, "control_dt_s = 0.1", "control_dt_s = 0.015");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -493,7 +442,7 @@ fn scenario_control_dt_not_a_multiple_of_plant_dt() {
 
 #[test]
 fn scenario_commands_out_of_time_order() {
-    let sb = Sandbox::new("scn-order");
+    let sb = sandbox("scn-order");
     let s = sb.scenario("paper-depth.toml");
     replace_once(&s, "time_s = 0.0", "time_s = 10.0");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -502,7 +451,7 @@ fn scenario_commands_out_of_time_order() {
 
 #[test]
 fn scenario_negative_duration() {
-    let sb = Sandbox::new("scn-duration");
+    let sb = sandbox("scn-duration");
     let s = sb.scenario("paper-depth.toml");
     replace_once(&s, "duration_s = 60.0", "duration_s = -60.0");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -511,7 +460,7 @@ fn scenario_negative_duration() {
 
 #[test]
 fn scenario_command_with_neither_depth_nor_heading() {
-    let sb = Sandbox::new("scn-empty-command");
+    let sb = sandbox("scn-empty-command");
     let s = sb.scenario("paper-depth.toml");
     delete_line(&s, "depth_m = 6.0");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -524,7 +473,7 @@ fn scenario_command_with_neither_depth_nor_heading() {
 
 #[test]
 fn scenario_wrong_type_duration() {
-    let sb = Sandbox::new("scn-wrong-type");
+    let sb = sandbox("scn-wrong-type");
     let s = sb.scenario("paper-depth.toml");
     replace_once(&s, "duration_s = 60.0", "duration_s = \"long\"");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -533,7 +482,7 @@ fn scenario_wrong_type_duration() {
 
 #[test]
 fn scenario_missing_duration() {
-    let sb = Sandbox::new("scn-missing-duration");
+    let sb = sandbox("scn-missing-duration");
     let s = sb.scenario("paper-depth.toml");
     delete_line(&s, "duration_s =");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -542,7 +491,7 @@ fn scenario_missing_duration() {
 
 #[test]
 fn scenario_unknown_key() {
-    let sb = Sandbox::new("scn-unknown-key");
+    let sb = sandbox("scn-unknown-key");
     let s = sb.scenario("paper-depth.toml");
     replace_once(
         &s,
@@ -555,7 +504,7 @@ fn scenario_unknown_key() {
 
 #[test]
 fn scenario_with_bad_vehicle_names_the_vehicle_file() {
-    let sb = Sandbox::new("scn-bad-vehicle");
+    let sb = sandbox("scn-bad-vehicle");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "mass_kg = 68.0", "mass_kg = -68.0");
     let s = sb.scenario("paper-depth.toml");
@@ -565,7 +514,7 @@ fn scenario_with_bad_vehicle_names_the_vehicle_file() {
 
 #[test]
 fn nonexistent_scenario_file() {
-    let sb = Sandbox::new("no-scenario");
+    let sb = sandbox("no-scenario");
     let s = sb.scenario("does-not-exist.toml");
     let out = simulate(&s, &sb.out_dir(), &[]);
     assert_input_error(&out, &s, &[&*s.to_string_lossy(), "cannot read"]);
@@ -575,7 +524,7 @@ fn nonexistent_scenario_file() {
 fn scenario_with_too_many_wave_components() {
     // 9999999999999999999 panicked with "capacity overflow"; 1e7 ran for minutes.
     for n in ["10001", "10000000", "9999999999999999999"] {
-        let sb = Sandbox::new("scn-components");
+        let sb = sandbox("scn-components");
         let s = sb.scenario("lake-heading.toml");
         replace_once(&s, "components = 40", &format!("components = {n}"));
         let out = common::run_within(
@@ -618,7 +567,7 @@ fn design_of_dev_zero_is_refused() {
 
 #[test]
 fn design_of_a_fifo_is_refused() {
-    let sb = Sandbox::new("fifo");
+    let sb = sandbox("fifo");
     let fifo = sb.vehicle("fifo.toml");
     let st = std::process::Command::new("mkfifo")
         .arg(&fifo)
@@ -631,7 +580,7 @@ fn design_of_a_fifo_is_refused() {
 
 #[test]
 fn design_of_a_directory_is_refused() {
-    let sb = Sandbox::new("dir-vehicle");
+    let sb = sandbox("dir-vehicle");
     let dir = sb.vehicle("dir.toml");
     std::fs::create_dir_all(&dir).expect("create dir");
     let out = design_within(&dir);
@@ -640,7 +589,7 @@ fn design_of_a_directory_is_refused() {
 
 #[test]
 fn design_of_an_oversized_file_is_refused() {
-    let sb = Sandbox::new("big-vehicle");
+    let sb = sandbox("big-vehicle");
     let big = sb.vehicle("big.toml");
     // Sparse: 5 MiB of zeros that take no disk space.
     let f = std::fs::File::create(&big).expect("create file");
@@ -652,7 +601,7 @@ fn design_of_an_oversized_file_is_refused() {
 
 #[test]
 fn scenario_whose_vehicle_is_a_directory() {
-    let sb = Sandbox::new("scn-vehicle-dir");
+    let sb = sandbox("scn-vehicle-dir");
     std::fs::create_dir_all(sb.vehicle("dir.toml")).expect("create dir");
     let s = sb.scenario("paper-depth.toml");
     replace_once(
@@ -666,7 +615,7 @@ fn scenario_whose_vehicle_is_a_directory() {
 
 #[test]
 fn scenario_that_is_a_fifo_is_refused() {
-    let sb = Sandbox::new("scn-fifo");
+    let sb = sandbox("scn-fifo");
     let fifo = sb.scenario("fifo.toml");
     let st = std::process::Command::new("mkfifo")
         .arg(&fifo)
@@ -710,7 +659,7 @@ fn assert_sentinel_kept(csv: &Path, out: &Output) {
 
 #[test]
 fn failed_simulate_bad_vehicle_keeps_existing_csv() {
-    let sb = Sandbox::new("keep-csv-vehicle");
+    let sb = sandbox("keep-csv-vehicle");
     let dir = sb.out_dir();
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("lqr.csv");
@@ -726,7 +675,7 @@ fn failed_simulate_bad_vehicle_keeps_existing_csv() {
 
 #[test]
 fn failed_simulate_bad_scenario_keeps_existing_csv() {
-    let sb = Sandbox::new("keep-csv-scenario");
+    let sb = sandbox("keep-csv-scenario");
     let dir = sb.out_dir();
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("lqr.csv");
@@ -741,7 +690,7 @@ fn failed_simulate_bad_scenario_keeps_existing_csv() {
 
 #[test]
 fn failed_simulate_unknown_preset_keeps_existing_csv() {
-    let sb = Sandbox::new("keep-csv-preset");
+    let sb = sandbox("keep-csv-preset");
     let dir = sb.out_dir();
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("lqr.csv");
@@ -763,7 +712,7 @@ fn failed_simulate_unknown_preset_keeps_existing_csv() {
 
 #[test]
 fn good_simulate_writes_csv() {
-    let sb = Sandbox::new("good-simulate");
+    let sb = sandbox("good-simulate");
     let dir = sb.out_dir();
     let s = workspace_root().join("scenarios/paper-depth.toml");
     let out = simulate(&s, &dir, &[]);
@@ -799,7 +748,7 @@ fn good_simulate_writes_csv() {
 
 #[test]
 fn good_simulate_overwrites_existing_csv() {
-    let sb = Sandbox::new("good-simulate-overwrite");
+    let sb = sandbox("good-simulate-overwrite");
     let dir = sb.out_dir();
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("lqr.csv"), SENTINEL).unwrap();
@@ -931,7 +880,7 @@ fn assert_not_in(out: &Output, needles: &[&str]) {
 #[test]
 fn an_entry_of_a_multi_line_array_is_named_by_its_index() {
     // The line-based guess named the value: `fins.true`.
-    let sb = Sandbox::new("multiline-array");
+    let sb = sandbox("multiline-array");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -946,7 +895,7 @@ fn an_entry_of_a_multi_line_array_is_named_by_its_index() {
 #[test]
 fn a_wrong_type_in_an_array_of_tables_is_named_with_its_index() {
     // Was `commands.commands` or `commands.time_s` with no index.
-    let sb = Sandbox::new("commands-index");
+    let sb = sandbox("commands-index");
     let s = sb.scenario("paper-heading.toml");
     let text = std::fs::read_to_string(&s).unwrap();
     let second = text.match_indices("[[commands]]").nth(1).unwrap().0;
@@ -960,7 +909,7 @@ fn a_wrong_type_in_an_array_of_tables_is_named_with_its_index() {
 
 #[test]
 fn a_missing_key_of_an_array_of_tables_is_named_with_its_index() {
-    let sb = Sandbox::new("commands-missing");
+    let sb = sandbox("commands-missing");
     let s = sb.scenario("paper-heading.toml");
     let text = std::fs::read_to_string(&s).unwrap();
     let second = text.match_indices("[[commands]]").nth(1).unwrap().0;
@@ -977,7 +926,7 @@ fn a_missing_key_of_an_array_of_tables_is_named_with_its_index() {
 #[test]
 fn an_unknown_table_is_named_once() {
     // Was `extra.extra`.
-    let sb = Sandbox::new("unknown-table");
+    let sb = sandbox("unknown-table");
     let v = sb.vehicle("paper-xrudder.toml");
     let text = std::fs::read_to_string(&v).unwrap();
     std::fs::write(&v, format!("{text}\n[extra]\nextra = 1\n")).unwrap();
@@ -988,7 +937,7 @@ fn an_unknown_table_is_named_once() {
 
 #[test]
 fn a_duplicate_key_is_named() {
-    let sb = Sandbox::new("duplicate-key");
+    let sb = sandbox("duplicate-key");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "mass_kg = 68.0", "mass_kg = 68.0\nmass_kg = 70.0");
     let out = design(&v, &[]);
@@ -998,7 +947,7 @@ fn a_duplicate_key_is_named() {
 #[test]
 fn a_wrong_type_of_a_bool_names_the_key_not_the_value() {
     // Was `` key `1.5` ``.
-    let sb = Sandbox::new("bool-type");
+    let sb = sandbox("bool-type");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "\ncoriolis = true", "\ncoriolis = 1.5");
     let out = design(&v, &[]);
@@ -1025,13 +974,13 @@ fn arrays_with_extra_entries_are_refused() {
             "fins.effectiveness",
         ),
     ] {
-        let sb = Sandbox::new("array-extra");
+        let sb = sandbox("array-extra");
         let v = sb.vehicle("paper-xrudder.toml");
         replace_once(&v, from, to);
         let out = design(&v, &[]);
         assert_input_error(&out, &v, &[&format!("key `{key}`"), "exactly 4"]);
     }
-    let sb = Sandbox::new("weights-extra");
+    let sb = sandbox("weights-extra");
     let s = sb.scenario("fin-failure.toml");
     let text = std::fs::read_to_string(&s).unwrap();
     let text = if text.contains("[allocation]") {
@@ -1051,19 +1000,19 @@ fn arrays_with_extra_entries_are_refused() {
 #[test]
 fn huge_numbers_are_printed_short() {
     // Printed with about 300 digits.
-    let sb = Sandbox::new("short-numbers");
+    let sb = sandbox("short-numbers");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "\nmax_deg = 25.0", "\nmax_deg = 1e300");
     let out = design(&v, &[]);
     assert_input_error(&out, &v, &["key `fins.max_deg`", "got 1e300"]);
-    let sb = Sandbox::new("short-numbers-small");
+    let sb = sandbox("short-numbers-small");
     let s = sb.scenario("paper-depth.toml");
     replace_once(&s, "plant_dt_s = 0.01", "plant_dt_s = 1e-300");
     let out = simulate(&s, &sb.out_dir(), &[]);
     assert_input_error(&out, &s, &["key `plant_dt_s`", "1e-300"]);
     assert_not_in(&out, &["0000000000"]);
     // A value serde quotes in full (a float where a whole number is needed).
-    let sb = Sandbox::new("short-numbers-serde");
+    let sb = sandbox("short-numbers-serde");
     let s = sb.scenario("fin-failure.toml");
     let text = std::fs::read_to_string(&s).unwrap();
     let at = text.find("fin = ").expect("fin-failure has a fault");
@@ -1077,7 +1026,7 @@ fn huge_numbers_are_printed_short() {
 #[test]
 fn a_huge_mass_is_blamed_on_the_mass() {
     // Was blamed on the added-mass cross terms.
-    let sb = Sandbox::new("huge-mass");
+    let sb = sandbox("huge-mass");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "mass_kg = 68.0", "mass_kg = 1e300");
     let out = design(&v, &[]);
@@ -1087,7 +1036,7 @@ fn a_huge_mass_is_blamed_on_the_mass() {
 
 #[test]
 fn an_asymmetric_cross_term_names_both_keys() {
-    let sb = Sandbox::new("asymmetric-pair");
+    let sb = sandbox("asymmetric-pair");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "m_wdot_kgm = -6.4", "m_wdot_kgm = -7.0");
     let out = design(&v, &[]);
@@ -1105,7 +1054,7 @@ fn an_asymmetric_cross_term_names_both_keys() {
 #[test]
 fn a_cross_key_range_names_the_other_key() {
     // z_g is bounded by the length: a tiny length names both.
-    let sb = Sandbox::new("zg-length");
+    let sb = sandbox("zg-length");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "length_m = 2.2", "length_m = 0.01");
     let out = design(&v, &[]);
@@ -1133,14 +1082,14 @@ fn wave_and_heading_bounds_are_enforced() {
             "environment.current_direction_deg",
         ),
     ] {
-        let sb = Sandbox::new("wave-bounds");
+        let sb = sandbox("wave-bounds");
         let s = sb.scenario("lake-heading.toml");
         replace_once(&s, from, to);
         let out = simulate(&s, &sb.out_dir(), &[]);
         assert_input_error(&out, &s, &[&format!("key `{key}`")]);
     }
     // initial.heading_deg = 1e300 ran with MRAC and wrote mrac_error_h = inf in every row.
-    let sb = Sandbox::new("heading-bound");
+    let sb = sandbox("heading-bound");
     let s = sb.scenario("paper-heading.toml");
     let text = std::fs::read_to_string(&s).unwrap();
     let i = text.find("[initial]").unwrap();
@@ -1152,7 +1101,7 @@ fn wave_and_heading_bounds_are_enforced() {
     std::fs::write(&s, text).unwrap();
     let out = simulate(&s, &sb.out_dir(), &["--controller", "mrac"]);
     assert_input_error(&out, &s, &["key `initial.heading_deg`", "360", "1e300"]);
-    let sb = Sandbox::new("command-heading-bound");
+    let sb = sandbox("command-heading-bound");
     let s = sb.scenario("paper-heading.toml");
     replace_once(&s, "heading_deg = 60.0", "heading_deg = 720.0");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -1161,7 +1110,7 @@ fn wave_and_heading_bounds_are_enforced() {
 
 #[test]
 fn a_command_with_neither_channel_names_both_keys() {
-    let sb = Sandbox::new("neither-channel");
+    let sb = sandbox("neither-channel");
     let s = sb.scenario("paper-heading.toml");
     delete_line(&s, "heading_deg = 60.0");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -1174,7 +1123,7 @@ fn a_command_with_neither_channel_names_both_keys() {
 
 #[test]
 fn an_unknown_preset_of_the_scenario_names_its_preset_key() {
-    let sb = Sandbox::new("scn-preset");
+    let sb = sandbox("scn-preset");
     let s = sb.scenario("paper-depth.toml");
     let text = std::fs::read_to_string(&s).unwrap();
     let at = text
@@ -1247,7 +1196,7 @@ fn seeds_that_would_wrap_are_refused() {
 fn a_refused_design_names_the_file() {
     // Exit 1 (a refusal that needs the built model) named no file. A vehicle that cannot
     // pitch: the vertical LQR pair is not controllable.
-    let sb = Sandbox::new("exit1-file");
+    let sb = sandbox("exit1-file");
     let v = sb.vehicle("remus100.toml");
     let text = std::fs::read_to_string(&v).unwrap();
     let at = text.find("iy_kgm2 = ").unwrap();
@@ -1268,7 +1217,7 @@ fn a_trim_that_fails_on_the_stall_or_the_propeller_torque_names_the_keys() {
         ("stall", "stall_deg = 24", "stall_deg = 5", "fins.stall_deg"),
         ("torque", "kq0 = 0.2654", "kq0 = 2.0", "propulsion.kq0"),
     ] {
-        let sb = Sandbox::new(&format!("trim-{tag}"));
+        let sb = sandbox(&format!("trim-{tag}"));
         let v = sb.vehicle("remus100.toml");
         replace_once(&v, from, to);
         let out = design(&v, &[]);
@@ -1321,7 +1270,7 @@ fn a_rule_against_another_key_names_it() {
         ),
     ];
     for (file, from, to, needles) in cases {
-        let sb = Sandbox::new("pair-rule");
+        let sb = sandbox("pair-rule");
         let s = sb.scenario(file);
         let text = std::fs::read_to_string(&s).unwrap();
         let at = text
@@ -1338,7 +1287,7 @@ fn a_rule_against_another_key_names_it() {
 fn a_stall_fall_past_its_end_names_both_keys() {
     // Found by review: with fins.stall_deg = 40 the default 5 deg fall ends past 44 deg, and
     // the message named only fins.stall_drop_deg, with a value the file does not give.
-    let sb = Sandbox::new("stall-pair");
+    let sb = sandbox("stall-pair");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "stall_deg = 24", "stall_deg = 40");
     replace_once(&v, "stall_drop_deg = 5", "# stall_drop_deg = 5");
@@ -1357,7 +1306,7 @@ fn a_stall_fall_past_its_end_names_both_keys() {
 #[test]
 fn a_tiny_bryson_maximum_is_refused_on_loading() {
     // Was an exit-1 design refusal printing 1e-300 with 300 digits.
-    let sb = Sandbox::new("bryson-tiny");
+    let sb = sandbox("bryson-tiny");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "p_max_radps = 0.5", "p_max_radps = 1e-300");
     let out = design(&v, &[]);
@@ -1365,7 +1314,7 @@ fn a_tiny_bryson_maximum_is_refused_on_loading() {
     assert_not_in(&out, &["0000000000"]);
     // The input maxima too (fuzz seed 3 case 23245: an infinite R refused the design with
     // exit 0 in a compare, the reason printing "NaN").
-    let sb = Sandbox::new("bryson-input");
+    let sb = sandbox("bryson-input");
     let v = sb.vehicle("remus100.toml");
     let line = std::fs::read_to_string(&v)
         .unwrap()
@@ -1381,7 +1330,7 @@ fn a_tiny_bryson_maximum_is_refused_on_loading() {
         &["key `controller.horizontal.rudder_max_deg`", "1e-300"],
     );
     // And a design speed of 1e-300 failed the trim, printed in full, the file named twice.
-    let sb = Sandbox::new("speed-tiny");
+    let sb = sandbox("speed-tiny");
     let v = sb.vehicle("paper-xrudder.toml");
     let text = std::fs::read_to_string(&v).unwrap();
     let at = text.find("design_speed_mps = ").unwrap();
@@ -1419,7 +1368,7 @@ fn control_dt_flag_is_bounded_and_numbers_are_short() {
 #[test]
 fn an_enumerated_key_given_a_table_is_named() {
     // Read as the tagged variant `a`: was `allocation.saturation.a`.
-    let sb = Sandbox::new("enum-table");
+    let sb = sandbox("enum-table");
     let s = sb.scenario("fin-failure.toml");
     replace_once(&s, "saturation = \"priority\"", "saturation = { a = 1 }");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -1437,7 +1386,7 @@ fn an_enumerated_key_given_a_table_is_named() {
 
 #[test]
 fn positive_paper_profile_damping_is_named() {
-    let sb = Sandbox::new("paper-profile-damping");
+    let sb = sandbox("paper-profile-damping");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "y_vabsv = -227.0", "y_vabsv = 227.0");
     let out = design(&v, &[]);
@@ -1446,7 +1395,7 @@ fn positive_paper_profile_damping_is_named() {
 
 #[test]
 fn unknown_key_in_a_profile_is_named() {
-    let sb = Sandbox::new("paper-profile-unknown");
+    let sb = sandbox("paper-profile-unknown");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(
         &v,
@@ -1459,7 +1408,7 @@ fn unknown_key_in_a_profile_is_named() {
 
 #[test]
 fn unknown_plant_profile_is_named() {
-    let sb = Sandbox::new("plant-profile-unknown");
+    let sb = sandbox("plant-profile-unknown");
     let s = sb.scenario("lake-heading.toml");
     replace_once(&s, "profile = \"default\"  ", "profile = \"realistic\"");
     let out = simulate(&s, &sb.out_dir(), &[]);
@@ -1472,7 +1421,7 @@ fn unknown_plant_profile_is_named() {
 
 #[test]
 fn unknown_propulsion_model_is_rejected() {
-    let sb = Sandbox::new("propulsion-model");
+    let sb = sandbox("propulsion-model");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "model = \"propeller\"", "model = \"paddle\"");
     let out = design(&v, &[]);
@@ -1491,7 +1440,7 @@ fn unknown_propulsion_model_is_rejected() {
 
 #[test]
 fn missing_propeller_diameter_is_named() {
-    let sb = Sandbox::new("propeller-diameter");
+    let sb = sandbox("propeller-diameter");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "diameter_m = 0.14\n", "");
     let out = design(&v, &[]);
@@ -1500,7 +1449,7 @@ fn missing_propeller_diameter_is_named() {
 
 #[test]
 fn zero_propeller_diameter_is_rejected() {
-    let sb = Sandbox::new("propeller-diameter-zero");
+    let sb = sandbox("propeller-diameter-zero");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "diameter_m = 0.163", "diameter_m = 0.0");
     let out = design(&v, &[]);
@@ -1509,7 +1458,7 @@ fn zero_propeller_diameter_is_rejected() {
 
 #[test]
 fn wake_fraction_out_of_range_is_rejected() {
-    let sb = Sandbox::new("propeller-wake");
+    let sb = sandbox("propeller-wake");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "wake_fraction = 0.056", "wake_fraction = 1.5");
     let out = design(&v, &[]);
@@ -1518,7 +1467,7 @@ fn wake_fraction_out_of_range_is_rejected() {
 
 #[test]
 fn zero_shaft_time_constant_is_rejected() {
-    let sb = Sandbox::new("propeller-tau");
+    let sb = sandbox("propeller-tau");
     let v = sb.vehicle("remus100.toml");
     replace_once(
         &v,
@@ -1531,7 +1480,7 @@ fn zero_shaft_time_constant_is_rejected() {
 
 #[test]
 fn propeller_key_with_constant_thrust_is_rejected() {
-    let sb = Sandbox::new("propeller-constant");
+    let sb = sandbox("propeller-constant");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "model = \"propeller\"", "model = \"constant\"");
     let out = design(&v, &[]);
@@ -1540,7 +1489,7 @@ fn propeller_key_with_constant_thrust_is_rejected() {
 
 #[test]
 fn shaft_limit_below_the_trim_shaft_speed_is_rejected() {
-    let sb = Sandbox::new("propeller-max");
+    let sb = sandbox("propeller-max");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "max_shaft_rps = 25.4167", "max_shaft_rps = 5.0");
     let out = design(&v, &[]);

@@ -6,69 +6,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Output;
 
-use common::{describe, run, workspace_root};
+use common::{describe, replace_once, run, Sandbox};
 
-/// A temporary copy of `vehicles/` and `scenarios/`, removed on drop.
-struct Sandbox {
-    root: PathBuf,
-}
-
-impl Sandbox {
-    fn new(tag: &str) -> Sandbox {
-        let root = common::temp_dir("xrudder-guidance-input", tag);
-        let ws = workspace_root();
-        for sub in ["vehicles", "scenarios"] {
-            let dst = root.join(sub);
-            std::fs::create_dir_all(&dst).expect("create sandbox dir");
-            for entry in std::fs::read_dir(ws.join(sub)).expect("read shipped dir") {
-                let p = entry.expect("dir entry").path();
-                if p.extension().is_some_and(|e| e == "toml") {
-                    std::fs::copy(&p, dst.join(p.file_name().unwrap())).expect("copy shipped file");
-                }
-            }
-        }
-        Sandbox { root }
-    }
-
-    fn vehicle(&self, name: &str) -> PathBuf {
-        self.root.join("vehicles").join(name)
-    }
-
-    fn scenario(&self, name: &str) -> PathBuf {
-        self.root.join("scenarios").join(name)
-    }
-
-    fn simulate(&self, scenario: &Path) -> Output {
-        run([
-            "simulate".as_ref(),
-            scenario.as_os_str(),
-            "--out".as_ref(),
-            self.root.join("out").as_os_str(),
-        ])
-    }
-}
-
-impl Drop for Sandbox {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.root);
-    }
-}
-
-/// Replace exactly one occurrence of `from` by `to` (fails if `from` is not there exactly
-/// once, so that a change of the shipped files does not silently void a test).
-fn replace_once(path: &Path, from: &str, to: &str) {
-    let text = std::fs::read_to_string(path).expect("read toml");
-    let n = text.matches(from).count();
-    assert_eq!(
-        n,
-        1,
-        "expected `{from}` exactly once in {}, found {n}",
-        path.display()
-    );
-    std::fs::write(path, text.replacen(from, to, 1)).expect("write toml");
+fn sandbox(tag: &str) -> Sandbox {
+    Sandbox::new("xrudder-guidance-input", tag)
 }
 
 /// Exit 2, no panic, stderr names the file and contains every one of `needles`.
@@ -108,7 +52,7 @@ fn a_non_finite_waypoint_position_is_refused() {
         ("north_m = 200.0", "north_m = nan", "north_m"),
         ("east_m = 0.0", "east_m = inf", "east_m"),
     ] {
-        let sb = Sandbox::new("wp-nonfinite");
+        let sb = sandbox("wp-nonfinite");
         let s = sb.scenario(SURVEY);
         let to = WP0.replace(from, to);
         replace_once(&s, WP0, &to);
@@ -119,7 +63,7 @@ fn a_non_finite_waypoint_position_is_refused() {
 
 #[test]
 fn a_waypoint_at_the_position_of_the_one_before_is_refused() {
-    let sb = Sandbox::new("wp-same-as-previous");
+    let sb = sandbox("wp-same-as-previous");
     let s = sb.scenario(SURVEY);
     // waypoints[1] moved onto waypoints[0]: a leg of zero length.
     replace_once(
@@ -141,7 +85,7 @@ fn a_waypoint_at_the_position_of_the_one_before_is_refused() {
 
 #[test]
 fn a_waypoint_repeating_an_earlier_one_is_refused() {
-    let sb = Sandbox::new("wp-duplicate");
+    let sb = sandbox("wp-duplicate");
     let s = sb.scenario(SURVEY);
     // waypoints[2] moved onto waypoints[0] (the leg from waypoints[1] is still 100 m).
     replace_once(&s, WP2, WP0);
@@ -155,7 +99,7 @@ fn a_waypoint_repeating_an_earlier_one_is_refused() {
 
 #[test]
 fn a_waypoint_at_the_start_is_refused() {
-    let sb = Sandbox::new("wp-at-start");
+    let sb = sandbox("wp-at-start");
     let s = sb.scenario(SURVEY);
     replace_once(&s, WP0, "north_m = 0.0\neast_m = 0.0\ndepth_m = 5.0");
     let out = sb.simulate(&s);
@@ -166,7 +110,7 @@ fn a_waypoint_at_the_start_is_refused() {
 fn waypoint_depths_outside_the_envelope_are_refused() {
     // Deeper than the rated 100 m, and shallower than depth_min_m = 0.5 m.
     for (depth, shown) in [("150.0", "150 m"), ("0.2", "0.2 m")] {
-        let sb = Sandbox::new("wp-depth");
+        let sb = sandbox("wp-depth");
         let s = sb.scenario(SURVEY);
         replace_once(
             &s,
@@ -189,13 +133,13 @@ fn waypoint_depths_outside_the_envelope_are_refused() {
 
 #[test]
 fn an_initial_depth_or_command_depth_outside_the_envelope_is_refused() {
-    let sb = Sandbox::new("initial-depth");
+    let sb = sandbox("initial-depth");
     let s = sb.scenario(SURVEY);
     replace_once(&s, "[initial]\ndepth_m = 5.0", "[initial]\ndepth_m = 0.3");
     let out = sb.simulate(&s);
     assert_input_error(&out, &s, &["initial.depth_m", "envelope.depth_min_m"]);
 
-    let sb = Sandbox::new("command-depth");
+    let sb = sandbox("command-depth");
     let s = sb.scenario("remus-depth-heading.toml");
     replace_once(&s, "depth_m = 12.0", "depth_m = 120.0");
     let out = sb.simulate(&s);
@@ -205,7 +149,7 @@ fn an_initial_depth_or_command_depth_outside_the_envelope_is_refused() {
 #[test]
 fn an_acceptance_radius_longer_than_a_leg_is_refused() {
     // The survey's legs between rows are 100 m long.
-    let sb = Sandbox::new("radius-guidance");
+    let sb = sandbox("radius-guidance");
     let s = sb.scenario(SURVEY);
     replace_once(
         &s,
@@ -226,7 +170,7 @@ fn an_acceptance_radius_longer_than_a_leg_is_refused() {
         ],
     );
 
-    let sb = Sandbox::new("radius-waypoint");
+    let sb = sandbox("radius-waypoint");
     let s = sb.scenario(SURVEY);
     replace_once(&s, WP0, &format!("{WP0}\nradius_m = 250.0"));
     let out = sb.simulate(&s);
@@ -242,7 +186,7 @@ fn an_acceptance_radius_longer_than_a_leg_is_refused() {
 
 #[test]
 fn a_heading_rate_above_the_full_rudder_turn_is_refused() {
-    let sb = Sandbox::new("heading-rate");
+    let sb = sandbox("heading-rate");
     let s = sb.scenario(SURVEY);
     replace_once(
         &s,
@@ -264,7 +208,7 @@ fn a_heading_rate_above_the_full_rudder_turn_is_refused() {
 #[test]
 fn a_depth_rate_above_u_sin_pitch_max_is_refused() {
     // Paper vehicle: U = 1.543 m/s, pitch_max 30 deg: U sin(30 deg) = 0.7715 m/s.
-    let sb = Sandbox::new("depth-rate");
+    let sb = sandbox("depth-rate");
     let s = sb.scenario(SURVEY);
     replace_once(&s, "[guidance]\n", "[guidance]\ndepth_rate_max_mps = 0.8\n");
     let out = sb.simulate(&s);
@@ -281,7 +225,7 @@ fn a_depth_rate_above_u_sin_pitch_max_is_refused() {
 
 #[test]
 fn commands_and_waypoints_together_are_refused() {
-    let sb = Sandbox::new("both");
+    let sb = sandbox("both");
     let s = sb.scenario("paper-heading.toml");
     let mut text = std::fs::read_to_string(&s).unwrap();
     text.push_str("\n[[waypoints]]\nnorth_m = 150.0\neast_m = 0.0\ndepth_m = 5.0\n");
@@ -292,7 +236,7 @@ fn commands_and_waypoints_together_are_refused() {
 
 #[test]
 fn an_envelope_without_rated_depth_is_refused() {
-    let sb = Sandbox::new("no-rated-depth");
+    let sb = sandbox("no-rated-depth");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "rated_depth_m = 100.0\n", "");
     let out = run(["design".as_ref(), v.as_os_str()]);
@@ -304,7 +248,7 @@ fn an_envelope_that_excludes_the_trim_is_refused() {
     // REMUS 100 trims at -1.67 deg of pitch at its design speed (measured through this
     // refusal): a pitch limit of 1.5 deg leaves its own trim outside the envelope. The
     // vehicle file is named, not the scenario.
-    let sb = Sandbox::new("trim-pitch");
+    let sb = sandbox("trim-pitch");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "pitch_max_deg = 30.0", "pitch_max_deg = 1.5");
     let s = sb.scenario("remus-depth-heading.toml");
@@ -319,7 +263,7 @@ fn an_envelope_that_excludes_the_trim_is_refused() {
         ],
     );
     // 2 deg holds it.
-    let sb = Sandbox::new("trim-pitch-ok");
+    let sb = sandbox("trim-pitch-ok");
     let v = sb.vehicle("remus100.toml");
     replace_once(&v, "pitch_max_deg = 30.0", "pitch_max_deg = 2.0");
     let out = sb.simulate(&sb.scenario("remus-depth-heading.toml"));
@@ -329,7 +273,7 @@ fn an_envelope_that_excludes_the_trim_is_refused() {
 #[test]
 fn a_rated_depth_above_the_shallowest_depth_is_refused_naming_both() {
     // rated_depth_m 0.4 m with depth_min_m 0.5 m: the rule relates the two keys.
-    let sb = Sandbox::new("rated-shallow");
+    let sb = sandbox("rated-shallow");
     let v = sb.vehicle("paper-xrudder.toml");
     replace_once(&v, "rated_depth_m = 100.0", "rated_depth_m = 0.4");
     let out = run(["design".as_ref(), v.as_os_str()]);

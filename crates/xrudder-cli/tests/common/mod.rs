@@ -136,3 +136,74 @@ where
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// A temporary copy of the shipped `vehicles/` and `scenarios/` (their `.toml` files), removed
+/// on drop: a test edits its own copy.
+pub struct Sandbox {
+    /// The copy's root.
+    pub root: PathBuf,
+}
+
+impl Sandbox {
+    /// A fresh copy under a temporary directory named by `prefix` and `tag`.
+    pub fn new(prefix: &str, tag: &str) -> Sandbox {
+        let root = temp_dir(prefix, tag);
+        let ws = workspace_root();
+        for sub in ["vehicles", "scenarios"] {
+            let dst = root.join(sub);
+            std::fs::create_dir_all(&dst).expect("create sandbox dir");
+            for entry in std::fs::read_dir(ws.join(sub)).expect("read shipped dir") {
+                let p = entry.expect("dir entry").path();
+                if p.extension().is_some_and(|e| e == "toml") {
+                    std::fs::copy(&p, dst.join(p.file_name().unwrap())).expect("copy shipped file");
+                }
+            }
+        }
+        Sandbox { root }
+    }
+
+    /// The copy of a shipped vehicle file.
+    pub fn vehicle(&self, name: &str) -> PathBuf {
+        self.root.join("vehicles").join(name)
+    }
+
+    /// The copy of a shipped scenario file.
+    pub fn scenario(&self, name: &str) -> PathBuf {
+        self.root.join("scenarios").join(name)
+    }
+
+    /// An output directory inside the sandbox.
+    pub fn out_dir(&self) -> PathBuf {
+        self.root.join("out")
+    }
+
+    /// `xrudder simulate SCENARIO --out <sandbox>/out`.
+    pub fn simulate(&self, scenario: &Path) -> Output {
+        run([
+            "simulate".as_ref(),
+            scenario.as_os_str(),
+            "--out".as_ref(),
+            self.out_dir().as_os_str(),
+        ])
+    }
+}
+
+impl Drop for Sandbox {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.root);
+    }
+}
+
+/// Replace exactly one occurrence of `from` by `to` in the file (fails if `from` is not there
+/// exactly once, so that a change of the shipped files does not silently void a test).
+pub fn replace_once(path: &Path, from: &str, to: &str) {
+    let text = std::fs::read_to_string(path).expect("read toml");
+    let n = text.matches(from).count();
+    assert_eq!(
+        n,
+        1,
+        "expected `{from}` exactly once in {}, found {n}",
+        path.display()
+    );
+    std::fs::write(path, text.replacen(from, to, 1)).expect("write toml");
+}
