@@ -260,7 +260,9 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
         }
         let mut xh = m.horizontal;
         let mut heading_ref = r.heading_rad;
-        if xh[2].is_finite() && heading_ref.is_finite() {
+        // With a shaper the laws follow the shaped heading (a non-finite command is held
+        // there), so the measurement is unwrapped whatever the command.
+        if xh[2].is_finite() && (heading_ref.is_finite() || self.shaper.is_some()) {
             let psi = match self.heading_unwrapped {
                 Some(prev) => prev + wrap_pi(xh[2] - prev),
                 None => xh[2],

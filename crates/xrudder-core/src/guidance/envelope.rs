@@ -19,6 +19,13 @@
 
 use crate::autopilot::wrap_pi;
 
+/// A heading error wrapped to [−π, π): the autopilot takes ψc ← ψ + wrap(ψc − ψ) with
+/// wrap(±π) = +π, so an error ψ − ψc of exactly ±π is −π (the vehicle turns to starboard,
+/// the error rises towards 0).
+fn wrap_error(e: f64) -> f64 {
+    -wrap_pi(-e)
+}
+
 /// The envelope and the loss-of-control criteria, SI and rad.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EnvelopeLimits {
@@ -186,14 +193,21 @@ impl Growth {
         hyst: f64,
         limit_s: f64,
     ) -> bool {
-        if !self.started {
+        if !angle {
             self.value = e;
-            self.started = true;
-        } else if angle {
-            self.value += wrap_pi(e - self.last_input);
+        } else if !self.started {
+            self.value = wrap_error(e);
         } else {
-            self.value = e;
+            let w = wrap_error(e);
+            if w.abs() < min {
+                // Near the reference: anchor the continuous error to the wrapped one, so the
+                // turn count of a step's ±π ambiguity cannot accumulate.
+                self.value = w;
+            } else {
+                self.value += wrap_error(e - self.last_input);
+            }
         }
+        self.started = true;
         self.last_input = e;
         let a = self.value.abs();
         if moving || a < min || a < self.peak - hyst {
@@ -437,6 +451,32 @@ mod tests {
                 assert!(m.update(&s, dt).is_empty(), "shape {shape} at {t}");
             }
         }
+    }
+
+    #[test]
+    fn a_step_of_exactly_180_degrees_settling_slowly_is_not_growth() {
+        // A step command 180° away without shaping: the error ψ − ψc jumps to −π (the
+        // autopilot turns to starboard), then rises to 0 over 60 s. The continuous error
+        // must fall with it, not climb from +π to 2π.
+        let mut m = EnvelopeMonitor::new(limits());
+        let dt = 0.1;
+        let mut s = level();
+        m.update(&s, dt);
+        for k in 0..1200 {
+            let t = k as f64 * dt;
+            s.heading_error_rad = -PI * (1.0 - t / 60.0).max(0.0);
+            assert!(m.update(&s, dt).is_empty(), "at {t}");
+            assert!(
+                m.heading_error_rad() <= 1e-12,
+                "at {t}: {}",
+                m.heading_error_rad()
+            );
+        }
+        // Started 340° off in the sense of the numbers (350° against 10°): that is −20°.
+        let mut m = EnvelopeMonitor::new(limits());
+        s.heading_error_rad = 340f64.to_radians();
+        m.update(&s, dt);
+        assert!((m.heading_error_rad() + 20f64.to_radians()).abs() < 1e-12);
     }
 
     #[test]

@@ -209,7 +209,7 @@ impl ControllerDesigns {
                 };
                 match base {
                     Ok(()) => (Ok(d), l1, mrac),
-                    Err(e) => (Err(e.clone()), Err(e.clone()), Err(e)),
+                    Err(e) => (Err(e), l1, mrac),
                 }
             }
             other => (other, l1, mrac),

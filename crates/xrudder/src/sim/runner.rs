@@ -451,7 +451,8 @@ where
         .then(|| LineOfSight::new(scn.guidance.los))
         .flatten();
     let mut mission = MissionTrack::new(wps.len());
-    let mut last_commands = scn.reference_at(0.0);
+    // The commands of the last logged row (the summary's final errors for a mission).
+    let mut logged_commands = scn.reference_at(0.0);
     for k in 0..=n_ctrl {
         let t = k as f64 * scn.timing.control_dt_s;
         let (depth_c, heading_c, cross_track, waypoint) = match &mut los {
@@ -465,7 +466,6 @@ where
                 (d, h, 0.0, 0)
             }
         };
-        last_commands = (depth_c, heading_c);
         let reference = Reference {
             depth_m: depth_c,
             heading_rad: heading_c,
@@ -627,10 +627,7 @@ where
             }
         }
         prev_flags = flags;
-        if mission.complete_at.is_some() {
-            // The mission ends at its last waypoint.
-            break;
-        }
+        logged_commands = (depth_c, heading_c);
         let mut period_min_depth = f64::INFINITY;
         let mut period_broached_at: Option<f64> = None;
         saturated_steps += usize::from(record.saturated);
@@ -638,7 +635,8 @@ where
         max_fin = fins.iter().fold(max_fin, |m, f| m.max(f.abs()));
         max_pitch = max_pitch.max(x[ITHETA].abs());
         max_roll = max_roll.max(x[IPHI].abs());
-        if k == n_ctrl {
+        // The mission ends at its last waypoint.
+        if k == n_ctrl || mission.complete_at.is_some() {
             break;
         }
         for call in 0..calls {
@@ -731,7 +729,7 @@ where
         if status.failed() {
             x = x_last;
         }
-        last_commands
+        logged_commands
     } else if status.failed() {
         x = x_last;
         scn.reference_at(t_end)
