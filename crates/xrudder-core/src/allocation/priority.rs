@@ -61,6 +61,26 @@ impl Allocator {
     }
 }
 
+/// How far axis `k` alone can go towards its demand `dk` from `from`: the unit-demand column
+/// `w = sign(dk) P e_k` and the largest amount `β ∈ (0, |dk|]` along it that keeps every fin
+/// within its bounds; `None` for no demand, a non-finite one, or no room.
+pub(super) fn axis_reach(
+    k: usize,
+    dk: f64,
+    p: &SMatrix<f64, 4, 3>,
+    from: &SVector<f64, N_FINS>,
+    lo: &[f64; N_FINS],
+    hi: &[f64; N_FINS],
+) -> Option<(SVector<f64, N_FINS>, f64)> {
+    if dk == 0.0 || !dk.is_finite() {
+        return None;
+    }
+    let sign = if dk > 0.0 { 1.0 } else { -1.0 };
+    let w: SVector<f64, N_FINS> = p.column(k) * sign;
+    let beta = max_step(&w, from, lo, hi, fabs(dk));
+    (beta.is_finite() && beta > 0.0).then_some((w, beta))
+}
+
 /// Axis-by-axis priority allocation (see
 /// [`SaturationMode::Priority`](super::SaturationMode::Priority)) of the residual demand `r`
 /// over the free fins, starting from `base` (the fixed fins), serving the axes in `order`.
@@ -77,17 +97,9 @@ pub(super) fn prioritize(
 ) -> SVector<f64, N_FINS> {
     let mut fins = *base;
     for axis in order {
-        let k = axis.index();
-        let dk = r[k];
-        if dk == 0.0 || !dk.is_finite() {
+        let Some((w, beta)) = axis_reach(axis.index(), r[axis.index()], p, &fins, lo, hi) else {
             continue;
-        }
-        let sign = if dk > 0.0 { 1.0 } else { -1.0 };
-        let w: SVector<f64, N_FINS> = p.column(k) * sign;
-        let beta = max_step(&w, &fins, lo, hi, fabs(dk));
-        if beta.is_nan() || beta <= 0.0 {
-            continue;
-        }
+        };
         fins += w * beta;
         for i in 0..N_FINS {
             fins[i] = fins[i].clamp(lo[i], hi[i]);

@@ -96,15 +96,8 @@ pub(super) fn balanced(
 ) -> SVector<f64, N_FINS> {
     let mut limited = SVector::<f64, 3>::zeros();
     for k in 0..3 {
-        let dk = r[k];
-        if dk == 0.0 || !dk.is_finite() {
-            continue;
-        }
-        let sign = if dk > 0.0 { 1.0 } else { -1.0 };
-        let w: SVector<f64, N_FINS> = p.column(k) * sign;
-        let beta = max_step(&w, base, lo, hi, fabs(dk));
-        if beta.is_finite() && beta > 0.0 {
-            limited[k] = sign * beta;
+        if let Some((_, beta)) = super::priority::axis_reach(k, r[k], p, base, lo, hi) {
+            limited[k] = beta.copysign(r[k]);
         }
     }
     let r_max = match max_abs_finite(&limited) {

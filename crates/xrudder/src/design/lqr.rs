@@ -218,17 +218,7 @@ fn plane(
             // that of Σ (x'Qx + u'Ru) (a common factor T does not change it).
             let (ad, bd) = zoh(&model.a, &model.b, t);
             let mut d = dlqr(&ad, &bd, &q, &rm).map_err(ctx)?;
-            let radius =
-                d.closed_loop_eigenvalues
-                    .iter()
-                    .map(|z| z.norm())
-                    .fold(0.0f64, |m, r: f64| {
-                        if m.is_nan() || r.is_nan() {
-                            f64::NAN
-                        } else {
-                            m.max(r)
-                        }
-                    });
+            let radius = crate::linalg::spectral_radius(&d.closed_loop_eigenvalues);
             // The continuous A − B K of the sampled gain, for the continuous-time views (the
             // L1 and MRAC reference models build on it).
             d.closed_loop_eigenvalues = crate::linalg::eigenvalues(&(&model.a - &model.b * &d.k));

@@ -819,18 +819,8 @@ pub const REFUSAL_PERIOD_MIN_S: f64 = 0.2;
 
 /// The largest |pole| of a loop's closed loop `1/(1 + L)`.
 fn spectral_radius(l: &SampledLoop) -> Result<f64, MarginsError> {
-    // NaN poles (a failed eigenvalue solve) give NaN, which the check refuses; f64::max
-    // would drop them.
-    Ok(l.closed_loop_poles()?
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0f64, |m, r: f64| {
-            if m.is_nan() || r.is_nan() {
-                f64::NAN
-            } else {
-                m.max(r)
-            }
-        }))
+    // NaN poles (a failed eigenvalue solve) give NaN, which the check refuses.
+    Ok(crate::linalg::spectral_radius(&l.closed_loop_poles()?))
 }
 
 /// The sampled-loop criterion of a controller's design at its period `control_dt_s`: each

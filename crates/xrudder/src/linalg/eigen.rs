@@ -258,6 +258,18 @@ pub fn is_hurwitz(a: &DMatrix<f64>) -> bool {
     !eig.is_empty() && eig.iter().all(|l| l.re < 0.0)
 }
 
+/// The largest |λ| of `eigs` (0 for none); NaN if any is NaN (a failed solve), which
+/// `f64::max` would drop.
+pub fn spectral_radius(eigs: &[Complex<f64>]) -> f64 {
+    eigs.iter().map(|z| z.norm()).fold(0.0, |m, r| {
+        if m.is_nan() || r.is_nan() {
+            f64::NAN
+        } else {
+            m.max(r)
+        }
+    })
+}
+
 /// `true` if every eigenvalue of `a` lies strictly inside the unit circle
 /// (discrete-time asymptotic stability).
 ///

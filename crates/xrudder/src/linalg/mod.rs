@@ -34,7 +34,7 @@ pub mod state_space;
 mod test_util;
 
 pub use controllability::controllability_rank;
-pub use eigen::{eigenvalues, is_hurwitz, is_schur_stable};
+pub use eigen::{eigenvalues, is_hurwitz, is_schur_stable, spectral_radius};
 pub use error::{DesignError, StateSpaceError};
 pub use lyapunov::lyapunov;
 pub use riccati::{care, care_residual, dare_residual, solve_care, solve_dare, RiccatiSolution};
