@@ -317,13 +317,16 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         Some(l) => {
             let _ = writeln!(
                 o,
-                "shaping:    heading {:.2} deg/s, {:.3} deg/s^2; depth {:.3} m/s, {:.4} m/s^2 (turn at 70 % rudder {:.2} deg/s, tau {:.1} s)",
+                "shaping:    heading {:.2} deg/s, {:.3} deg/s^2, omega {:.2} rad/s; depth {:.3} m/s, {:.4} m/s^2, omega {:.2} rad/s (turn at 70 % rudder {:.2} deg/s, tau {:.1} s){}",
                 l.heading_rate_max_radps.to_degrees(),
                 l.heading_accel_max_radps2.to_degrees(),
+                l.heading_omega_radps,
                 l.depth_rate_max_mps,
                 l.depth_accel_max_mps2,
+                l.depth_omega_radps,
                 l.turn_rate_radps.to_degrees(),
-                l.turn_time_constant_s
+                l.turn_time_constant_s,
+                if scn.guidance.feedforward { "; model feedforward" } else { "" }
             );
         }
         None => {
@@ -352,6 +355,20 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
             if n == 1 { "" } else { "s" }
         );
         for e in s.envelope_violations.iter().take(5) {
+            let _ = writeln!(o, "  t = {:8.2} s  {} ({})", e.time_s, e.reason, e.detail);
+        }
+        if n > 5 {
+            let _ = writeln!(o, "  ... {} more in metrics.json", n - 5);
+        }
+    }
+    if s.tracking_degraded {
+        let n = s.tracking_events.len() + s.tracking_events_more;
+        let _ = writeln!(
+            o,
+            "TRACKING DEGRADED: the vehicle was held off its command ({n} event{}); within the envelope, but not where it was sent",
+            if n == 1 { "" } else { "s" }
+        );
+        for e in s.tracking_events.iter().take(5) {
             let _ = writeln!(o, "  t = {:8.2} s  {} ({})", e.time_s, e.reason, e.detail);
         }
         if n > 5 {

@@ -53,8 +53,12 @@ fn the_shipped_runs_complete_and_count_their_saturated_steps() {
         assert_eq!(m.input_rejected_steps, rej as f64);
     }
     // A command beyond what the fins give saturates: the count is not trivially zero.
+    // (A step: the shaped 1 m change no longer saturates with the dive's slower reference
+    // and the model feedforward; measured max fin 11.8°.)
     let mut scn = scenario("paper-depth.toml");
     scn.weights.vertical.state_max[3] = 0.01;
+    scn.guidance.shaping = false;
+    scn.guidance.limits = None;
     let r = simulate(&scn, ControllerKind::Lqr).unwrap();
     assert!(r.summary.saturated_steps > 0, "{:?}", r.summary);
 }
@@ -183,7 +187,12 @@ fn a_diverged_run_in_a_comparison_is_a_failure_with_its_reason() {
     // Metrics of a run that did not happen are null, never a number; the envelope record
     // of the rows that did run is kept (how the run went before it diverged).
     let o = json["lqr"].as_object().unwrap();
-    let envelope = ["lost_control", "envelope_violations"];
+    let envelope = [
+        "lost_control",
+        "envelope_violations",
+        "tracking_degraded",
+        "tracking_events",
+    ];
     assert!(o
         .iter()
         .filter(|(k, _)| *k != "status" && *k != "failure" && !envelope.contains(&k.as_str()))

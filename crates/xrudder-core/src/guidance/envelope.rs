@@ -15,7 +15,15 @@
 //!   a heading error a current leaves, is not a loss); while the reference moves faster than
 //!   its "still" rate the episode is reset (a follower lags a moving reference by design; an
 //!   error that keeps growing once the reference has stopped is a vehicle out of control);
+//!   an episode whose error (wrapped, for the heading) has grown by [`FAST_GROWTH`]
+//!   thresholds counts at once (a spin away from the reference is not given the set time);
 //! - a sample that is not finite.
+//!
+//! And one criterion of degraded tracking, which is not a loss of control: the heading or
+//! depth error held above its hold limit (by default 5°, 0.5 m) for longer than the hold
+//! time against a still reference without converging (an episode restarts whenever the
+//! error has fallen by the hysteresis since it began): a fin stuck at its stop, a current
+//! the law cannot cancel. [`Violations::is_loss`] tells the two kinds apart.
 
 use crate::autopilot::wrap_pi;
 
@@ -53,6 +61,14 @@ pub struct EnvelopeLimits {
     pub heading_rate_still_radps: f64,
     /// The depth reference counts as still below this rate, m/s.
     pub depth_rate_still_mps: f64,
+    /// The wrapped |heading error| above which, held for `hold_time_s` against a still
+    /// reference, tracking counts as degraded, rad.
+    pub heading_hold_rad: f64,
+    /// The |depth error| above which, held for `hold_time_s` against a still reference,
+    /// tracking counts as degraded, m.
+    pub depth_hold_m: f64,
+    /// How long an error may stay above its hold limit, s.
+    pub hold_time_s: f64,
 }
 
 /// Defaults of the growth criterion: 30 s, 10° and 1 m, with 2° and 0.2 m of hysteresis.
@@ -67,6 +83,10 @@ impl EnvelopeLimits {
     pub const HEADING_HYSTERESIS_RAD: f64 = 2.0 * core::f64::consts::PI / 180.0;
     /// The depth hysteresis of the defaults, m.
     pub const DEPTH_HYSTERESIS_M: f64 = 0.2;
+    /// The heading hold limit of the defaults, rad (5°).
+    pub const HEADING_HOLD_RAD: f64 = 5.0 * core::f64::consts::PI / 180.0;
+    /// The depth hold limit of the defaults, m.
+    pub const DEPTH_HOLD_M: f64 = 0.5;
 }
 
 /// What the monitor sees at one instant.
@@ -113,8 +133,16 @@ impl Violations {
     pub const DEPTH_DIVERGING: Violations = Violations(1 << 7);
     /// A sample was not finite.
     pub const INVALID: Violations = Violations(1 << 8);
+    /// The heading error stayed above its hold limit for longer than the hold time
+    /// (degraded tracking, not a loss of control).
+    pub const HEADING_NOT_HELD: Violations = Violations(1 << 9);
+    /// The depth error stayed above its hold limit for longer than the hold time
+    /// (degraded tracking, not a loss of control).
+    pub const DEPTH_NOT_HELD: Violations = Violations(1 << 10);
+    /// The criteria of degraded tracking (the others are losses of control).
+    pub const DEGRADED: Violations = Violations((1 << 9) | (1 << 10));
     /// Every criterion, in the order of [`Violations::reason`].
-    pub const ALL: [Violations; 9] = [
+    pub const ALL: [Violations; 11] = [
         Violations::PITCH,
         Violations::ROLL,
         Violations::SHALLOW,
@@ -124,7 +152,14 @@ impl Violations {
         Violations::HEADING_DIVERGING,
         Violations::DEPTH_DIVERGING,
         Violations::INVALID,
+        Violations::HEADING_NOT_HELD,
+        Violations::DEPTH_NOT_HELD,
     ];
+
+    /// Whether a criterion of `self` is a loss of control (any but [`Violations::DEGRADED`]'s).
+    pub fn is_loss(self) -> bool {
+        !self.without(Violations::DEGRADED).is_empty()
+    }
 
     /// No criterion violated.
     pub fn is_empty(self) -> bool {
@@ -158,10 +193,17 @@ impl Violations {
             Violations::HEADING_DIVERGING => "heading error growing",
             Violations::DEPTH_DIVERGING => "depth error growing",
             Violations::INVALID => "non-finite state",
+            Violations::HEADING_NOT_HELD => "heading not held",
+            Violations::DEPTH_NOT_HELD => "depth not held",
             _ => "",
         }
     }
 }
+
+/// A growth of this many thresholds within one episode counts at once, however short the
+/// episode (50° of heading, 5 m of depth with the defaults): no follower of a still reference
+/// moves that far away from it.
+pub const FAST_GROWTH: f64 = 5.0;
 
 /// One error's growth episode.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -225,7 +267,51 @@ impl Growth {
             self.peak = a;
         }
         self.time += dt;
-        self.time > limit_s && self.peak - self.start >= min
+        // A fast divergence (a spin, a plunge) counts at once: the error, as the autopilot
+        // sees it (wrapped for an angle), has grown by FAST_GROWTH thresholds in the episode.
+        let seen = if angle { wrap_error(e).abs() } else { a };
+        (self.time > limit_s && self.peak - self.start >= min)
+            || seen - self.start >= FAST_GROWTH * min
+    }
+}
+
+/// How long an error has stayed above its hold limit against a still reference without
+/// converging: an episode restarts whenever |error| falls by the hysteresis below where it
+/// began (a slow but steady convergence is progress, not a held error).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Hold {
+    time: f64,
+    /// |error| where the episode began (0: none).
+    anchor: f64,
+    /// The largest |error| of the episode, for the report.
+    peak: f64,
+}
+
+impl Hold {
+    /// Advance with |error| `a` over `dt`; whether it has stayed above `limit` for longer
+    /// than `limit_s`, never falling by `hyst` below the episode's start.
+    fn update(
+        &mut self,
+        a: f64,
+        still: bool,
+        dt: f64,
+        (limit, hyst): (f64, f64),
+        limit_s: f64,
+    ) -> bool {
+        if !still || a <= limit {
+            *self = Hold::default();
+            return false;
+        }
+        if self.anchor == 0.0 || a < self.anchor - hyst {
+            *self = Hold {
+                time: 0.0,
+                anchor: a,
+                peak: a,
+            };
+        }
+        self.peak = self.peak.max(a);
+        self.time += dt;
+        self.time > limit_s
     }
 }
 
@@ -235,6 +321,8 @@ pub struct EnvelopeMonitor {
     limits: EnvelopeLimits,
     heading: Growth,
     depth: Growth,
+    heading_hold: Hold,
+    depth_hold: Hold,
     active: Violations,
 }
 
@@ -245,6 +333,8 @@ impl EnvelopeMonitor {
             limits,
             heading: Growth::default(),
             depth: Growth::default(),
+            heading_hold: Hold::default(),
+            depth_hold: Hold::default(),
             active: Violations::default(),
         }
     }
@@ -258,6 +348,8 @@ impl EnvelopeMonitor {
     pub fn reset(&mut self) {
         self.heading = Growth::default();
         self.depth = Growth::default();
+        self.heading_hold = Hold::default();
+        self.depth_hold = Hold::default();
         self.active = Violations::default();
     }
 
@@ -270,6 +362,12 @@ impl EnvelopeMonitor {
     /// rad (a circling vehicle's keeps growing).
     pub fn heading_error_rad(&self) -> f64 {
         self.heading.value
+    }
+
+    /// The largest |heading error| (wrapped, rad) and |depth error| (m) of the current
+    /// episodes above the hold limits (0 when below them), for the report.
+    pub fn held_errors(&self) -> (f64, f64) {
+        (self.heading_hold.peak, self.depth_hold.peak)
     }
 
     /// Check one sample, `dt` after the last; returns the criteria violated now.
@@ -304,10 +402,12 @@ impl EnvelopeMonitor {
         flag(&mut v, s.depth_m < 0.0, Violations::SURFACE);
         flag(&mut v, s.depth_m > l.depth_max_m, Violations::DEEP);
         flag(&mut v, s.speed_mps < l.speed_min_mps, Violations::SLOW);
+        let heading_moving = s.heading_ref_rate_radps.abs() > l.heading_rate_still_radps;
+        let depth_moving = s.depth_ref_rate_mps.abs() > l.depth_rate_still_mps;
         let h = self.heading.update(
             s.heading_error_rad,
             true,
-            s.heading_ref_rate_radps.abs() > l.heading_rate_still_radps,
+            heading_moving,
             dt,
             l.heading_error_min_rad,
             l.heading_hysteresis_rad,
@@ -317,13 +417,29 @@ impl EnvelopeMonitor {
         let d = self.depth.update(
             s.depth_error_m,
             false,
-            s.depth_ref_rate_mps.abs() > l.depth_rate_still_mps,
+            depth_moving,
             dt,
             l.depth_error_min_m,
             l.depth_hysteresis_m,
             l.growth_time_s,
         );
         flag(&mut v, d, Violations::DEPTH_DIVERGING);
+        let hh = self.heading_hold.update(
+            wrap_error(s.heading_error_rad).abs(),
+            !heading_moving,
+            dt,
+            (l.heading_hold_rad, l.heading_hysteresis_rad),
+            l.hold_time_s,
+        );
+        flag(&mut v, hh, Violations::HEADING_NOT_HELD);
+        let dh = self.depth_hold.update(
+            s.depth_error_m.abs(),
+            !depth_moving,
+            dt,
+            (l.depth_hold_m, l.depth_hysteresis_m),
+            l.hold_time_s,
+        );
+        flag(&mut v, dh, Violations::DEPTH_NOT_HELD);
         self.active = v;
         v
     }
@@ -348,6 +464,9 @@ mod tests {
             depth_hysteresis_m: EnvelopeLimits::DEPTH_HYSTERESIS_M,
             heading_rate_still_radps: 0.1f64.to_radians(),
             depth_rate_still_mps: 0.02,
+            heading_hold_rad: EnvelopeLimits::HEADING_HOLD_RAD,
+            depth_hold_m: EnvelopeLimits::DEPTH_HOLD_M,
+            hold_time_s: EnvelopeLimits::GROWTH_TIME_S,
         }
     }
 
@@ -417,24 +536,27 @@ mod tests {
     #[test]
     fn circling_is_caught_after_the_growth_time_and_a_converging_turn_is_not() {
         let dt = 0.1;
-        // Circling at 5°/s against a fixed reference: the wrapped error passes ±180° but the
-        // unwrapped one keeps growing; it reaches 10° at t = 2 s, each call from then adds
-        // its 0.1 s, and the episode must last more than 30 s: flagged at the 301st call
-        // (t = 32 s), or the 300th where 300 sums of 0.1 exceed 30 by rounding (measured:
-        // t = 31.9 s).
-        let mut m = EnvelopeMonitor::new(limits());
-        let mut flagged = None;
-        for k in 0..1000 {
-            let t = k as f64 * dt;
-            let mut s = level();
-            s.heading_error_rad = wrap_pi((5.0 * t).to_radians());
-            if m.update(&s, dt).contains(Violations::HEADING_DIVERGING) {
-                flagged = Some(t);
-                break;
+        // Circling at 5°/s against a fixed reference: the error reaches 10° at t = 2 s and has
+        // grown by 50° (FAST_GROWTH thresholds) at t = 12 s: flagged then, not 30 s later
+        // (measured: t = 12.0 s; 12.1 s if the 120 sums of 0.1 fall short).
+        // Drifting at 1°/s: 10° at t = 10 s, 40° when the episode has lasted 30 s (t = 40 s),
+        // below the fast growth: flagged by the set time (300 sums of 0.1 exceed 30 by
+        // rounding: measured t = 39.9 s).
+        for (rate, lo, hi) in [(5.0, 11.95, 12.15), (1.0, 39.85, 40.05)] {
+            let mut m = EnvelopeMonitor::new(limits());
+            let mut flagged = None;
+            for k in 0..1000 {
+                let t = k as f64 * dt;
+                let mut s = level();
+                s.heading_error_rad = wrap_pi((rate * t).to_radians());
+                if m.update(&s, dt).contains(Violations::HEADING_DIVERGING) {
+                    flagged = Some(t);
+                    break;
+                }
             }
+            let t = flagged.expect("circling flagged");
+            assert!((lo..=hi).contains(&t), "{rate} deg/s: {t}");
         }
-        let t = flagged.expect("circling flagged");
-        assert!((31.85..=32.05).contains(&t), "{t}");
         // A 170° step error that decays (a normal turn) never counts, nor does one that
         // oscillates ±15° with a 20 s period (each rise lasts 10 s < 30 s).
         for shape in [0, 1] {
@@ -522,14 +644,24 @@ mod tests {
 
     #[test]
     fn a_steady_offset_is_not_growth_and_a_drift_is() {
-        // A heading error held at 11° (what a cross current leaves an LQR) for 200 s: not
-        // growing, never flagged.
+        // A heading error held at 11° (what a cross current could leave an LQR) for 200 s:
+        // not growing, never a loss of control; tracking is degraded once it has been held
+        // above 5° for more than 30 s: at the 300th call (k = 299), where 300 sums of 0.1 s
+        // exceed 30 by rounding (measured).
         let mut m = EnvelopeMonitor::new(limits());
-        for _ in 0..2000 {
+        let mut degraded = None;
+        for k in 0..2000 {
             let mut s = level();
             s.heading_error_rad = 11f64.to_radians();
-            assert!(m.update(&s, 0.1).is_empty());
+            let v = m.update(&s, 0.1);
+            assert!(!v.is_loss(), "{v:?}");
+            if !v.is_empty() && degraded.is_none() {
+                assert_eq!(v, Violations::HEADING_NOT_HELD);
+                assert!((m.held_errors().0 - 11f64.to_radians()).abs() < 1e-12);
+                degraded = Some(k);
+            }
         }
+        assert_eq!(degraded, Some(299));
         // A depth error drifting from 0 at 0.05 m/s: above 1 m from t = 20 s, grown by 1 m
         // (to 2 m) at t = 40 s, and the episode longer than 30 s after t = 50 s: flagged at
         // the first call past both, 30.5 s into the episode (calls every 0.5 s count their
@@ -548,5 +680,47 @@ mod tests {
         assert_eq!(first, Some(50.0));
         assert_eq!(Violations::DEPTH_DIVERGING.reason(), "depth error growing");
         assert_eq!(Violations::PITCH.with(Violations::ROLL).reason(), "");
+    }
+
+    #[test]
+    fn a_held_error_is_degraded_and_a_slow_convergence_is_not() {
+        let dt = 0.1;
+        // A depth error decaying from 20 m with a 20 s time constant (an unshaped dive):
+        // above 0.5 m until t = 74 s, but it keeps falling by more than 0.2 m per 30 s
+        // until then, so it is never held.
+        let mut m = EnvelopeMonitor::new(limits());
+        for k in 0..2000 {
+            let t = k as f64 * dt;
+            let mut s = level();
+            s.depth_error_m = 20.0 * (-t / 20.0).exp();
+            assert!(m.update(&s, dt).is_empty(), "at {t}");
+        }
+        // 0.6 m, shrinking by 0.1 m per 30 s (less than the 0.2 m hysteresis): held.
+        let mut m = EnvelopeMonitor::new(limits());
+        let mut first = None;
+        for k in 0..1000 {
+            let t = k as f64 * dt;
+            let mut s = level();
+            s.depth_error_m = -(0.6 - 0.1 * t / 30.0);
+            let v = m.update(&s, dt);
+            if v.contains(Violations::DEPTH_NOT_HELD) && first.is_none() {
+                assert!(!v.is_loss());
+                first = Some(t);
+            }
+        }
+        // More than 30 s of 0.1 s calls: measured at t = 29.9 s (300 sums exceed 30).
+        let t = first.expect("held");
+        assert!((29.85..=30.05).contains(&t), "{t}");
+        // Below the limit, or with the reference moving, never.
+        let mut m = EnvelopeMonitor::new(limits());
+        for k in 0..1000 {
+            let mut s = level();
+            s.depth_error_m = if k % 2 == 0 { 0.5 } else { 3.0 };
+            s.depth_ref_rate_mps = if k % 2 == 0 { 0.0 } else { 0.4 };
+            assert!(m.update(&s, dt).is_empty());
+        }
+        assert!(Violations::PITCH.with(Violations::DEPTH_NOT_HELD).is_loss());
+        assert!(!Violations::DEGRADED.is_loss());
+        assert_eq!(Violations::HEADING_NOT_HELD.reason(), "heading not held");
     }
 }

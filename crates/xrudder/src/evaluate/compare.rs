@@ -311,7 +311,29 @@ impl Comparison {
                 e.reason, e.time_s, e.detail
             );
         }
+        for (name, e) in self.degraded() {
+            let _ = writeln!(
+                s,
+                "TRACKING DEGRADED {name}: {} at t = {:.2} s ({})",
+                e.reason, e.time_s, e.detail
+            );
+        }
         s
+    }
+
+    /// The runs whose tracking was degraded, each with its first such event, in the order
+    /// asked for.
+    pub fn degraded(&self) -> Vec<(&str, &crate::sim::runner::EnvelopeEvent)> {
+        self.runs
+            .iter()
+            .filter(|(_, r, _)| r.summary.tracking_degraded)
+            .filter_map(|(s, r, _)| {
+                r.summary
+                    .tracking_events
+                    .first()
+                    .map(|e| (s.name.as_str(), e))
+            })
+            .collect()
     }
 
     /// The runs that lost control, each with its first envelope event, in the order asked for.
@@ -377,10 +399,13 @@ impl Comparison {
 pub const ENVELOPE_METRICS: [&str; 2] = ["broached_at_s", "min_depth_m"];
 
 /// The columns of `metrics.csv` after the metrics: whether the run lost control, its
-/// envelope events (`time_s reason; …`), and a mission's figures (empty without one).
-pub const ENVELOPE_CSV_COLUMNS: [&str; 7] = [
+/// envelope events (`time_s reason; …`), whether its tracking was degraded and those events,
+/// and a mission's figures (empty without one).
+pub const ENVELOPE_CSV_COLUMNS: [&str; 9] = [
     "lost_control",
     "envelope_violations",
+    "tracking_degraded",
+    "tracking_events",
     "mission_complete",
     "mission_time_s",
     "cross_track_rms_m",
@@ -401,12 +426,21 @@ fn push_envelope_csv(s: &mut String, summary: Option<&crate::sim::runner::Summar
         s.push_str(&",".repeat(ENVELOPE_CSV_COLUMNS.len()));
         return;
     };
-    let events: Vec<String> = sm
-        .envelope_violations
-        .iter()
-        .map(|e| format!("{} {}", e.time_s, e.reason))
-        .collect();
-    let _ = write!(s, ",{},{}", sm.lost_control, csv_field(&events.join("; ")));
+    let list = |events: &[crate::sim::runner::EnvelopeEvent]| {
+        let v: Vec<String> = events
+            .iter()
+            .map(|e| format!("{} {}", e.time_s, e.reason))
+            .collect();
+        csv_field(&v.join("; "))
+    };
+    let _ = write!(
+        s,
+        ",{},{},{},{}",
+        sm.lost_control,
+        list(&sm.envelope_violations),
+        sm.tracking_degraded,
+        list(&sm.tracking_events)
+    );
     match &sm.mission {
         Some(m) => {
             let _ = write!(s, ",{}", m.complete);
@@ -433,20 +467,30 @@ fn insert_envelope(
     let Some(s) = summary else {
         o.insert("lost_control".into(), Value::Null);
         o.insert("envelope_violations".into(), Value::Null);
+        o.insert("tracking_degraded".into(), Value::Null);
+        o.insert("tracking_events".into(), Value::Null);
         return;
     };
+    let list = |events: &[crate::sim::runner::EnvelopeEvent]| {
+        Value::Array(
+            events
+                .iter()
+                .map(|e| json!({"time_s": json_number(e.time_s), "reason": e.reason, "detail": e.detail}))
+                .collect(),
+        )
+    };
     o.insert("lost_control".into(), json!(s.lost_control));
-    let events: Vec<Value> = s
-        .envelope_violations
-        .iter()
-        .map(|e| json!({"time_s": json_number(e.time_s), "reason": e.reason, "detail": e.detail}))
-        .collect();
-    o.insert("envelope_violations".into(), Value::Array(events));
+    o.insert("envelope_violations".into(), list(&s.envelope_violations));
     if s.envelope_violations_more > 0 {
         o.insert(
             "envelope_violations_more".into(),
             json!(s.envelope_violations_more),
         );
+    }
+    o.insert("tracking_degraded".into(), json!(s.tracking_degraded));
+    o.insert("tracking_events".into(), list(&s.tracking_events));
+    if s.tracking_events_more > 0 {
+        o.insert("tracking_events_more".into(), json!(s.tracking_events_more));
     }
     if let Some(m) = &s.mission {
         o.insert("mission_complete".into(), json!(m.complete));

@@ -138,6 +138,16 @@ pub struct Summary {
     pub envelope_violations: Vec<EnvelopeEvent>,
     /// Envelope events beyond [`MAX_ENVELOPE_EVENTS`], not listed.
     pub envelope_violations_more: usize,
+    /// The heading or depth error was held above its hold limit against a still reference
+    /// for longer than the hold time at some point (`guidance.hold_heading_deg`,
+    /// `hold_depth_m`, `error_growth_s`): the autopilot did not bring the vehicle to its
+    /// command. Not a loss of control.
+    pub tracking_degraded: bool,
+    /// Each entry into a degraded-tracking criterion, in time order (at most
+    /// [`MAX_ENVELOPE_EVENTS`]; later ones counted in `tracking_events_more`).
+    pub tracking_events: Vec<EnvelopeEvent>,
+    /// Degraded-tracking events beyond [`MAX_ENVELOPE_EVENTS`], not listed.
+    pub tracking_events_more: usize,
     /// The mission's figures (`None` for a scenario of commands).
     pub mission: Option<MissionSummary>,
     /// Simulated time, s (up to the stop, for a run that diverged).
@@ -444,6 +454,8 @@ where
     let mut monitor = EnvelopeMonitor::new(envelope_limits(scn));
     let mut events: Vec<EnvelopeEvent> = Vec::new();
     let mut events_more = 0usize;
+    let mut tracking: Vec<EnvelopeEvent> = Vec::new();
+    let mut tracking_more = 0usize;
     let mut prev_flags = Violations::default();
     // A mission: the line of sight gives the commands.
     let wps = &scn.guidance.waypoints;
@@ -623,7 +635,12 @@ where
         for f in Violations::ALL {
             if flags.contains(f) && !prev_flags.contains(f) {
                 let detail = violation_detail(f, &monitor, &record);
-                push_event(&mut events, &mut events_more, t, f.reason(), detail);
+                let (list, more) = if f.is_loss() {
+                    (&mut events, &mut events_more)
+                } else {
+                    (&mut tracking, &mut tracking_more)
+                };
+                push_event(list, more, t, f.reason(), detail);
             }
         }
         prev_flags = flags;
@@ -757,6 +774,9 @@ where
         lost_control: !events.is_empty() || broached_at.is_some(),
         envelope_violations: events,
         envelope_violations_more: events_more,
+        tracking_degraded: !tracking.is_empty(),
+        tracking_events: tracking,
+        tracking_events_more: tracking_more,
         mission: (!wps.is_empty()).then(|| mission.summary()),
         simulated_s: simulated,
         wall_s: wall,
@@ -779,7 +799,16 @@ pub fn envelope_limits(scn: &Scenario) -> EnvelopeLimits {
         depth_error_min_m: EnvelopeLimits::DEPTH_ERROR_MIN_M,
         heading_hysteresis_rad: EnvelopeLimits::HEADING_HYSTERESIS_RAD,
         depth_hysteresis_m: EnvelopeLimits::DEPTH_HYSTERESIS_M,
-        // The shaped references count as still below 2 % of their rate limits (a step
+        // A mission is judged on its track (cross-track figures): the integral line of sight
+        // absorbs a steady heading offset (a crab in a current), so it is not held against it.
+        heading_hold_rad: if scn.guidance.waypoints.is_empty() {
+            scn.guidance.hold_heading_rad
+        } else {
+            f64::INFINITY
+        },
+        depth_hold_m: scn.guidance.hold_depth_m,
+        hold_time_s: scn.guidance.error_growth_s,
+        // The shaped references count as still below a quarter of their rate limits (a step
         // command has rate 0).
         heading_rate_still_radps: scn
             .guidance
@@ -792,9 +821,10 @@ pub fn envelope_limits(scn: &Scenario) -> EnvelopeLimits {
     }
 }
 
-/// A shaped reference below this fraction of its rate limit counts as still for the
-/// growth criterion.
-pub const STILL_FRACTION: f64 = 0.02;
+/// A shaped reference below this fraction of its rate limit counts as still for the growth
+/// and hold criteria: a vehicle that follows it cannot fall behind by growing amounts (the
+/// slow tail of a shaped step, a derated reference, a line of sight's gentle corrections).
+pub const STILL_FRACTION: f64 = 0.25;
 
 /// The speed through the water: |ν − Rᵀ v_c| with the current `cur` (NED).
 fn speed_through_water(x: &State, cur: &[f64; 3]) -> f64 {
@@ -853,6 +883,18 @@ fn violation_detail(f: Violations, m: &EnvelopeMonitor, r: &Record) -> String {
             "depth error {:.2} m growing for more than {:.0} s",
             r.depth_m - r.depth_ref_m,
             l.growth_time_s
+        ),
+        Violations::HEADING_NOT_HELD => format!(
+            "heading error up to {:.1} deg held above {:.1} deg for more than {:.0} s",
+            m.held_errors().0.to_degrees(),
+            l.heading_hold_rad.to_degrees(),
+            l.hold_time_s
+        ),
+        Violations::DEPTH_NOT_HELD => format!(
+            "depth error up to {:.2} m held above {:.2} m for more than {:.0} s",
+            m.held_errors().1,
+            l.depth_hold_m,
+            l.hold_time_s
         ),
         _ => String::new(),
     }

@@ -110,6 +110,9 @@ pub(super) struct GuidanceFile {
     pub(super) los_kappa: Option<f64>,
     pub(super) acceptance_radius_m: Option<f64>,
     pub(super) error_growth_s: Option<f64>,
+    pub(super) hold_heading_deg: Option<f64>,
+    pub(super) feedforward: Option<bool>,
+    pub(super) hold_depth_m: Option<f64>,
 }
 
 /// `[plant]`: the plant profile (`docs/scenarios.md`).
