@@ -4,6 +4,7 @@
 use nalgebra::{SVector, Vector2, Vector3, Vector4};
 
 use crate::allocation::{Allocation, Allocator, FaultDetector, FinHealth, Virtual, N_FINS};
+use crate::guidance::feedforward::Feedforward;
 use crate::guidance::shaping::{Shaped, Shaper};
 use crate::plane::{PlaneController, PlaneStatus};
 
@@ -136,6 +137,7 @@ pub struct Autopilot<V, H, R> {
     limits: MeasurementLimits,
     last: Option<Command>,
     shaper: Option<Shaper>,
+    feedforward: Option<Feedforward>,
 }
 
 impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopilot<V, H, R> {
@@ -156,6 +158,7 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
             limits: MeasurementLimits::default(),
             last: None,
             shaper: None,
+            feedforward: None,
         }
     }
 
@@ -164,6 +167,14 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
     /// that go with the shaped rates ([`PlaneController::update_tracking`]).
     pub fn with_shaping(mut self, shaper: Shaper) -> Self {
         self.shaper = Some(shaper);
+        self
+    }
+
+    /// With shaping, give the laws the model feedforward of the shaped reference as well:
+    /// the plane states and deflections that hold it ([`PlaneController::update_reference`];
+    /// every law of this crate uses it).
+    pub fn with_feedforward(mut self, feedforward: Feedforward) -> Self {
+        self.feedforward = Some(feedforward);
         self
     }
 
@@ -281,12 +292,23 @@ impl<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>> Autopi
                 let sh = shaper.update(r.depth_m, r.heading_rad, m.vertical[3], xh[2]);
                 reference_limited = sh.command_limited;
                 let psi_ref = xh[2] + wrap_pi(sh.heading_rad - xh[2]);
-                let ffv = Vector4::new(0.0, sh.pitch_rate_radps, sh.pitch_rad, 0.0);
-                let ffh = Vector3::new(0.0, sh.heading_rate_radps, 0.0);
-                (
-                    self.vertical.update_tracking(&m.vertical, sh.depth_m, &ffv),
-                    self.horizontal.update_tracking(&xh, psi_ref, &ffh),
-                )
+                match &self.feedforward {
+                    Some(ff) => {
+                        let (fv, fh) = (ff.vertical(&sh), ff.horizontal(&sh));
+                        (
+                            self.vertical.update_reference(&m.vertical, sh.depth_m, &fv),
+                            self.horizontal.update_reference(&xh, psi_ref, &fh),
+                        )
+                    }
+                    None => {
+                        let ffv = Vector4::new(0.0, sh.pitch_rate_radps, sh.pitch_rad, 0.0);
+                        let ffh = Vector3::new(0.0, sh.heading_rate_radps, 0.0);
+                        (
+                            self.vertical.update_tracking(&m.vertical, sh.depth_m, &ffv),
+                            self.horizontal.update_tracking(&xh, psi_ref, &ffh),
+                        )
+                    }
+                }
             }
         };
         let dp = self.roll.update(&m.roll, 0.0);

@@ -19,6 +19,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::guidance::feedforward::PlaneFeedforward;
 use crate::plane::{all_finite, clamp_finite, PlaneController, PlaneStatus};
 
 /// Largest number of states of the discretised u2 filter.
@@ -99,6 +100,7 @@ pub struct L1Plane<const N: usize> {
     sigma: SVector<f64, N>,
     v_prev: SVector<f64, FILTER_MAX_INPUTS>,
     u2_eff: f64,
+    excess: f64,
     kx: f64,
     held: f64,
     u1: f64,
@@ -117,6 +119,7 @@ impl<const N: usize> L1Plane<N> {
             sigma: SVector::zeros(),
             v_prev: SVector::zeros(),
             u2_eff: 0.0,
+            excess: 0.0,
             kx: 0.0,
             held: 0.0,
             u1: 0.0,
@@ -155,6 +158,51 @@ impl<const N: usize> L1Plane<N> {
 
 impl<const N: usize> PlaneController<N> for L1Plane<N> {
     fn update(&mut self, x_meas: &SVector<f64, N>, reference: f64) -> f64 {
+        self.step(x_meas, reference, 0.0, 0.0)
+    }
+
+    /// With a model feedforward the baseline becomes −K (x − x_d) + δ_d: `K x_d + δ_d` is
+    /// added to the command at each refresh (the output component of `x_d` is ignored; the
+    /// reference enters through K_g r). The predictor is fed what was applied less the part
+    /// of δ_d beyond the linear plane's (`input − model_input`, which only makes up for the
+    /// vehicle's nonlinearity), so it sees the linear feedforward as input and the rest as
+    /// nothing to adapt to.
+    fn update_reference(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        feedforward: &PlaneFeedforward<N>,
+    ) -> f64 {
+        let mut xd = feedforward.state;
+        xd[self.gains.output] = 0.0;
+        let extra = self.gains.k.dot(&xd) + feedforward.input;
+        let excess = feedforward.input - feedforward.model_input;
+        if !extra.is_finite() || !excess.is_finite() {
+            self.status.plane.input_rejected = true;
+            return self.held;
+        }
+        self.step(x, reference, extra, excess)
+    }
+
+    fn applied(&mut self, u_applied: f64) {
+        if u_applied.is_finite() {
+            self.u2_eff = u_applied - self.gains.u_trim + self.kx - self.excess;
+        }
+    }
+
+    fn reset(&mut self) {
+        self.reset_state();
+    }
+
+    fn status(&self) -> PlaneStatus {
+        self.status.plane
+    }
+}
+
+impl<const N: usize> L1Plane<N> {
+    /// One step with `extra` (rad) added to the command at a refresh, `excess` of it not
+    /// shown to the predictor.
+    fn step(&mut self, x_meas: &SVector<f64, N>, reference: f64, extra: f64, excess: f64) -> f64 {
         if !all_finite(x_meas) || !reference.is_finite() {
             self.status.plane.input_rejected = true;
             return self.held;
@@ -191,7 +239,7 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         let mut saturated = self.status.plane.saturated;
         let mut rejected = false;
         if self.counter.is_multiple_of(g.hold.max(1)) {
-            let raw = g.u_trim - self.kx + u2;
+            let raw = g.u_trim - self.kx + u2 + extra;
             if raw.is_finite() {
                 self.u1 = -self.kx;
                 self.held = clamp_finite(raw, g.u_max);
@@ -203,7 +251,8 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         }
         self.counter = self.counter.wrapping_add(1);
         self.v_prev = v;
-        self.u2_eff = self.held - g.u_trim + self.kx;
+        self.excess = excess;
+        self.u2_eff = self.held - g.u_trim + self.kx - excess;
         let mut sig = [0.0; 4];
         for (i, s) in sig.iter_mut().enumerate().take(N.min(4)) {
             *s = self.sigma[i];
@@ -222,18 +271,13 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         self.held
     }
 
-    fn applied(&mut self, u_applied: f64) {
-        if u_applied.is_finite() {
-            self.u2_eff = u_applied - self.gains.u_trim + self.kx;
-        }
-    }
-
-    fn reset(&mut self) {
+    fn reset_state(&mut self) {
         self.x_hat = SVector::zeros();
         self.x_f = SVector::zeros();
         self.sigma = SVector::zeros();
         self.v_prev = SVector::zeros();
         self.u2_eff = 0.0;
+        self.excess = 0.0;
         self.kx = 0.0;
         self.held = clamp_finite(self.gains.u_trim, self.gains.u_max);
         self.u1 = 0.0;
@@ -246,9 +290,5 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
             },
             ..L1Status::default()
         };
-    }
-
-    fn status(&self) -> PlaneStatus {
-        self.status.plane
     }
 }

@@ -22,6 +22,7 @@
 
 use nalgebra::SVector;
 
+use crate::guidance::feedforward::PlaneFeedforward;
 use crate::plane::{all_finite, clamp_finite, PlaneController, PlaneStatus};
 
 /// Gains of one MRAC plane, designed offline (`xrudder::design::mrac`).
@@ -79,6 +80,7 @@ pub struct MracPlane<const N: usize> {
     raw: f64,
     deficit: f64,
     last_r: f64,
+    last_extra: f64,
     status: MracStatus,
 }
 
@@ -94,6 +96,7 @@ impl<const N: usize> MracPlane<N> {
             raw: 0.0,
             deficit: 0.0,
             last_r: 0.0,
+            last_extra: 0.0,
             status: MracStatus::default(),
         };
         s.reset();
@@ -138,8 +141,10 @@ impl<const N: usize> MracPlane<N> {
     }
 }
 
-impl<const N: usize> PlaneController<N> for MracPlane<N> {
-    fn update(&mut self, x_meas: &SVector<f64, N>, reference: f64) -> f64 {
+impl<const N: usize> MracPlane<N> {
+    /// One step with `extra` (rad) added to the command and `model` to the reference
+    /// model's input.
+    fn step(&mut self, x_meas: &SVector<f64, N>, reference: f64, extra: f64, model: f64) -> f64 {
         if !all_finite(x_meas) || !reference.is_finite() {
             self.status.plane.input_rejected = true;
             return self.status.plane.command;
@@ -152,7 +157,9 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
             self.started = true;
         } else {
             // Over the last period the plant was driven with last step's reference.
-            self.x_m = g.ref_a * self.x_m + g.ref_b * self.last_r + g.ref_bu * self.deficit;
+            self.x_m = g.ref_a * self.x_m
+                + g.ref_b * self.last_r
+                + g.ref_bu * (self.deficit + self.last_extra);
         }
         let e = x - self.x_m;
         let mut reg = x;
@@ -170,7 +177,8 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
                 self.theta_b *= k;
             }
         }
-        let raw = g.u_trim - g.k.dot(&x) + g.k_g * r - (self.theta_x.dot(&reg) + self.theta_b);
+        let raw =
+            g.u_trim - g.k.dot(&x) + g.k_g * r - (self.theta_x.dot(&reg) + self.theta_b) + extra;
         let u = if raw.is_finite() {
             clamp_finite(raw, g.u_max)
         } else {
@@ -178,6 +186,7 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
         };
         self.raw = raw;
         self.last_r = r;
+        self.last_extra = if raw.is_finite() { model } else { 0.0 };
         self.deficit = if raw.is_finite() { u - raw } else { 0.0 };
         self.status = MracStatus {
             plane: PlaneStatus {
@@ -190,6 +199,34 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
         };
         u
     }
+}
+
+impl<const N: usize> PlaneController<N> for MracPlane<N> {
+    fn update(&mut self, x_meas: &SVector<f64, N>, reference: f64) -> f64 {
+        self.step(x_meas, reference, 0.0, 0.0)
+    }
+
+    /// With a model feedforward the control becomes −K (x − x_d) + δ_d + K_g r − θ̂ᵀΦ, and
+    /// the reference model is driven by K x_d + δ_d of the linear plane (`model_input`; the
+    /// output component of `x_d` ignored): the model moves as the linear plane would with
+    /// its own feedforward, and the vehicle's extra deflection (`input − model_input`, its
+    /// nonlinearity) is not learnt as a mismatch.
+    fn update_reference(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        feedforward: &PlaneFeedforward<N>,
+    ) -> f64 {
+        let mut xd = feedforward.state;
+        xd[self.gains.output] = 0.0;
+        let kxd = self.gains.k.dot(&xd);
+        let (extra, model) = (kxd + feedforward.input, kxd + feedforward.model_input);
+        if !extra.is_finite() || !model.is_finite() {
+            self.status.plane.input_rejected = true;
+            return self.status.plane.command;
+        }
+        self.step(x, reference, extra, model)
+    }
 
     fn applied(&mut self, u_applied: f64) {
         if u_applied.is_finite() && self.raw.is_finite() {
@@ -200,6 +237,7 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
     fn reset(&mut self) {
         self.raw = 0.0;
         self.last_r = 0.0;
+        self.last_extra = 0.0;
         self.deficit = 0.0;
         self.x_m = SVector::zeros();
         self.theta_x = SVector::zeros();

@@ -2,6 +2,8 @@
 
 use nalgebra::SVector;
 
+use crate::guidance::feedforward::PlaneFeedforward;
+
 /// What a plane controller reports about its last step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlaneStatus {
@@ -32,6 +34,19 @@ pub trait PlaneController<const N: usize> {
     ) -> f64 {
         let _ = feedforward;
         self.update(x, reference)
+    }
+    /// [`PlaneController::update_tracking`] with a model feedforward as well: `feedforward`
+    /// holds the plane state, the virtual deflection that holds it on the vehicle (`input`)
+    /// and on the linear plane (`model_input`), deviations from trim
+    /// (`guidance::feedforward`). Laws that cannot use the deflections ignore them (the
+    /// default: the state reference only).
+    fn update_reference(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        feedforward: &PlaneFeedforward<N>,
+    ) -> f64 {
+        self.update_tracking(x, reference, &feedforward.state)
     }
     /// Tell the law what was actually applied after allocation (saturation feedback).
     fn applied(&mut self, _u_applied: f64) {}
@@ -114,8 +129,18 @@ impl<const N: usize> LqrPlane<N> {
 }
 
 impl<const N: usize> LqrPlane<N> {
-    fn step(&mut self, x: &SVector<f64, N>, reference: f64, ff: Option<&SVector<f64, N>>) -> f64 {
-        if !all_finite(x) || !reference.is_finite() || ff.is_some_and(|f| !all_finite(f)) {
+    fn step(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        ff: Option<&SVector<f64, N>>,
+        input: f64,
+    ) -> f64 {
+        if !all_finite(x)
+            || !reference.is_finite()
+            || ff.is_some_and(|f| !all_finite(f))
+            || !input.is_finite()
+        {
             self.status.input_rejected = true;
             return self.status.command;
         }
@@ -127,7 +152,7 @@ impl<const N: usize> LqrPlane<N> {
                 if let Some(i) = g.output {
                     e[i] = x[i] - g.x_trim[i] - reference;
                 }
-                g.u_trim - g.k.dot(&e)
+                g.u_trim + input - g.k.dot(&e)
             }
         };
         if !u.is_finite() {
@@ -148,7 +173,7 @@ impl<const N: usize> LqrPlane<N> {
 
 impl<const N: usize> PlaneController<N> for LqrPlane<N> {
     fn update(&mut self, x: &SVector<f64, N>, reference: f64) -> f64 {
-        self.step(x, reference, None)
+        self.step(x, reference, None, 0.0)
     }
 
     fn update_tracking(
@@ -157,7 +182,17 @@ impl<const N: usize> PlaneController<N> for LqrPlane<N> {
         reference: f64,
         feedforward: &SVector<f64, N>,
     ) -> f64 {
-        self.step(x, reference, Some(feedforward))
+        self.step(x, reference, Some(feedforward), 0.0)
+    }
+
+    /// δ = u_trim + δ_d − K (x − x_trim − x_d), δ_d the vehicle's (`input`).
+    fn update_reference(
+        &mut self,
+        x: &SVector<f64, N>,
+        reference: f64,
+        feedforward: &PlaneFeedforward<N>,
+    ) -> f64 {
+        self.step(x, reference, Some(&feedforward.state), feedforward.input)
     }
 
     fn reset(&mut self) {

@@ -34,6 +34,8 @@ pub struct Shaped {
     pub heading_rad: f64,
     /// Heading rate, rad/s.
     pub heading_rate_radps: f64,
+    /// Heading acceleration, rad/s².
+    pub heading_accel_radps2: f64,
     /// Pitch that goes with the depth rate (deviation from the level trim), rad.
     pub pitch_rad: f64,
     /// Its rate, rad/s.
@@ -171,6 +173,7 @@ impl Shaper {
             depth_rate_mps: z.rate,
             heading_rad: h.value,
             heading_rate_radps: h.rate,
+            heading_accel_radps2: h.accel,
             pitch_rad: pitch,
             pitch_rate_radps: pitch_rate,
             command_limited: limited,

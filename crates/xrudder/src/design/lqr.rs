@@ -322,6 +322,25 @@ pub fn lqr_autopilot(
     )
 }
 
+/// The model feedforward of a design's plane models (`guidance::feedforward`): the plane
+/// states and deflections that hold a shaped reference on the linearised planes the gains
+/// were designed on. `None` if a plane's deflection cannot hold a steady turn or dive (a
+/// singular system), or the models are not 4 × 4 and 3 × 3.
+pub fn feedforward(design: &LqrDesign) -> Option<xrudder_core::guidance::feedforward::Feedforward> {
+    use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+    let v = &design.vertical.model;
+    let h = &design.horizontal.model;
+    let dims = (v.a.shape(), v.b.shape(), h.a.shape(), h.b.shape());
+    if dims != ((4, 4), (4, 1), (3, 3), (3, 1)) {
+        return None;
+    }
+    let av = Matrix4::from_fn(|i, j| v.a[(i, j)]);
+    let bv = Vector4::from_fn(|i, _| v.b[(i, 0)]);
+    let ah = Matrix3::from_fn(|i, j| h.a[(i, j)]);
+    let bh = Vector3::from_fn(|i, _| h.b[(i, 0)]);
+    xrudder_core::guidance::feedforward::Feedforward::from_planes(&av, &bv, &ah, &bh)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

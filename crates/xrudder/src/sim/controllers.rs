@@ -307,6 +307,41 @@ where
     ap
 }
 
+/// With shaping and `guidance.feedforward` (the default), the model feedforward of the plane
+/// models `lqr` was designed on ([`crate::design::lqr::feedforward`]); with `fitted` (the
+/// LQR, which has nothing else to make up for the linear model's error) fitted through the
+/// vehicle's steady turn and dive of the shaping limits. L1AC and MRAC get the linear map:
+/// they adapt to what the linear model misses, and measured on 90° turns (the fault grid's,
+/// unfaulted) the fitted map did not help them: L1AC ∫|e_ψ| 60–61 against 34–35 deg·s with
+/// the linear map (its predictor told the linear part), MRAC 23–28 against 25–34. Otherwise
+/// `ap` as it is.
+pub fn with_feedforward<V, H, R>(
+    ap: Autopilot<V, H, R>,
+    scn: &Scenario,
+    lqr: &LqrDesign,
+    fitted: bool,
+) -> Autopilot<V, H, R>
+where
+    V: xrudder_core::plane::PlaneController<4>,
+    H: xrudder_core::plane::PlaneController<3>,
+    R: xrudder_core::plane::PlaneController<2>,
+{
+    let Some(limits) = scn.guidance.limits.filter(|_| scn.guidance.feedforward) else {
+        return ap;
+    };
+    let Some(mut ff) = crate::design::lqr::feedforward(lqr) else {
+        return ap;
+    };
+    // Through the vehicle's own steady turn and dive (the shaping's open-loop runs).
+    if let Some(t) = limits.steady_turn.filter(|_| fitted) {
+        ff = ff.with_steady_turn(t.rate, t.velocity_mps, t.deflection_rad);
+    }
+    if let Some(d) = limits.steady_dive.filter(|_| fitted) {
+        ff = ff.with_steady_dive(d.rate, d.velocity_mps, d.pitch_rad, d.deflection_rad);
+    }
+    ap.with_feedforward(ff)
+}
+
 /// The scenario's reference shaper for an autopilot called every `call_dt` s: `None`
 /// without shaping (the limits [`crate::sim::scenario::guidance::resolve`] gives are finite
 /// and positive, so a shaper with shaping on always builds).
@@ -481,23 +516,19 @@ pub fn run_design_into(
     sink: &mut dyn LogSink,
 ) -> Result<Summary> {
     match design {
-        Design::Lqr(lqr) => run_into(
-            scn,
-            &mut configure(crate::design::lqr::lqr_autopilot(lqr, &scn.vehicle), scn, 1),
-            1,
-            sink,
-        ),
+        Design::Lqr(lqr) => {
+            let ap = configure(crate::design::lqr::lqr_autopilot(lqr, &scn.vehicle), scn, 1);
+            run_into(scn, &mut with_feedforward(ap, scn, lqr, true), 1, sink)
+        }
         Design::L1ac(lqr, l1) => {
             let calls = l1.0.hold.max(1) as usize;
-            let mut ap = configure(l1_autopilot_of(lqr, l1, &scn.vehicle), scn, calls);
-            run_into(scn, &mut ap, calls, sink)
+            let ap = configure(l1_autopilot_of(lqr, l1, &scn.vehicle), scn, calls);
+            run_into(scn, &mut with_feedforward(ap, scn, lqr, false), calls, sink)
         }
-        Design::Mrac(lqr, mrac) => run_into(
-            scn,
-            &mut configure(mrac_autopilot_of(lqr, mrac, &scn.vehicle), scn, 1),
-            1,
-            sink,
-        ),
+        Design::Mrac(lqr, mrac) => {
+            let ap = configure(mrac_autopilot_of(lqr, mrac, &scn.vehicle), scn, 1);
+            run_into(scn, &mut with_feedforward(ap, scn, lqr, false), 1, sink)
+        }
     }
 }
 

@@ -10,7 +10,9 @@ use super::{CommandPoint, Initial};
 use crate::error::{InputError, Result};
 use crate::input::{short, Checker};
 use crate::sim::openloop::{self, Command, Setup};
+use crate::vehicle::model;
 use crate::vehicle::params::{Envelope, Vehicle};
+use xrudder_core::guidance::envelope::EnvelopeLimits;
 use xrudder_core::guidance::los::{LosConfig, Waypoint};
 
 /// The turn that sets the default turn rate: this fraction of the rudder limit.
@@ -63,6 +65,10 @@ pub struct ShapingLimits {
     pub turn_rate_radps: f64,
     /// The time constant of that turn: the time to 63 % of the steady rate, s.
     pub turn_time_constant_s: f64,
+    /// That turn ([`steady_turn`]; `None` if the run ended early), for the feedforward.
+    pub steady_turn: Option<SteadyManoeuvre>,
+    /// The steady dive at 70 % of the stern plane ([`steady_dive`]), for the feedforward.
+    pub steady_dive: Option<SteadyManoeuvre>,
 }
 
 /// The scenario's guidance.
@@ -70,6 +76,9 @@ pub struct ShapingLimits {
 pub struct Guidance {
     /// Whether the commands are shaped (`guidance.shaping`, default true).
     pub shaping: bool,
+    /// Whether the laws get the model feedforward of the shaped reference
+    /// (`guidance.feedforward`, default true; only with shaping).
+    pub feedforward: bool,
     /// What the file asked.
     pub request: ShapingRequest,
     /// The limits in force (set by [`resolve`] when the vehicle is built; `None` without
@@ -80,8 +89,13 @@ pub struct Guidance {
     pub waypoints: Vec<Waypoint>,
     /// The line of sight's parameters.
     pub los: LosConfig,
-    /// How long an error may keep growing before the run counts as lost, s.
+    /// How long an error may keep growing before the run counts as lost, s; also how long
+    /// it may be held above its hold limit before tracking counts as degraded.
     pub error_growth_s: f64,
+    /// The heading hold limit of the degraded-tracking criterion, rad.
+    pub hold_heading_rad: f64,
+    /// The depth hold limit of the degraded-tracking criterion, m.
+    pub hold_depth_m: f64,
 }
 
 /// Parse `[guidance]` and `[[waypoints]]` and check them, with the commands, against the
@@ -117,6 +131,9 @@ pub(super) fn parse(
         los_kappa: None,
         acceptance_radius_m: None,
         error_growth_s: None,
+        hold_heading_deg: None,
+        hold_depth_m: None,
+        feedforward: None,
     };
     let g = g.unwrap_or(&empty);
     let pitch_ref = match g.pitch_ref_max_deg {
@@ -201,7 +218,27 @@ pub(super) fn parse(
     };
     let growth = match g.error_growth_s {
         Some(v) => c.range("guidance.error_growth_s", v, 1.0, 1e5)?,
-        None => xrudder_core::guidance::envelope::EnvelopeLimits::GROWTH_TIME_S,
+        None => EnvelopeLimits::GROWTH_TIME_S,
+    };
+    let hold_heading = match g.hold_heading_deg {
+        Some(v) => c
+            .range(
+                "guidance.hold_heading_deg",
+                c.positive("guidance.hold_heading_deg", v)?,
+                0.0,
+                180.0,
+            )?
+            .to_radians(),
+        None => EnvelopeLimits::HEADING_HOLD_RAD,
+    };
+    let hold_depth = match g.hold_depth_m {
+        Some(v) => c.range(
+            "guidance.hold_depth_m",
+            c.positive("guidance.hold_depth_m", v)?,
+            0.0,
+            1e4,
+        )?,
+        None => EnvelopeLimits::DEPTH_HOLD_M,
     };
     check_depth(c, path, "initial.depth_m", initial.depth_m, &env)?;
     for (k, cmd) in commands.iter().enumerate() {
@@ -225,6 +262,7 @@ pub(super) fn parse(
     }
     Ok(Guidance {
         shaping: g.shaping.unwrap_or(true),
+        feedforward: g.feedforward.unwrap_or(true),
         request,
         limits: None,
         waypoints,
@@ -233,6 +271,8 @@ pub(super) fn parse(
             kappa,
         },
         error_growth_s: growth,
+        hold_heading_rad: hold_heading,
+        hold_depth_m: hold_depth,
     })
 }
 
@@ -355,7 +395,10 @@ pub fn resolve(
     if !g.shaping {
         return Ok(None);
     }
-    let (rate, tau) = turn(vehicle, rudder_max_rad);
+    let steady_turn = steady_turn(vehicle, rudder_max_rad);
+    let steady_dive = steady_dive(vehicle, stern_max_rad);
+    let (rate, tau) =
+        steady_turn.map_or((f64::NAN, f64::NAN), |s| (s.rate.abs(), s.time_constant_s));
     let r = &g.request;
     let need_turn = r.heading_rate_max_radps.is_none()
         || r.heading_accel_max_radps2.is_none()
@@ -396,7 +439,7 @@ pub fn resolve(
         Some(v) => v,
         None => {
             let by_pitch = vehicle.design_speed_mps * pitch_ref.sin();
-            let by_stern = dive_rate(vehicle, stern_max_rad);
+            let by_stern = steady_dive.map_or(f64::NAN, |s| s.rate.abs());
             if by_stern.is_finite() && by_stern > 0.0 {
                 by_pitch.min(by_stern)
             } else {
@@ -404,7 +447,14 @@ pub fn resolve(
             }
         }
     };
-    let depth_omega = r.depth_omega_radps.unwrap_or(heading_omega);
+    // The depth model at the bandwidth of the vehicle's own dive (1/τ of its depth rate at
+    // 70 % stern plane), as the heading model at that of its turn: a depth reference as fast
+    // as the yaw would ask the stern plane for more than the dive can give (a decaying
+    // oscillation of L1AC at T = 0.2 s on the paper vehicle when it was the turn's).
+    let dive_omega = steady_dive
+        .map(|d| 1.0 / d.time_constant_s)
+        .filter(|w| w.is_finite() && *w > 0.0);
+    let depth_omega = r.depth_omega_radps.or(dive_omega).unwrap_or(heading_omega);
     Ok(Some(ShapingLimits {
         heading_rate_max_radps: heading_rate,
         heading_accel_max_radps2: r
@@ -416,6 +466,8 @@ pub fn resolve(
         depth_omega_radps: depth_omega,
         turn_rate_radps: rate,
         turn_time_constant_s: tau,
+        steady_turn,
+        steady_dive,
     }))
 }
 
@@ -423,72 +475,96 @@ pub fn resolve(
 /// 0.1 s lag is the fastest dynamics of the shipped vehicles).
 pub const OPEN_LOOP_DT_S: f64 = 0.02;
 
-/// The steady turn rate (rad/s) of `vehicle` at 70 % of `rudder_max_rad` and the time to 63 %
-/// of it (s): 40 s open loop from the level trim at 50 m (deep enough for any surface effect),
-/// the rate the mean |ψ̇| of the last 10 s. NaN if the run ends early.
-pub fn turn(vehicle: &Vehicle, rudder_max_rad: f64) -> (f64, f64) {
+/// A steady open-loop manoeuvre of a vehicle (deviations from the level trim; means over the
+/// last 10 s of the run): a turn (the rate is ψ̇, the sway v) or a dive (the rate is ζ̇, the
+/// heave w and the pitch θ).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SteadyManoeuvre {
+    /// ψ̇ (rad/s) or ζ̇ (m/s), signed.
+    pub rate: f64,
+    /// Sway v (turn) or heave w (dive), m/s.
+    pub velocity_mps: f64,
+    /// Pitch (dive), rad; 0 for a turn.
+    pub pitch_rad: f64,
+    /// The virtual deflection held, rad.
+    pub deflection_rad: f64,
+    /// Time to 63 % of the steady |rate|, s.
+    pub time_constant_s: f64,
+}
+
+/// The steady turn of `vehicle` at 70 % of `rudder_max_rad`: 40 s open loop from the level
+/// trim at 50 m (deep enough for any surface effect). `None` if the run ends early.
+pub fn steady_turn(vehicle: &Vehicle, rudder_max_rad: f64) -> Option<SteadyManoeuvre> {
+    let d = TURN_RUDDER_FRACTION * rudder_max_rad;
+    steady(vehicle, 40.0, [d, 0.0, 0.0], |x| {
+        (openloop::heading_rate(x), x[model::IV], 0.0)
+    })
+}
+
+/// The steady dive of `vehicle` with 70 % of `stern_max_rad` on the stern plane: 30 s open
+/// loop from the level trim at 50 m. `None` if the run ends early (e.g. pitched past 60°).
+pub fn steady_dive(vehicle: &Vehicle, stern_max_rad: f64) -> Option<SteadyManoeuvre> {
+    let d = TURN_RUDDER_FRACTION * stern_max_rad;
+    steady(vehicle, 30.0, [0.0, d, 0.0], |x| {
+        (openloop::ned_velocity(x)[2], x[model::IW], x[model::ITHETA])
+    })
+}
+
+/// An open-loop run of `duration_s` with the deflections `d`, and the means over its last
+/// 10 s of what `of` reads from each state (rate, velocity, pitch), less the trim's.
+fn steady(
+    vehicle: &Vehicle,
+    duration_s: f64,
+    d: [f64; 3],
+    of: impl Fn(&crate::vehicle::model::State) -> (f64, f64, f64),
+) -> Option<SteadyManoeuvre> {
     let setup = Setup {
         depth_m: 50.0,
         depth_window_m: 45.0,
         dt_s: OPEN_LOOP_DT_S,
         sample_dt_s: 0.1,
-        duration_s: 40.0,
+        duration_s,
     };
-    let d = TURN_RUDDER_FRACTION * rudder_max_rad;
-    let Ok(run) = openloop::run(vehicle, &setup, |_, _| Command::Deflect([d, 0.0, 0.0])) else {
-        return (f64::NAN, f64::NAN);
-    };
+    let run = openloop::run(vehicle, &setup, |_, _| Command::Deflect(d)).ok()?;
     if run.end != openloop::End::Completed || run.t.len() < 2 {
-        return (f64::NAN, f64::NAN);
+        return None;
     }
-    let rates: Vec<f64> = run
-        .x
-        .iter()
-        .map(|x| openloop::heading_rate(x).abs())
-        .collect();
+    let trim = of(&run.x[0]);
     let t_end = run.t[run.t.len() - 1];
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (t, r) in run.t.iter().zip(&rates) {
+    let (mut sum, mut n) = ((0.0, 0.0, 0.0), 0usize);
+    for (t, x) in run.t.iter().zip(&run.x) {
         if *t >= t_end - 10.0 {
-            sum += r;
+            let (a, b, c) = of(x);
+            sum = (sum.0 + a - trim.0, sum.1 + b - trim.1, sum.2 + c - trim.2);
             n += 1;
         }
     }
-    let steady = sum / n.max(1) as f64;
-    let tau = run
+    let k = 1.0 / n.max(1) as f64;
+    let rate = sum.0 * k;
+    let time_constant_s = run
         .t
         .iter()
-        .zip(&rates)
-        .find(|(_, r)| **r >= (1.0 - (-1.0f64).exp()) * steady)
+        .zip(&run.x)
+        .find(|(_, x)| (of(x).0 - trim.0).abs() >= (1.0 - (-1.0f64).exp()) * rate.abs())
         .map_or(f64::NAN, |(t, _)| *t);
-    (steady, tau)
+    Some(SteadyManoeuvre {
+        rate,
+        velocity_mps: sum.1 * k,
+        pitch_rad: sum.2 * k,
+        deflection_rad: d[0] + d[1],
+        time_constant_s,
+    })
+}
+
+/// The steady turn rate (rad/s, magnitude) of `vehicle` at 70 % of `rudder_max_rad` and the
+/// time to 63 % of it (s) ([`steady_turn`]). NaN if the run ends early.
+pub fn turn(vehicle: &Vehicle, rudder_max_rad: f64) -> (f64, f64) {
+    steady_turn(vehicle, rudder_max_rad)
+        .map_or((f64::NAN, f64::NAN), |s| (s.rate.abs(), s.time_constant_s))
 }
 
 /// The steady depth rate (m/s, magnitude) of `vehicle` with 70 % of `stern_max_rad` on the
-/// stern plane: 30 s open loop from the level trim at 50 m, the mean |ζ̇| over the last 10 s
-/// (NaN if the run ends early, e.g. pitched past 60°).
+/// stern plane ([`steady_dive`]; NaN if the run ends early, e.g. pitched past 60°).
 pub fn dive_rate(vehicle: &Vehicle, stern_max_rad: f64) -> f64 {
-    let setup = Setup {
-        depth_m: 50.0,
-        depth_window_m: 45.0,
-        dt_s: OPEN_LOOP_DT_S,
-        sample_dt_s: 0.1,
-        duration_s: 30.0,
-    };
-    let d = TURN_RUDDER_FRACTION * stern_max_rad;
-    let Ok(run) = openloop::run(vehicle, &setup, |_, _| Command::Deflect([0.0, d, 0.0])) else {
-        return f64::NAN;
-    };
-    if run.end != openloop::End::Completed || run.t.len() < 2 {
-        return f64::NAN;
-    }
-    let t_end = run.t[run.t.len() - 1];
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (t, x) in run.t.iter().zip(&run.x) {
-        if *t >= t_end - 10.0 {
-            sum += openloop::ned_velocity(x)[2].abs();
-            n += 1;
-        }
-    }
-    sum / n.max(1) as f64
+    steady_dive(vehicle, stern_max_rad).map_or(f64::NAN, |s| s.rate.abs())
 }
