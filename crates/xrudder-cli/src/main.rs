@@ -863,10 +863,15 @@ fn fault_grid(campaign: &Path, threads: Option<usize>, out: &Path, quiet: bool) 
         .collect();
     if !may.is_empty() {
         let lost = may.iter().filter(|(c, _)| c.figures.lost_control).count();
+        let degraded = may
+            .iter()
+            .filter(|(c, _)| !c.figures.lost_control && c.figures.tracking_degraded)
+            .count();
         println!(
-            "cases that may lose control: {} of {} reported a loss of control",
+            "cases that may lose control: {} of {} reported a loss of control, {} more degraded tracking",
             lost,
-            may.len()
+            may.len(),
+            degraded
         );
     }
     println!("wrote {}", file.display());

@@ -7,7 +7,7 @@
 //! CI's `cargo test --workspace` is a debug build (about 1.2 s of one core per run): there
 //! this test flies a fixed subset, fin 2 (a rudder of REMUS's cruciform; the X-rudder's fins
 //! are alike by symmetry) stuck at −15° and +5° and floating, in the four manoeuvres with
-//! the three controllers (72 runs, about 45 s on 2 cores); the full grid (960 runs, 6 s in
+//! the three controllers (72 runs of 120 s); the full grid (960 runs, 6.4 s on 2 threads in
 //! release) is `.ci/run`'s step `xrudder faultgrid campaigns/fault-grid.toml`. A release
 //! build runs the full grid here too.
 
@@ -53,6 +53,20 @@ fn the_shipped_grid_is_the_issue_s_grid() {
         FaultMode::Stuck(a) => assert!((a.to_degrees() - 13.6).abs() < 1e-9, "{a}"),
         other => panic!("{other:?}"),
     }
+    // ... and judged as a fin at its stop (it may lose control if it says so), while the
+    // paper vehicle's 15° (within its 25° limit) is held to the criteria.
+    assert!(c.may_lose_control);
+    let paper = g
+        .manoeuvres
+        .iter()
+        .position(|m| m.name == "paper-heading")
+        .expect("paper-heading");
+    assert!(cases
+        .iter()
+        .filter(|c| c.manoeuvre == paper && c.asked == FaultMode::Stuck(15f64.to_radians()))
+        .all(|c| !c.may_lose_control));
+    // The faults REMUS cannot fly must be reported.
+    assert!(g.known_failures.iter().any(|k| k.must_report));
 }
 
 #[test]
@@ -97,9 +111,10 @@ fn failure_aware_meets_the_criteria_outside_the_known_failures() {
         );
     }
     // The criteria are not vacuous: on the paper vehicle failure-aware stays well inside
-    // them (measured, in the subset and the full grid alike: 0.353 m and 0.03 deg at worst
-    // after settling) where the pseudo-inverse breaks the heading bound (9.84 deg, fin 2
-    // stuck at 5 deg in the dive).
+    // them where the pseudo-inverse breaks the heading bound. Measured (model feedforward,
+    // 120 s runs): subset 0.066 m and 0.0041 deg at worst after settling against the
+    // baseline's 14.8 deg; full grid 0.067 m and 0.123 deg (MRAC's known lag cases) against
+    // 35.7 deg.
     let paper: Vec<_> = r
         .pairs(&g)
         .into_iter()
@@ -112,12 +127,16 @@ fn failure_aware_meets_the_criteria_outside_the_known_failures() {
         paper.iter().map(|(c, _)| f(&c.figures)).fold(0.0, f64::max)
     };
     let (wz, wh) = (worst(&|f| f.depth_max_m), worst(&|f| f.heading_max_deg));
-    assert!(wz < 0.4 && wh < 0.1, "failure-aware {wz} m, {wh} deg");
+    let heading_bound = if full { 0.2 } else { 0.01 };
+    assert!(
+        wz < 0.1 && wh < heading_bound,
+        "failure-aware {wz} m, {wh} deg"
+    );
     let baseline_heading = paper
         .iter()
         .filter_map(|(_, b)| b.map(|b| b.figures.heading_max_deg))
         .fold(0.0, f64::max);
-    assert!(baseline_heading > 9.0, "baseline {baseline_heading} deg");
+    assert!(baseline_heading > 12.0, "baseline {baseline_heading} deg");
 }
 
 #[test]

@@ -64,6 +64,8 @@ struct KnownFile {
     factors: Option<Vec<f64>>,
     controllers: Option<Vec<ControllerKind>>,
     reason: String,
+    #[serde(default)]
+    must_report: bool,
 }
 
 #[derive(Debug, Deserialize)]
@@ -127,7 +129,9 @@ pub struct GridFault {
     /// fin limit when the case is built).
     pub mode: FaultMode,
     /// The case passes if the candidate's run reports a loss of control (`lost_control`,
-    /// or a diverged run) instead of meeting the criteria.
+    /// degraded tracking or a diverged run) instead of meeting the criteria. A stuck angle
+    /// beyond a vehicle's fin limit is flown at the limit and judged so too (a fin at its
+    /// stop), whatever this says.
     pub may_lose_control: bool,
 }
 
@@ -146,6 +150,10 @@ pub struct KnownFailure {
     pub controllers: Option<Vec<ControllerKind>>,
     /// Why the case fails.
     pub reason: String,
+    /// The case is known to break the criteria, but its run must say so (a loss of control,
+    /// degraded tracking or a failed run): a fault the vehicle cannot fly. A matching
+    /// violation whose run is silent is unexpected.
+    pub must_report: bool,
 }
 
 /// The fault part of a [`KnownFailure`].
@@ -443,6 +451,7 @@ impl FaultGrid {
                 faults,
                 controllers: kf.controllers.clone(),
                 reason: kf.reason.clone(),
+                must_report: kf.must_report,
             });
         }
         Ok(FaultGrid {
@@ -470,9 +479,14 @@ impl FaultGrid {
             let fin_max = man.scenario.vehicle.fins.max_rad;
             for &fin in &self.fins {
                 for f in &self.faults {
-                    let mode = match f.mode {
-                        FaultMode::Stuck(a) => FaultMode::Stuck(a.clamp(-fin_max, fin_max)),
-                        other => other,
+                    // A stuck angle beyond the fin limit is a fin at its stop: flown at the
+                    // limit, and like the grid's ±25° it may lose control if it says so.
+                    let (mode, at_stop) = match f.mode {
+                        FaultMode::Stuck(a) => (
+                            FaultMode::Stuck(a.clamp(-fin_max, fin_max)),
+                            a.abs() > fin_max,
+                        ),
+                        other => (other, false),
                     };
                     for &kind in &self.controllers {
                         for method in [self.baseline, self.candidate] {
@@ -481,7 +495,7 @@ impl FaultGrid {
                                 fin,
                                 mode,
                                 asked: f.mode,
-                                may_lose_control: f.may_lose_control,
+                                may_lose_control: f.may_lose_control || at_stop,
                                 kind,
                                 method,
                             });
@@ -505,7 +519,8 @@ pub struct CaseSpec {
     pub mode: FaultMode,
     /// The fault as the campaign file asked for it.
     pub asked: FaultMode,
-    /// Whether the case may end in a reported loss of control.
+    /// Whether the case may end in a reported loss of control (its fault's
+    /// `may_lose_control`, or a stuck angle beyond the fin limit).
     pub may_lose_control: bool,
     /// Controller.
     pub kind: ControllerKind,
@@ -526,6 +541,9 @@ pub struct Figures {
     pub depth_max_m: f64,
     /// The run's envelope monitor reported a loss of control.
     pub lost_control: bool,
+    /// The run's envelope monitor reported degraded tracking (an error held above its hold
+    /// limit).
+    pub tracking_degraded: bool,
     /// Why the run failed (a refused design, a diverged run), or `None`.
     pub failure: Option<String>,
 }
@@ -692,12 +710,13 @@ pub fn run_grid(grid: &FaultGrid, cases: &[CaseSpec], threads: usize) -> Result<
 fn run_case(grid: &FaultGrid, designs: &ControllerDesigns, case: &CaseSpec) -> Result<Figures> {
     let sc = case_scenario(grid, case);
     let mut sink = FigureSink::new(grid.fault_s, grid.settle_s);
-    let (lost_control, failure) = match designs.get(case.kind) {
-        Err(why) => (false, Some(format!("design refused: {why}"))),
+    let (lost_control, tracking_degraded, failure) = match designs.get(case.kind) {
+        Err(why) => (false, false, Some(format!("design refused: {why}"))),
         Ok(design) => {
             let summary = run_design_into(&sc, design, &mut sink)?;
             (
                 summary.lost_control,
+                summary.tracking_degraded,
                 summary.status.failed().then(|| summary.status.to_string()),
             )
         }
@@ -708,6 +727,7 @@ fn run_case(grid: &FaultGrid, designs: &ControllerDesigns, case: &CaseSpec) -> R
         heading_max_deg: sink.hm,
         depth_max_m: sink.zm,
         lost_control,
+        tracking_degraded,
         failure,
     })
 }
@@ -732,6 +752,8 @@ pub struct Violation {
     pub case: CaseSpec,
     /// What is broken, with the numbers.
     pub what: String,
+    /// The run said so: it reported a loss of control, degraded tracking or a failure.
+    pub says_so: bool,
 }
 
 /// The violations of a grid sorted by the campaign's `[[known_failures]]`.
@@ -753,6 +775,16 @@ impl GridResult {
         let mut used = vec![false; grid.known_failures.len()];
         for x in self.violations(grid) {
             match grid.known_failures.iter().position(|k| k.matches(&x.case)) {
+                Some(i) if grid.known_failures[i].must_report && !x.says_so => {
+                    used[i] = true;
+                    v.unexpected.push(Violation {
+                        what: format!(
+                            "{}; the run did not report it (known failure [{i}] must be reported)",
+                            x.what
+                        ),
+                        ..x
+                    });
+                }
                 Some(i) => {
                     used[i] = true;
                     v.known.push((x, i));
@@ -794,13 +826,13 @@ impl GridResult {
     /// Every case where the candidate breaks a criterion: its maxima over [fault + settle,
     /// end] above the bounds, either post-fault integral above the baseline's × (1 +
     /// margin), a reported loss of control, or a failed run. A case that may lose control
-    /// passes when its run reports it (lost control or diverged).
+    /// passes when its run reports it (lost control, degraded tracking or diverged).
     pub fn violations(&self, grid: &FaultGrid) -> Vec<Violation> {
         let cr = grid.criteria;
         let mut v = Vec::new();
         for (c, base) in self.pairs(grid) {
             let f = &c.figures;
-            let says_so = f.lost_control || f.failure.is_some();
+            let says_so = f.lost_control || f.tracking_degraded || f.failure.is_some();
             if c.spec.may_lose_control && says_so {
                 continue;
             }
@@ -856,6 +888,7 @@ impl GridResult {
                 v.push(Violation {
                     case: c.spec,
                     what: what.join("; "),
+                    says_so,
                 });
             }
         }
@@ -863,17 +896,19 @@ impl GridResult {
     }
 
     /// One row per case: manoeuvre, fin, fault (as asked, and as flown), controller,
-    /// allocator, the four figures, `lost_control`, `may_lose_control`, `failure`.
+    /// allocator, the four figures, `lost_control`, `tracking_degraded`, `may_lose_control`,
+    /// `failure`.
     pub fn csv(&self, grid: &FaultGrid) -> String {
         let mut s = String::from(
             "manoeuvre,fin,fault,fault_flown,controller,allocator,heading_integral_deg_s,\
-             depth_integral_m_s,heading_max_deg,depth_max_m,lost_control,may_lose_control,failure\n",
+             depth_integral_m_s,heading_max_deg,depth_max_m,lost_control,tracking_degraded,\
+             may_lose_control,failure\n",
         );
         for c in &self.cases {
             let f = &c.figures;
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 grid.manoeuvres[c.spec.manoeuvre].name,
                 c.spec.fin,
                 fault_label(&c.spec.asked),
@@ -885,6 +920,7 @@ impl GridResult {
                 f.heading_max_deg,
                 f.depth_max_m,
                 f.lost_control,
+                f.tracking_degraded,
                 c.spec.may_lose_control,
                 crate::evaluate::metrics::csv_field(f.failure.as_deref().unwrap_or("")),
             );
