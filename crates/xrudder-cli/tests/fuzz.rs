@@ -532,6 +532,21 @@ const GUIDED: &[(&str, &str, &[&str])] = &[
         "error_growth_s",
         &["0.5", "1", "2", "1e5", "1e6"],
     ),
+    (
+        "guidance",
+        "hold_heading_deg",
+        &["0", "0.1", "5", "180", "181", "-5"],
+    ),
+    (
+        "guidance",
+        "hold_depth_m",
+        &["0", "0.01", "0.5", "1e4", "1.1e4", "-1"],
+    ),
+    (
+        "guidance",
+        "feedforward",
+        &["true", "false", "1", "\"yes\""],
+    ),
     ("waypoints", "north_m", &["0", "1", "200", "1e7", "1.1e7"]),
     ("waypoints", "east_m", &["0", "100", "-1e7", "-1.1e7"]),
     (

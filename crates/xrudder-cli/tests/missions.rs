@@ -240,7 +240,7 @@ fn a_mission_ends_at_its_last_waypoint_with_its_figures() {
     );
     assert!(stdout.contains("cross-track error:"), "{stdout}");
     assert!(!stdout.contains("LOST CONTROL"), "{stdout}");
-    // The log ends at the last waypoint (measured: t = 60.9 s, 4.98 m from it, inside its 5 m
+    // The log ends at the last waypoint (measured: t = 60.3 s, 4.84 m from it, inside its 5 m
     // acceptance circle), long before the 300 s duration.
     let log = Log::read(&out.join("lqr.csv"));
     let (t, n, e) = (log.col("time_s"), log.col("x_m"), log.col("y_m"));
@@ -273,9 +273,8 @@ fn a_mission_ends_at_its_last_waypoint_with_its_figures() {
         (mission_time - t[t.len() - 1]).abs() < 1e-9,
         "{mission_time}"
     );
-    // The cross-track figures against the log's own column (measured: rms 1.497 m, max
-    // 4.933 m, the largest settled offset of a leg 0.393 m; the rms is 0.066 % above the plain
-    // mean over the logged rows, 1.4962 m).
+    // The cross-track figures against the log's own column (measured: rms 1.059 m, max
+    // 4.907 m, the largest settled offset of a leg 0.358 m).
     let ye = log.col("cross_track_m");
     let max = ye.iter().fold(0.0f64, |m, y| m.max(y.abs()));
     let rms = (ye.iter().map(|y| y * y).sum::<f64>() / ye.len() as f64).sqrt();

@@ -89,11 +89,16 @@ fn large_turns_and_dives_stay_in_the_envelope_at_the_longer_period() {
                 s.envelope_violations.first()
             );
             // Measured in release over the classes (docs/guidance.md § 7): |pitch| at most
-            // 19.2°, |roll| 5.6°, final errors 0.22° and 0.003 m; the bounds are the
-            // envelope's 30° and 1° / 0.1 m.
+            // 22.8°, |roll| 7.2°, final errors 0.22° and 0.002 m; the bounds are the
+            // envelope's 30° and 1° / 0.1 m. None has degraded tracking.
             assert!(
                 s.max_pitch_deg < 30.0 && s.max_roll_deg < 30.0,
                 "{who}: {s:?}"
+            );
+            assert!(
+                !s.tracking_degraded,
+                "{who}: {:?}",
+                s.tracking_events.first()
             );
             let (eh, ed) = final_errors(&r);
             assert!(eh < 1.0 && ed < 0.1, "{who}: final errors {eh} deg, {ed} m");

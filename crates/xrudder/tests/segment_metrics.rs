@@ -25,8 +25,9 @@ fn a_180_degree_turn_then_a_90_degree_turn_back_are_two_segments_without_wrap_ar
     ];
     let c = compare(&scn, &specs(&kinds, &[])).unwrap();
     assert!(c.failures().is_empty(), "{:?}", c.failures());
-    // Measured overshoots of the 180° turn: 0 (LQR), 0 (L1AC), 3.51° (MRAC); before the
-    // wrap-aware metrics each read 180° (the wrapped error is +180° at the turn's start).
+    // Measured overshoots of the 180° turn: 0.63° (LQR, with the fitted model feedforward;
+    // 0 before it), 0 (L1AC), 3.97° (MRAC); before the wrap-aware metrics each read 180°
+    // (the wrapped error is +180° at the turn's start).
     for (i, (spec, _, m)) in c.runs.iter().enumerate() {
         let h = &c.segments[i].heading;
         let name = &spec.name;
@@ -35,17 +36,18 @@ fn a_180_degree_turn_then_a_90_degree_turn_back_are_two_segments_without_wrap_ar
         let steps: Vec<f64> = h.iter().map(|s| s.step.round()).collect();
         assert_eq!(steps, [0.0, 180.0, -90.0], "{name}");
         assert!((h[1].t0_s - 5.0).abs() < 1e-9 && (h[1].t1_s - 40.0).abs() < 1e-9);
-        let most = if spec.kind == ControllerKind::Mrac {
-            4.0
-        } else {
-            0.01
+        let most = match spec.kind {
+            ControllerKind::Mrac => 4.5,
+            ControllerKind::Lqr => 1.0,
+            _ => 0.01,
         };
         assert!(h[1].overshoot < most, "{name}: {:?}", h[1]);
-        // Both turns settle within their segments: measured 14.3, 13.5, 11.2 s (180°) and
-        // 11.2, 10.3, 7.3 s (−90°); steady errors at most 0.098° in magnitude.
+        // Both turns settle within their segments: measured 11.8, 12.7, 11.9 s (180°) and
+        // 6.0, 7.4, 8.9 s (−90°) for LQR, L1AC and MRAC; steady errors at most 0.027° in
+        // magnitude.
         for s in &h[1..] {
-            assert!(s.settling_s > 6.0 && s.settling_s < 20.0, "{name}: {s:?}");
-            assert!(s.steady_error.abs() < 0.5, "{name}: {s:?}");
+            assert!(s.settling_s > 4.0 && s.settling_s < 20.0, "{name}: {s:?}");
+            assert!(s.steady_error.abs() < 0.1, "{name}: {s:?}");
         }
         // The top-level figures are the last segment's.
         assert_eq!(m.heading_overshoot_deg, h[2].overshoot, "{name}");
