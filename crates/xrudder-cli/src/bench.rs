@@ -165,20 +165,31 @@ fn steps(quick: bool, t: &Timed) {
         "mrac step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
         step_ns(&mut mrac_autopilot(d, veh), batches)
     );
-    // The same steps with the scenario's reference shaping (both reference models and the
-    // LQR's state reference), as the runner flies them by default.
+    // The same steps with the scenario's reference shaping (both reference models) and the
+    // model feedforward, as the runner flies them by default.
     if let Some(sh) = xrudder::sim::controllers::shaper(&t.scn, t.scn.timing.control_dt_s) {
+        use xrudder::sim::controllers::with_feedforward;
+        let scn = &t.scn;
         println!(
-            "lqr  step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(&mut lqr_autopilot(d, veh).with_shaping(sh), batches)
+            "lqr  step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(
+                &mut with_feedforward(lqr_autopilot(d, veh).with_shaping(sh), scn, &d.lqr, true),
+                batches
+            )
         );
         println!(
-            "l1ac step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(&mut l1_autopilot(d, veh).with_shaping(sh), batches)
+            "l1ac step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(
+                &mut with_feedforward(l1_autopilot(d, veh).with_shaping(sh), scn, &d.lqr, false),
+                batches
+            )
         );
         println!(
-            "mrac step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(&mut mrac_autopilot(d, veh).with_shaping(sh), batches)
+            "mrac step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(
+                &mut with_feedforward(mrac_autopilot(d, veh).with_shaping(sh), scn, &d.lqr, false),
+                batches
+            )
         );
     }
 }
