@@ -364,6 +364,12 @@ impl EnvelopeMonitor {
         self.heading.value
     }
 
+    /// How long the current heading and depth growth episodes have lasted, s (0 when none):
+    /// a flagged episode shorter than the growth time was a fast divergence.
+    pub fn growth_times(&self) -> (f64, f64) {
+        (self.heading.time, self.depth.time)
+    }
+
     /// The largest |heading error| (wrapped, rad) and |depth error| (m) of the current
     /// episodes above the hold limits (0 when below them), for the report.
     pub fn held_errors(&self) -> (f64, f64) {

@@ -26,7 +26,7 @@ use crate::vehicle::params::N_FINS;
 use crate::vehicle::trim::trim;
 use xrudder_core::allocation::FinHealth;
 use xrudder_core::guidance::envelope::{
-    EnvelopeLimits, EnvelopeMonitor, EnvelopeSample, Violations,
+    EnvelopeLimits, EnvelopeMonitor, EnvelopeSample, Violations, FAST_GROWTH,
 };
 use xrudder_core::guidance::los::LineOfSight;
 
@@ -852,6 +852,16 @@ fn push_event(
     }
 }
 
+/// How a growth episode of `time_s` was flagged: by the set time, or fast (by `fast`
+/// `unit` within a shorter episode).
+fn growth_text(time_s: f64, limit_s: f64, fast: f64, unit: &str) -> String {
+    if time_s > limit_s {
+        format!("growing for more than {limit_s:.0} s")
+    } else {
+        format!("grown by more than {fast:.0} {unit} in {time_s:.1} s")
+    }
+}
+
 /// What a violation's value and limit were, for the summary.
 fn violation_detail(f: Violations, m: &EnvelopeMonitor, r: &Record) -> String {
     let l = m.limits();
@@ -874,15 +884,25 @@ fn violation_detail(f: Violations, m: &EnvelopeMonitor, r: &Record) -> String {
             r.speed_mps, l.speed_min_mps
         ),
         Violations::HEADING_DIVERGING => format!(
-            "heading error {:.1} deg (unwrapped: {:.1} turns) growing for more than {:.0} s",
+            "heading error {:.1} deg (unwrapped: {:.1} turns) {}",
             m.heading_error_rad().to_degrees(),
             m.heading_error_rad() / std::f64::consts::TAU,
-            l.growth_time_s
+            growth_text(
+                m.growth_times().0,
+                l.growth_time_s,
+                FAST_GROWTH * l.heading_error_min_rad.to_degrees(),
+                "deg"
+            )
         ),
         Violations::DEPTH_DIVERGING => format!(
-            "depth error {:.2} m growing for more than {:.0} s",
+            "depth error {:.2} m {}",
             r.depth_m - r.depth_ref_m,
-            l.growth_time_s
+            growth_text(
+                m.growth_times().1,
+                l.growth_time_s,
+                FAST_GROWTH * l.depth_error_min_m,
+                "m"
+            )
         ),
         Violations::HEADING_NOT_HELD => format!(
             "heading error up to {:.1} deg held above {:.1} deg for more than {:.0} s",
