@@ -10,4 +10,6 @@ pub mod autopilot;
 pub mod guidance;
 pub mod l1;
 pub mod mrac;
+pub mod pid;
 pub mod plane;
+pub mod smc;
