@@ -26,6 +26,8 @@ use serde::Serialize;
 use crate::design::l1::L1PlaneDesign;
 use crate::design::lqr::{LqrDesign, PlaneDesign};
 use crate::design::mrac::MracPlaneDesign;
+use crate::design::pid::PidPlaneDesign;
+use crate::design::smc::SmcPlaneDesign;
 use crate::linalg::{eigenvalues, zoh};
 
 /// Why a loop or its margins could not be formed.
@@ -312,6 +314,128 @@ pub fn l1_loop(
     let c_l = -y.columns(0, ns).into_owned();
     let d_l = -y.columns(ns, 1).into_owned();
     SampledLoop::new(a_l, b_l, c_l, d_l, ts * hold as f64)
+}
+
+/// The loop of a plane law with integrator states, as the online step runs it unsaturated
+/// with the reference and feedforward held at zero: `integrators` controller states carried
+/// from one period to the next, `law` computing from the rows of the measured state x (n
+/// entries) and of the previous integrator values (the basis of the lifted state
+/// `[x; c_prev]`) the command row and the new integrator rows. The plant is (A, B) held by a
+/// ZOH over `period_s`; the loop is broken at the plane input.
+fn integrator_loop(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    period_s: f64,
+    integrators: usize,
+    law: impl Fn(&DMatrix<f64>, &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>),
+) -> Result<SampledLoop, MarginsError> {
+    let n = a.nrows();
+    check_plant(a, b, &DMatrix::zeros(1, n), period_s)?;
+    let ns = n + integrators;
+    let basis = DMatrix::<f64>::identity(ns, ns);
+    let x = basis.rows(0, n).into_owned();
+    let c_prev = basis.rows(n, integrators).into_owned();
+    let (u, c_next) = law(&x, &c_prev);
+    let (phi, gamma) = zoh(a, b, period_s);
+    let mut a_l = DMatrix::zeros(ns, ns);
+    a_l.view_mut((0, 0), (n, n)).copy_from(&phi);
+    a_l.rows_mut(n, integrators).copy_from(&c_next);
+    let mut b_l = DMatrix::zeros(ns, 1);
+    b_l.view_mut((0, 0), (n, 1)).copy_from(&gamma);
+    // The law commands δ = u s; the loop closes with the injected d = δ, so L = −u.
+    SampledLoop::new(a_l, b_l, -u, DMatrix::zeros(1, 1), period_s)
+}
+
+/// The loop of the cascaded PID of `xrudder_core::pid` (module docs there) on the plane
+/// `ẋ = A x + B δ` at its period, unsaturated (no back-calculation term), broken at δ.
+///
+/// # Errors
+///
+/// As [`state_feedback_loop`], and [`MarginsError::Dimension`] when an index of the design is
+/// outside the plane.
+pub fn pid_loop(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    d: &PidPlaneDesign,
+) -> Result<SampledLoop, MarginsError> {
+    let n = a.nrows();
+    if [Some(d.output), Some(d.inner), d.rate]
+        .iter()
+        .flatten()
+        .any(|&i| i >= n)
+    {
+        return Err(MarginsError::Dimension(format!(
+            "the PID design's indices do not fit a plane of {n} states"
+        )));
+    }
+    integrator_loop(a, b, d.dt, 1, |x, c| {
+        let e = -x.rows(d.output, 1).into_owned();
+        let i = c + &e * (d.dt * d.k_integral);
+        let m_c = &e * d.k_outer + &i;
+        let mut u = (&m_c - x.rows(d.inner, 1)) * d.k_inner;
+        if let Some(q) = d.rate {
+            u -= x.rows(q, 1) * d.k_rate;
+        }
+        (u, i)
+    })
+}
+
+/// The loop of the integral SMC of `xrudder_core::smc` on the plane `ẋ = A x + B δ` at its
+/// period, inside the boundary layer (where the law is linear: the switching term is
+/// `k_s σ / φ`) and unsaturated, broken at δ.
+///
+/// # Errors
+///
+/// As [`state_feedback_loop`]; [`MarginsError::Parameter`] for a boundary layer of zero width
+/// (a switching law has no linear loop).
+pub fn smc_loop(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    d: &SmcPlaneDesign,
+) -> Result<SampledLoop, MarginsError> {
+    let n = a.nrows();
+    if !(d.phi > 0.0) && d.k_s > 0.0 {
+        return Err(MarginsError::Parameter(
+            "a boundary layer of zero width: the switching law has no linear loop".into(),
+        ));
+    }
+    let ix = if n == 4 {
+        crate::design::pid::VERTICAL
+    } else {
+        crate::design::pid::HORIZONTAL
+    };
+    if ix.output >= n {
+        return Err(MarginsError::Dimension(format!(
+            "an SMC plane needs 3 or 4 states, got {n}"
+        )));
+    }
+    let k = d.k_d + if d.phi > 0.0 { d.k_s / d.phi } else { 0.0 };
+    let lam = d.lambda_radps;
+    let m = &d.model;
+    let states = if d.outer.is_some() { 2 } else { 1 };
+    integrator_loop(a, b, d.dt, states, |x, c| {
+        let ang = x.rows(ix.angle, 1).into_owned();
+        let w = x.rows(ix.rate, 1).into_owned();
+        let (a_d, i_next) = match d.outer {
+            Some((k_o, k_i)) => {
+                let e = -x.rows(ix.output, 1).into_owned();
+                let i = c.rows(1, 1) + &e * (d.dt * k_i);
+                (&e * k_o + &i, Some(i))
+            }
+            None => (DMatrix::zeros(1, x.ncols()), None),
+        };
+        let ea = &ang - &a_d;
+        let z = c.rows(0, 1) + &ea * d.dt;
+        let sigma = &w + &ea * (2.0 * lam) + &z * (lam * lam);
+        let wr_dot = -(&w * (2.0 * lam)) - &ea * (lam * lam);
+        let u = (wr_dot - &w * m.alpha_rate - &ang * m.alpha_angle - sigma * k) / m.beta;
+        let mut next = DMatrix::zeros(states, x.ncols());
+        next.rows_mut(0, 1).copy_from(&z);
+        if let Some(i) = i_next {
+            next.rows_mut(1, 1).copy_from(&i);
+        }
+        (u, next)
+    })
 }
 
 /// The disk margin (balanced, skew σ = 0) and the gain and phase variations it guarantees.
@@ -634,7 +758,7 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
 /// The margins of one plane under one controller, with what its loop models.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopMargins {
-    /// Controller: `lqr`, `l1ac` or `mrac`.
+    /// Controller: `lqr`, `l1ac`, `mrac`, `pid` or `smc`.
     pub controller: &'static str,
     /// Plane: `vertical`, `horizontal` or `roll`.
     pub plane: &'static str,
@@ -868,4 +992,77 @@ pub fn sampled_check(
         }
     }
     Ok(())
+}
+
+/// The sampled-loop criterion of the PID (`pid`) or SMC (`smc`) design at `control_dt_s`:
+/// each plane's loop as it runs ([`pid_loop`], [`smc_loop`]) must have its closed-loop poles
+/// inside the unit circle (roll is the LQR's: [`sampled_check`]). `Err` says which plane's
+/// loop is unstable and its spectral radius.
+pub fn baseline_check(
+    lqr: &LqrDesign,
+    pid: Option<&(PidPlaneDesign, PidPlaneDesign)>,
+    smc: Option<&(SmcPlaneDesign, SmcPlaneDesign)>,
+    control_dt_s: f64,
+) -> Result<(), String> {
+    let mut planes: Vec<(&str, Result<SampledLoop, MarginsError>)> = Vec::new();
+    let pv = &lqr.vertical.model;
+    let ph = &lqr.horizontal.model;
+    if let Some(p) = pid {
+        planes.push(("vertical", pid_loop(&pv.a, &pv.b, &p.0)));
+        planes.push(("horizontal", pid_loop(&ph.a, &ph.b, &p.1)));
+    }
+    if let Some(m) = smc {
+        planes.push(("vertical", smc_loop(&pv.a, &pv.b, &m.0)));
+        planes.push(("horizontal", smc_loop(&ph.a, &ph.b, &m.1)));
+    }
+    for (name, l) in planes {
+        let rho = l.and_then(|l| spectral_radius(&l)).map_err(|e| {
+            format!("the {name}-plane sampled loop at T = {control_dt_s} s cannot be formed: {e}")
+        })?;
+        if rho.is_nan() || rho >= 1.0 {
+            return Err(format!(
+                "the {name}-plane loop sampled at T = {control_dt_s} s is unstable: its closed-loop spectral radius is {rho:.4} (>= 1)"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The margins of the PID and SMC baselines' plane loops ([`pid_loop`], [`smc_loop`]), in
+/// the form of [`design_margins`] (roll is the LQR's, listed there).
+pub fn baseline_margins(
+    lqr: &LqrDesign,
+    pid: &(PidPlaneDesign, PidPlaneDesign),
+    smc: &(SmcPlaneDesign, SmcPlaneDesign),
+) -> Vec<LoopMargins> {
+    let mut out = Vec::new();
+    for (name, p, d) in [
+        ("vertical", &lqr.vertical, &pid.0),
+        ("horizontal", &lqr.horizontal, &pid.1),
+    ] {
+        out.push(LoopMargins {
+            controller: "pid",
+            plane: name,
+            note: format!(
+                "cascaded PID with its integrator, unsaturated, ZOH at T = {} s, broken at the plane input",
+                d.dt
+            ),
+            result: pid_loop(&p.model.a, &p.model.b, d).and_then(|l| margins(&l)),
+        });
+    }
+    for (name, p, d) in [
+        ("vertical", &lqr.vertical, &smc.0),
+        ("horizontal", &lqr.horizontal, &smc.1),
+    ] {
+        out.push(LoopMargins {
+            controller: "smc",
+            plane: name,
+            note: format!(
+                "integral SMC inside its boundary layer (linear), unsaturated, ZOH at T = {} s, broken at the plane input",
+                d.dt
+            ),
+            result: smc_loop(&p.model.a, &p.model.b, d).and_then(|l| margins(&l)),
+        });
+    }
+    out
 }

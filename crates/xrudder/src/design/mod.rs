@@ -6,3 +6,5 @@ pub mod l1;
 pub mod lqr;
 pub mod margins;
 pub mod mrac;
+pub mod pid;
+pub mod smc;

@@ -1,6 +1,8 @@
-//! The three controllers the paper compares, designed from one vehicle and run on one
-//! scenario: LQR, L1AC (L1 on top of the LQR) and MRAC (the LQR closed loop as reference
-//! model). Roll is an LQR regulator in all three.
+//! The controllers, designed from one vehicle and run on one scenario: the three the paper
+//! compares, LQR, L1AC (L1 on top of the LQR) and MRAC (the LQR closed loop as reference
+//! model), and the two baselines the field flies, PID (cascades by successive loop closure)
+//! and SMC (integral sliding mode), designed on the LQR's plane models. Roll is an LQR
+//! regulator in all of them.
 
 use xrudder_core::allocation::{Allocator, FaultDetector};
 use xrudder_core::autopilot::Autopilot;
@@ -8,12 +10,16 @@ use xrudder_core::guidance::reference::ReferenceConfig;
 use xrudder_core::guidance::shaping::{Shaper, ShapingConfig};
 use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
+use xrudder_core::pid::PidPlane;
 use xrudder_core::plane::LqrPlane;
+use xrudder_core::smc::SmcPlane;
 
 use crate::design::l1::{design_l1_plane, L1Config, L1PlaneDesign};
 use crate::design::lqr::{design_lqr_with, LqrDesign, LqrMode};
-use crate::design::margins::{sampled_check, REFUSAL_PERIOD_MIN_S};
+use crate::design::margins::{baseline_check, sampled_check, REFUSAL_PERIOD_MIN_S};
 use crate::design::mrac::{design_mrac_plane, MracConfig, MracPlaneDesign};
+use crate::design::pid::{design_pid, PidConfig, PidPlaneDesign};
+use crate::design::smc::{design_smc, SmcConfig, SmcPlaneDesign};
 use crate::error::{Error, Result};
 use crate::sim::log::{Log, LogSink};
 use crate::sim::record::{ControllerColumns, ExtraColumn};
@@ -21,7 +27,8 @@ use crate::sim::runner::{run_into, Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
-/// Which controller; in files and on the command line `lqr`, `l1ac` (or `l1`), `mrac`.
+/// Which controller; in files and on the command line `lqr`, `l1ac` (or `l1`), `mrac`,
+/// `pid`, `smc`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
@@ -32,6 +39,10 @@ pub enum ControllerKind {
     L1ac,
     /// Model-reference adaptive control (math.md 5).
     Mrac,
+    /// Cascaded PID by successive loop closure (docs/controllers.md).
+    Pid,
+    /// Integral sliding-mode control with a boundary layer (docs/controllers.md).
+    Smc,
 }
 
 impl ControllerKind {
@@ -41,6 +52,8 @@ impl ControllerKind {
             ControllerKind::Lqr => "lqr",
             ControllerKind::L1ac => "l1ac",
             ControllerKind::Mrac => "mrac",
+            ControllerKind::Pid => "pid",
+            ControllerKind::Smc => "smc",
         }
     }
 }
@@ -54,10 +67,15 @@ pub struct Designs {
     pub l1: (L1PlaneDesign, L1PlaneDesign),
     /// MRAC vertical and horizontal.
     pub mrac: (MracPlaneDesign, MracPlaneDesign),
+    /// PID vertical and horizontal (on the LQR's plane models).
+    pub pid: (PidPlaneDesign, PidPlaneDesign),
+    /// SMC vertical and horizontal (on the LQR's plane models).
+    pub smc: (SmcPlaneDesign, SmcPlaneDesign),
 }
 
-/// Design LQR, L1 and MRAC for `veh` with controller period `control_dt_s`, on the paper's
-/// continuous LQR ([`design_all_with`] chooses).
+/// Design LQR, L1, MRAC and the PID and SMC baselines (with their default settings) for
+/// `veh` with controller period `control_dt_s`, on the paper's continuous LQR
+/// ([`design_all_with`] chooses).
 pub fn design_all(
     veh: &Vehicle,
     weights: &ControllerWeights,
@@ -77,10 +95,39 @@ pub fn design_all_with(
     control_dt_s: f64,
     mode: LqrMode,
 ) -> Result<Designs> {
+    design_every(
+        veh,
+        weights,
+        (l1, mrac),
+        (&PidConfig::default(), &SmcConfig::default()),
+        control_dt_s,
+        mode,
+    )
+}
+
+fn design_every(
+    veh: &Vehicle,
+    weights: &ControllerWeights,
+    (l1, mrac): (&L1Config, &MracConfig),
+    (pid_cfg, smc_cfg): (&PidConfig, &SmcConfig),
+    control_dt_s: f64,
+    mode: LqrMode,
+) -> Result<Designs> {
     let lqr = design_lqr_with(veh, weights, mode, control_dt_s)?;
     let l1 = design_l1_pair(&lqr, l1, control_dt_s)?;
     let mrac = design_mrac_pair(&lqr, weights, mrac, control_dt_s)?;
-    Ok(Designs { lqr, l1, mrac })
+    let pitch_max = veh.envelope.pitch_max_rad;
+    let pid = design_pid(&lqr, pid_cfg, pitch_max, control_dt_s)
+        .map_err(|e| Error::Numerical(format!("PID design: {e}")))?;
+    let smc = design_smc(&lqr, smc_cfg, pid_cfg, pitch_max, control_dt_s)
+        .map_err(|e| Error::Numerical(format!("SMC design: {e}")))?;
+    Ok(Designs {
+        lqr,
+        l1,
+        mrac,
+        pid,
+        smc,
+    })
 }
 
 /// The L1 designs of both planes on top of `lqr`.
@@ -139,6 +186,10 @@ pub enum Design<'a> {
     L1ac(&'a LqrDesign, &'a (L1PlaneDesign, L1PlaneDesign)),
     /// MRAC with the LQR closed loop as reference model (vertical, horizontal).
     Mrac(&'a LqrDesign, &'a (MracPlaneDesign, MracPlaneDesign)),
+    /// PID on the LQR's plane models (vertical, horizontal; roll is the LQR's).
+    Pid(&'a LqrDesign, &'a (PidPlaneDesign, PidPlaneDesign)),
+    /// SMC on the LQR's plane models (vertical, horizontal; roll is the LQR's).
+    Smc(&'a LqrDesign, &'a (SmcPlaneDesign, SmcPlaneDesign)),
 }
 
 impl Designs {
@@ -148,6 +199,8 @@ impl Designs {
             ControllerKind::Lqr => Design::Lqr(&self.lqr),
             ControllerKind::L1ac => Design::L1ac(&self.lqr, &self.l1),
             ControllerKind::Mrac => Design::Mrac(&self.lqr, &self.mrac),
+            ControllerKind::Pid => Design::Pid(&self.lqr, &self.pid),
+            ControllerKind::Smc => Design::Smc(&self.lqr, &self.smc),
         }
     }
 }
@@ -161,6 +214,8 @@ pub struct ControllerDesigns {
     lqr: std::result::Result<LqrDesign, String>,
     l1: std::result::Result<(L1PlaneDesign, L1PlaneDesign), String>,
     mrac: std::result::Result<(MracPlaneDesign, MracPlaneDesign), String>,
+    pid: std::result::Result<(PidPlaneDesign, PidPlaneDesign), String>,
+    smc: std::result::Result<(SmcPlaneDesign, SmcPlaneDesign), String>,
 }
 
 impl ControllerDesigns {
@@ -171,6 +226,25 @@ impl ControllerDesigns {
         let lqr = design_lqr_with(&scn.vehicle, &scn.weights, scn.lqr_mode, dt)
             .map_err(|e| e.to_string());
         let not_asked = || "not designed: the controller was not asked for".to_string();
+        let pitch_max = scn.vehicle.envelope.pitch_max_rad;
+        let (pid, smc) = match &lqr {
+            Ok(lqr) => (
+                if kinds.contains(&ControllerKind::Pid) {
+                    design_pid(lqr, &scn.pid, pitch_max, dt).map_err(|e| e.to_string())
+                } else {
+                    Err(not_asked())
+                },
+                if kinds.contains(&ControllerKind::Smc) {
+                    design_smc(lqr, &scn.smc, &scn.pid, pitch_max, dt).map_err(|e| e.to_string())
+                } else {
+                    Err(not_asked())
+                },
+            ),
+            Err(e) => (
+                Err(format!("the LQR it builds on was refused: {e}")),
+                Err(format!("the LQR it builds on was refused: {e}")),
+            ),
+        };
         let (l1, mrac) = match &lqr {
             Ok(lqr) => (
                 if kinds.contains(&ControllerKind::L1ac) {
@@ -214,7 +288,21 @@ impl ControllerDesigns {
             }
             other => (other, l1, mrac),
         };
-        ControllerDesigns { lqr, l1, mrac }
+        // PID and SMC: their own loops (roll is the LQR's, checked with it above).
+        let (pid, smc) = match &lqr {
+            Ok(d) if refuse => (
+                pid.and_then(|p| baseline_check(d, Some(&p), None, dt).map(|()| p)),
+                smc.and_then(|m| baseline_check(d, None, Some(&m), dt).map(|()| m)),
+            ),
+            _ => (pid, smc),
+        };
+        ControllerDesigns {
+            lqr,
+            l1,
+            mrac,
+            pid,
+            smc,
+        }
     }
 
     /// The designs of `kind`, or the reason it has none (a design refusal).
@@ -232,6 +320,16 @@ impl ControllerDesigns {
                 .as_ref()
                 .map(|m| Design::Mrac(lqr, m))
                 .map_err(String::as_str),
+            ControllerKind::Pid => self
+                .pid
+                .as_ref()
+                .map(|p| Design::Pid(lqr, p))
+                .map_err(String::as_str),
+            ControllerKind::Smc => self
+                .smc
+                .as_ref()
+                .map(|p| Design::Smc(lqr, p))
+                .map_err(String::as_str),
         }
     }
 
@@ -243,11 +341,11 @@ impl ControllerDesigns {
 
 /// [`design_all`] with a scenario's vehicle, weights, controller parameters and period.
 pub fn design_scenario(scn: &Scenario) -> Result<Designs> {
-    design_all_with(
+    design_every(
         &scn.vehicle,
         &scn.weights,
-        &scn.l1,
-        &scn.mrac,
+        (&scn.l1, &scn.mrac),
+        (&scn.pid, &scn.smc),
         scn.timing.control_dt_s,
         scn.lqr_mode,
     )
@@ -259,6 +357,8 @@ pub fn extra_columns(kind: ControllerKind) -> Vec<String> {
         ControllerKind::Lqr => Lqr3::extra_names(),
         ControllerKind::L1ac => L1Ap::extra_names(),
         ControllerKind::Mrac => MracAp::extra_names(),
+        ControllerKind::Pid => PidAp::extra_names(),
+        ControllerKind::Smc => SmcAp::extra_names(),
     };
     v.iter().map(|s| s.to_string()).collect()
 }
@@ -266,6 +366,8 @@ pub fn extra_columns(kind: ControllerKind) -> Vec<String> {
 type Lqr3 = Autopilot<LqrPlane<4>, LqrPlane<3>, LqrPlane<2>>;
 type L1Ap = Autopilot<L1Plane<4>, L1Plane<3>, LqrPlane<2>>;
 type MracAp = Autopilot<MracPlane<4>, MracPlane<3>, LqrPlane<2>>;
+type PidAp = Autopilot<PidPlane<4>, PidPlane<3>, LqrPlane<2>>;
+type SmcAp = Autopilot<SmcPlane<4>, SmcPlane<3>, LqrPlane<2>>;
 
 /// The scenario's allocator: the vehicle's effectiveness matrix with the scenario's method,
 /// saturation mode, priority and weights.
@@ -372,6 +474,79 @@ fn mrac_autopilot_of(
         LqrPlane::new(lqr.roll_gains()),
         veh.allocator(),
     )
+}
+
+/// The PID autopilot.
+pub fn pid_autopilot(d: &Designs, veh: &Vehicle) -> PidAp {
+    pid_autopilot_of(&d.lqr, &d.pid, veh)
+}
+
+fn pid_autopilot_of(
+    lqr: &LqrDesign,
+    pid: &(PidPlaneDesign, PidPlaneDesign),
+    veh: &Vehicle,
+) -> PidAp {
+    Autopilot::new(
+        PidPlane::new(pid.0.gains::<4>(&lqr.vertical)),
+        PidPlane::new(pid.1.gains::<3>(&lqr.horizontal)),
+        LqrPlane::new(lqr.roll_gains()),
+        veh.allocator(),
+    )
+}
+
+/// The SMC autopilot.
+pub fn smc_autopilot(d: &Designs, veh: &Vehicle) -> SmcAp {
+    smc_autopilot_of(&d.lqr, &d.smc, veh)
+}
+
+fn smc_autopilot_of(
+    lqr: &LqrDesign,
+    smc: &(SmcPlaneDesign, SmcPlaneDesign),
+    veh: &Vehicle,
+) -> SmcAp {
+    Autopilot::new(
+        SmcPlane::new(smc.0.gains::<4>(&lqr.vertical)),
+        SmcPlane::new(smc.1.gains::<3>(&lqr.horizontal)),
+        LqrPlane::new(lqr.roll_gains()),
+        veh.allocator(),
+    )
+}
+
+/// The pitch reference θ_c, deg, and the yaw-rate reference r_c, deg/s, of the cascades (deviations
+/// from trim), then their integrators (rad, rad/s).
+impl ControllerColumns for PidAp {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[
+        ExtraColumn {
+            name: "pid_pitch_ref_deg",
+            value: |a| a.vertical.pid_status().inner_reference.to_degrees(),
+        },
+        ExtraColumn {
+            name: "pid_yaw_rate_ref_dps",
+            value: |a| a.horizontal.pid_status().inner_reference.to_degrees(),
+        },
+        ExtraColumn {
+            name: "pid_integral_v",
+            value: |a| a.vertical.pid_status().integral,
+        },
+        ExtraColumn {
+            name: "pid_integral_h",
+            value: |a| a.horizontal.pid_status().integral,
+        },
+    ];
+}
+
+/// The sliding variables σ of the pitch and heading laws, rad/s.
+impl ControllerColumns for SmcAp {
+    const EXTRA: &'static [ExtraColumn<Self>] = &[
+        ExtraColumn {
+            name: "smc_sigma_v",
+            value: |a| a.vertical.smc_status().sigma,
+        },
+        ExtraColumn {
+            name: "smc_sigma_h",
+            value: |a| a.horizontal.smc_status().sigma,
+        },
+    ];
 }
 
 impl ControllerColumns for Lqr3 {
@@ -495,6 +670,18 @@ pub fn run_design_into(
         Design::Mrac(lqr, mrac) => run_into(
             scn,
             &mut configure(mrac_autopilot_of(lqr, mrac, &scn.vehicle), scn, 1),
+            1,
+            sink,
+        ),
+        Design::Pid(lqr, pid) => run_into(
+            scn,
+            &mut configure(pid_autopilot_of(lqr, pid, &scn.vehicle), scn, 1),
+            1,
+            sink,
+        ),
+        Design::Smc(lqr, smc) => run_into(
+            scn,
+            &mut configure(smc_autopilot_of(lqr, smc, &scn.vehicle), scn, 1),
             1,
             sink,
         ),

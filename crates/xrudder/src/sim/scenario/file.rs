@@ -74,6 +74,8 @@ pub(super) struct ScenarioFile {
     pub(super) controller: ControllerOverrideFile,
     pub(super) l1: Option<L1File>,
     pub(super) mrac: Option<MracFile>,
+    pub(super) pid: Option<PidFile>,
+    pub(super) smc: Option<SmcFile>,
     #[serde(default)]
     pub(super) faults: Vec<FaultFile>,
     pub(super) allocation: Option<AllocationFile>,
@@ -198,6 +200,25 @@ pub(super) struct MracFile {
     pub(super) gamma: Option<f64>,
     pub(super) theta_max: Option<f64>,
     pub(super) epsilon: Option<f64>,
+}
+
+/// `[pid]` (docs/scenarios.md, docs/controllers.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PidFile {
+    pub(super) bandwidth_radps: Option<f64>,
+    pub(super) separation: Option<f64>,
+    pub(super) damping: Option<f64>,
+}
+
+/// `[smc]` (docs/scenarios.md, docs/controllers.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SmcFile {
+    pub(super) lambda_radps: Option<f64>,
+    pub(super) reaching_radps: Option<f64>,
+    pub(super) switching_fraction: Option<f64>,
+    pub(super) boundary_layer_radps: Option<f64>,
 }
 
 pub(super) fn default_plant_dt() -> f64 {

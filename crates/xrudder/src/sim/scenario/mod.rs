@@ -169,6 +169,10 @@ pub struct Scenario {
     pub l1: L1Config,
     /// MRAC parameters.
     pub mrac: MracConfig,
+    /// PID settings (`[pid]`, docs/controllers.md).
+    pub pid: crate::design::pid::PidConfig,
+    /// SMC settings (`[smc]`, docs/controllers.md).
+    pub smc: crate::design::smc::SmcConfig,
     /// Fin faults, in time order.
     pub faults: Vec<FaultEvent>,
     /// Allocation settings.
@@ -330,6 +334,8 @@ impl Scenario {
         let mut l1 = tuning::l1(&c, path, f.l1.as_ref())?;
         l1.ts_s = timing.adapt_dt_s;
         let mrac = tuning::mrac(&c, f.mrac.as_ref())?;
+        let pid = tuning::pid(&c, f.pid.as_ref())?;
+        let smc = tuning::smc(&c, f.smc.as_ref())?;
         let faults = faults::faults(&c, path, &f.faults, vehicle.fins.max_rad)?;
         let allocation = faults::allocation(&c, path, f.allocation.as_ref())?;
         let detection = faults::detection(&c, f.fault_detection.as_ref(), timing.control_dt_s)?;
@@ -362,6 +368,8 @@ impl Scenario {
             detection,
             l1,
             mrac,
+            pid,
+            smc,
             name: f.name,
             description: f.description,
             source: path.to_path_buf(),

@@ -1,10 +1,11 @@
-//! The scenario's controller settings: Bryson-weight overrides, `[l1]` and `[mrac]`. The L1
+//! The scenario's controller settings: Bryson-weight overrides, `[l1]`, `[mrac]`, `[pid]` and
+//! `[smc]`. The L1
 //! adaptation period `l1.ts_s` belongs to the run's [`crate::timing::Timing`], checked with the
 //! other periods.
 
 use std::path::Path;
 
-use super::file::{ControllerOverrideFile, L1File, MracFile};
+use super::file::{ControllerOverrideFile, L1File, MracFile, PidFile, SmcFile};
 use crate::design::l1::L1Config;
 use crate::design::mrac::MracConfig;
 use crate::error::{InputError, Result};
@@ -88,4 +89,51 @@ pub(super) fn mrac(c: &Checker, mrac_file: Option<&MracFile>) -> Result<MracConf
         }
     }
     Ok(mrac)
+}
+
+/// `[pid]` over the defaults of [`PidConfig`](crate::design::pid::PidConfig).
+pub(super) fn pid(c: &Checker, file: Option<&PidFile>) -> Result<crate::design::pid::PidConfig> {
+    use crate::design::pid as d;
+    let mut cfg = d::PidConfig::default();
+    if let Some(f) = file {
+        if let Some(v) = f.bandwidth_radps {
+            cfg.bandwidth_radps = Some(c.range(
+                "pid.bandwidth_radps",
+                v,
+                d::BANDWIDTH_MIN_RADPS,
+                d::BANDWIDTH_MAX_RADPS,
+            )?);
+        }
+        if let Some(v) = f.separation {
+            let (lo, hi) = d::SEPARATION_RANGE;
+            cfg.separation = c.range("pid.separation", v, lo, hi)?;
+        }
+        if let Some(v) = f.damping {
+            let (lo, hi) = d::DAMPING_RANGE;
+            cfg.damping = c.range("pid.damping", v, lo, hi)?;
+        }
+    }
+    Ok(cfg)
+}
+
+/// `[smc]` over the defaults of [`SmcConfig`](crate::design::smc::SmcConfig).
+pub(super) fn smc(c: &Checker, file: Option<&SmcFile>) -> Result<crate::design::smc::SmcConfig> {
+    use crate::design::pid::{BANDWIDTH_MAX_RADPS as HI, BANDWIDTH_MIN_RADPS as LO};
+    let mut cfg = crate::design::smc::SmcConfig::default();
+    if let Some(f) = file {
+        if let Some(v) = f.lambda_radps {
+            cfg.lambda_radps = Some(c.range("smc.lambda_radps", v, LO, HI)?);
+        }
+        if let Some(v) = f.reaching_radps {
+            cfg.reaching_radps = Some(c.range("smc.reaching_radps", v, LO, HI)?);
+        }
+        if let Some(v) = f.switching_fraction {
+            let (lo, hi) = crate::design::smc::SWITCHING_RANGE;
+            cfg.switching_fraction = Some(c.range("smc.switching_fraction", v, lo, hi)?);
+        }
+        if let Some(v) = f.boundary_layer_radps {
+            cfg.boundary_layer_radps = Some(c.range("smc.boundary_layer_radps", v, 1e-4, 10.0)?);
+        }
+    }
+    Ok(cfg)
 }
