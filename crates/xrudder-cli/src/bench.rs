@@ -9,8 +9,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use nalgebra::{Vector2, Vector3, Vector4};
 use xrudder::sim::controllers::{
-    design_scenario, l1_autopilot, lqr_autopilot, mrac_autopilot, simulate_with, ControllerKind,
-    Designs,
+    design_scenario, l1_autopilot, lqr_autopilot, mrac_autopilot, pid_autopilot, simulate_with,
+    smc_autopilot, ControllerKind, Designs,
 };
 use xrudder::sim::scenario::Scenario;
 use xrudder_core::autopilot::{Autopilot, Measurement, Reference};
@@ -41,10 +41,12 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores available, single-threaded runs")
 }
 
-const KINDS: [ControllerKind; 3] = [
+const KINDS: [ControllerKind; 5] = [
     ControllerKind::Lqr,
     ControllerKind::L1ac,
     ControllerKind::Mrac,
+    ControllerKind::Pid,
+    ControllerKind::Smc,
 ];
 
 /// One scenario's runs: per controller and repetition, the real-time factors of the run
@@ -52,8 +54,8 @@ const KINDS: [ControllerKind; 3] = [
 struct Timed {
     scn: Scenario,
     d: Designs,
-    memory: [Vec<f64>; 3],
-    csv: [Vec<f64>; 3],
+    memory: [Vec<f64>; 5],
+    csv: [Vec<f64>; 5],
 }
 
 /// Run the benchmarks on the scenarios and print the medians.
@@ -165,6 +167,14 @@ fn steps(quick: bool, t: &Timed) {
         "mrac step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
         step_ns(&mut mrac_autopilot(d, veh), batches)
     );
+    println!(
+        "pid  step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
+        step_ns(&mut pid_autopilot(d, veh), batches)
+    );
+    println!(
+        "smc  step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
+        step_ns(&mut smc_autopilot(d, veh), batches)
+    );
     // The same steps with the scenario's reference shaping (both reference models and the
     // LQR's state reference), as the runner flies them by default.
     if let Some(sh) = xrudder::sim::controllers::shaper(&t.scn, t.scn.timing.control_dt_s) {
@@ -179,6 +189,14 @@ fn steps(quick: bool, t: &Timed) {
         println!(
             "mrac step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
             step_ns(&mut mrac_autopilot(d, veh).with_shaping(sh), batches)
+        );
+        println!(
+            "pid  step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(&mut pid_autopilot(d, veh).with_shaping(sh), batches)
+        );
+        println!(
+            "smc  step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            step_ns(&mut smc_autopilot(d, veh).with_shaping(sh), batches)
         );
     }
 }

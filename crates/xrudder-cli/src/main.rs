@@ -541,7 +541,10 @@ fn design(
     tuning: &Tuning,
 ) -> Result<()> {
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
-    let margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
+    let mut margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
+    margins.extend(xrudder::design::margins::baseline_margins(
+        &d.lqr, &d.pid, &d.smc,
+    ));
     if json {
         println!(
             "{}",

@@ -195,6 +195,47 @@ pub fn design_text(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Str
                 .unwrap_or_default()
         );
     }
+    for (name, p, m) in [
+        ("vertical plane", &all.pid.0, &all.smc.0),
+        ("horizontal plane", &all.pid.1, &all.smc.1),
+    ] {
+        let (inner, rate) = if p.rate.is_some() {
+            ("pitch", ", k_q {:.6} on q")
+        } else {
+            ("yaw rate", "")
+        };
+        let _ = writeln!(
+            s,
+            "\nPID, {name} (cascade, inner {inner} loop at {:.4} rad/s, outer at {:.4} rad/s; T = {} s):",
+            p.inner_bandwidth_radps, p.outer_bandwidth_radps, p.dt
+        );
+        let _ = writeln!(
+            s,
+            "  reduced model: alpha_rate {:.6}, alpha_angle {:.6}, beta {:.6}; output rate per inner reference {:.6}",
+            p.model.alpha_rate, p.model.alpha_angle, p.model.beta, p.outer_plant_gain
+        );
+        let _ = writeln!(
+            s,
+            "  outer k_o {:.6}, k_i {:.6} (bound {:.4}, T_t {:.3} s); inner k_m {:.6}{}",
+            p.k_outer,
+            p.k_integral,
+            p.inner_max,
+            p.tracking_s,
+            p.k_inner,
+            rate.replace("{:.6}", &format!("{:.6}", p.k_rate))
+        );
+        let _ = writeln!(
+            s,
+            "SMC, {name} (lambda {:.4} rad/s, k_d {:.4} 1/s, k_s {:.6}, boundary layer {:.6} rad/s{}):",
+            m.lambda_radps,
+            m.k_d,
+            m.k_s,
+            m.phi,
+            m.outer
+                .map(|(o, i)| format!("; depth PI k_o {o:.6}, k_i {i:.6}"))
+                .unwrap_or_default()
+        );
+    }
     s.push('\n');
     s.push_str(&margins_text(margins));
     s
@@ -298,6 +339,14 @@ pub fn design_json(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Val
         "mrac": {
             "vertical": with_margins(mrac_json(&all.mrac.0), m("mrac", "vertical")),
             "horizontal": with_margins(mrac_json(&all.mrac.1), m("mrac", "horizontal")),
+        },
+        "pid": {
+            "vertical": with_margins(json!(all.pid.0), m("pid", "vertical")),
+            "horizontal": with_margins(json!(all.pid.1), m("pid", "horizontal")),
+        },
+        "smc": {
+            "vertical": with_margins(json!(all.smc.0), m("smc", "vertical")),
+            "horizontal": with_margins(json!(all.smc.1), m("smc", "horizontal")),
         },
     })
 }
