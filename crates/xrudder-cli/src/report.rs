@@ -216,11 +216,12 @@ pub fn design_text(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Str
         );
         let _ = writeln!(
             s,
-            "  outer k_o {:.6}, k_i {:.6} (bound {:.4}, T_t {:.3} s); inner k_m {:.6}{}",
+            "  outer k_o {:.6}, k_i {:.6} (bound {:.4}, T_t {:.3} s); inner k_c {:.6} on the reference, k_m {:.6}{}",
             p.k_outer,
             p.k_integral,
             p.inner_max,
             p.tracking_s,
+            p.k_reference,
             p.k_inner,
             rate.replace("{:.6}", &format!("{:.6}", p.k_rate))
         );

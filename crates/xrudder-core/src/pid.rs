@@ -12,12 +12,16 @@
 //! ```text
 //! I_k  = I_{k−1} + T (k_i e_k + d_{k−1} / T_t)          (integral with back-calculation)
 //! m_c  = clamp(x_ff[m] + k_o e_k + I_k, ±m_max)          (inner reference: θ_c or r_c)
-//! u    = u_trim + k_m (m_c − x̄[m]) + k_q (x_ff[q] − x̄[q])   (derivative on measurement)
+//! u    = u_trim + k_c m_c − k_m x̄[m] + k_q (x_ff[q] − x̄[q])   (derivative on measurement)
 //! δ    = clamp(u, ±u_max)
-//! d_k  = (m_c − m_raw) + (δ_applied − u) / k_m           (what did not get through, in m units)
+//! d_k  = (m_c − m_raw) + (δ_applied − u) / k_c           (what did not get through, in m units)
 //! ```
-//! The derivative term acts on the measured rate (q), never on the error, so a reference
-//! step gives no derivative kick. Anti-windup is back-calculation (Åström & Hägglund 1995,
+//! The inner loop is a two-degree-of-freedom proportional law (set-point weighting, Åström &
+//! Hägglund 1995, §3.4): the reference gain k_c is chosen by the design so that the inner
+//! loop has unit steady gain on the plane's reduced model (for a pitch loop it supplies the
+//! fin that holds the pitch against the restoring moment; k_c = k_m is the plain
+//! error-feedback law). The derivative term acts on the measured rate (q), never on the
+//! error, so a reference step gives no derivative kick. Anti-windup is back-calculation (Åström & Hägglund 1995,
 //! §3.5): the part of the command that the inner clamp or the allocation did not deliver,
 //! `d`, is fed back into the integrator with the tracking time `T_t`, so the integrator stops
 //! growing while saturated and unwinds as soon as the error reverses. `δ_applied` comes from
@@ -49,8 +53,10 @@ pub struct PidGains<const N: usize> {
     pub k_integral: f64,
     /// Bound of the inner reference (deviation from trim) and of the integrator.
     pub inner_max: f64,
-    /// Inner proportional gain k_m, rad of fin per inner unit (never zero).
+    /// Inner proportional gain k_m on the measured inner variable, rad of fin per inner unit.
     pub k_inner: f64,
+    /// Inner reference gain k_c, rad of fin per inner unit (never zero).
+    pub k_reference: f64,
     /// Rate gain k_q, rad of fin per unit of rate (0 without a rate).
     pub k_rate: f64,
     /// Back-calculation tracking time T_t, s (≥ the period).
@@ -138,7 +144,7 @@ impl<const N: usize> PidPlane<N> {
             Some(i) => g.k_rate * (rate_ff - dev(i)),
             None => 0.0,
         };
-        let u = g.u_trim + g.k_inner * (m_c - dev(g.inner)) + rate_term;
+        let u = g.u_trim + g.k_reference * m_c - g.k_inner * dev(g.inner) + rate_term;
         if !u.is_finite() || !m_raw.is_finite() {
             // Finite inputs whose command overflows: hold, as for non-finite ones.
             return self.reject();
@@ -162,7 +168,7 @@ impl<const N: usize> PidPlane<N> {
 
     /// The undelivered fin command `applied − raw` in inner units (0 for a zero gain).
     fn fin_deficit(&self, applied: f64) -> f64 {
-        let d = (applied - self.raw) / self.gains.k_inner;
+        let d = (applied - self.raw) / self.gains.k_reference;
         if d.is_finite() {
             d
         } else {
@@ -229,6 +235,7 @@ mod tests {
             k_integral: 0.05,
             inner_max: 0.2,
             k_inner: -1.5,
+            k_reference: -1.5,
             k_rate: 0.0,
             tracking_s: 10.0,
             dt: 0.1,
@@ -247,6 +254,7 @@ mod tests {
             k_integral: -0.01,
             inner_max: 0.3,
             k_inner: -1.2,
+            k_reference: -1.2,
             k_rate: -0.8,
             tracking_s: 20.0,
             dt: 0.1,

@@ -372,7 +372,7 @@ pub fn pid_loop(
         let e = -x.rows(d.output, 1).into_owned();
         let i = c + &e * (d.dt * d.k_integral);
         let m_c = &e * d.k_outer + &i;
-        let mut u = (&m_c - x.rows(d.inner, 1)) * d.k_inner;
+        let mut u = &m_c * d.k_reference - x.rows(d.inner, 1) * d.k_inner;
         if let Some(q) = d.rate {
             u -= x.rows(q, 1) * d.k_rate;
         }

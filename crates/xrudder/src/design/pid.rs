@@ -5,10 +5,13 @@
 //!    stable mode, is residualised (its derivative set to zero, a singular perturbation):
 //!    `ω̇ = α_ω ω + α_a a + β δ` for the yaw rate (ω = r, a = ψ, α_a = 0) or the pitch
 //!    (ω = q, a = θ). Exact at DC; [`reduce`] refuses a plane whose velocity mode is not stable.
-//! 2. **Inner loop, by pole placement on the reduced model.** Heading: `δ = k_m (r_c − r)`
-//!    puts the yaw-rate pole at −ω_i, `k_m = (α_ω + ω_i)/β`. Depth: `δ = k_m (θ_c − θ) −
+//! 2. **Inner loop, by pole placement on the reduced model.** Heading: `δ = k_c r_c − k_m r`
+//!    puts the yaw-rate pole at −ω_i, `k_m = (α_ω + ω_i)/β`. Depth: `δ = k_c θ_c − k_m θ −
 //!    k_q q` puts the pitch poles at `s² + 2ζω_i s + ω_i²`, `k_m = (α_a + ω_i²)/β`,
-//!    `k_q = (α_ω + 2ζω_i)/β`.
+//!    `k_q = (α_ω + 2ζω_i)/β`. The reference gain k_c (ω_i/β, ω_i²/β) gives the inner loop unit
+//!    steady gain on the reduced model: without it a pitch loop against a strong restoring
+//!    moment (the paper vehicle: α_a = −1.68 s⁻², ω_i² = 2.25 s⁻² at T = 0.2 s) reaches only a
+//!    quarter of its reference, and the bounded pitch reference cannot make up for it.
 //! 3. **Outer loop at ω_o = ω_i / W** (bandwidth separation W). The closed inner loop on the
 //!    full plane model (velocity state included) gives the steady output rate per unit of
 //!    inner reference, `g` (ψ̇ per r_c, or ζ̇ per θ_c, about −U); the outer PI
@@ -56,7 +59,7 @@ impl Default for PidConfig {
     fn default() -> Self {
         PidConfig {
             bandwidth_radps: None,
-            separation: 5.0,
+            separation: 8.0,
             damping: 1.0,
         }
     }
@@ -177,7 +180,7 @@ pub fn reduce(
 }
 
 /// The steady rate of the output per unit of inner reference with the inner law
-/// `δ = k_m (m_c − x[m]) − k_q x[q]` closed on the full plane model (the output state
+/// `δ = k_c m_c − k_m x[m] − k_q x[q]` closed on the full plane model (the output state
 /// removed: it is an integrator).
 ///
 /// # Errors
@@ -188,7 +191,7 @@ pub fn outer_gain(
     b: &DMatrix<f64>,
     ix: &PlaneIndices,
     inner: usize,
-    k_inner: f64,
+    (k_reference, k_inner): (f64, f64),
     rate: Option<(usize, f64)>,
 ) -> Result<f64, CascadeDesignError> {
     let p = plane_name(ix);
@@ -211,7 +214,7 @@ pub fn outer_gain(
             format!("the inner loop closed on the full plane model is not stable (an eigenvalue with real part {worst:.4})"),
         ));
     }
-    let bsub = DMatrix::from_fn(m, 1, |i, _| b[(keep[i], 0)] * k_inner);
+    let bsub = DMatrix::from_fn(m, 1, |i, _| b[(keep[i], 0)] * k_reference);
     let x = asub
         .lu()
         .solve(&(-bsub))
@@ -257,8 +260,10 @@ pub struct PidPlaneDesign {
     pub k_outer: f64,
     /// k_i.
     pub k_integral: f64,
-    /// k_m.
+    /// k_m (on the measured inner variable).
     pub k_inner: f64,
+    /// k_c (on the inner reference).
+    pub k_reference: f64,
     /// k_q (0 for heading).
     pub k_rate: f64,
     /// Bound of the inner reference and of the integrator.
@@ -289,6 +294,7 @@ impl PidPlaneDesign {
             k_integral: self.k_integral,
             inner_max: self.inner_max,
             k_inner: self.k_inner,
+            k_reference: self.k_reference,
             k_rate: self.k_rate,
             tracking_s: self.tracking_s,
             dt: self.dt,
@@ -355,13 +361,14 @@ pub fn design_pid(
     let pv = &lqr.vertical;
     let mv = reduce(&pv.model.a, &pv.model.b, &VERTICAL)?;
     let k_m = (mv.alpha_angle + wi * wi) / mv.beta;
+    let k_c = wi * wi / mv.beta;
     let k_q = (mv.alpha_rate + 2.0 * z * wi) / mv.beta;
     let g = outer_gain(
         &pv.model.a,
         &pv.model.b,
         &VERTICAL,
         VERTICAL.angle,
-        k_m,
+        (k_c, k_m),
         Some((VERTICAL.rate, k_q)),
     )?;
     let (k_o, k_i) = outer_pi(g, wo, z);
@@ -373,6 +380,7 @@ pub fn design_pid(
         k_outer: k_o,
         k_integral: k_i,
         k_inner: k_m,
+        k_reference: k_c,
         k_rate: k_q,
         inner_max: 0.5 * pitch_max_rad,
         tracking_s: k_o / k_i,
@@ -385,12 +393,13 @@ pub fn design_pid(
     let ph = &lqr.horizontal;
     let mh = reduce(&ph.model.a, &ph.model.b, &HORIZONTAL)?;
     let k_r = (mh.alpha_rate + wi) / mh.beta;
+    let k_c = wi / mh.beta;
     let g = outer_gain(
         &ph.model.a,
         &ph.model.b,
         &HORIZONTAL,
         HORIZONTAL.rate,
-        k_r,
+        (k_c, k_r),
         None,
     )?;
     let (k_o, k_i) = outer_pi(g, wo, z);
@@ -402,6 +411,7 @@ pub fn design_pid(
         k_outer: k_o,
         k_integral: k_i,
         k_inner: k_r,
+        k_reference: k_c,
         k_rate: 0.0,
         inner_max: yaw_rate_bound(ph),
         tracking_s: k_o / k_i,
@@ -411,8 +421,15 @@ pub fn design_pid(
         dt,
     };
     for d in [&vertical, &horizontal] {
-        let all = [d.k_outer, d.k_integral, d.k_inner, d.k_rate, d.tracking_s];
-        if !all.iter().all(|v| v.is_finite()) || d.k_inner == 0.0 {
+        let all = [
+            d.k_outer,
+            d.k_integral,
+            d.k_inner,
+            d.k_reference,
+            d.k_rate,
+            d.tracking_s,
+        ];
+        if !all.iter().all(|v| v.is_finite()) || d.k_reference == 0.0 {
             return Err(model_err(
                 if d.output == 3 {
                     "vertical"

@@ -5,7 +5,8 @@
 //! - Surface bandwidth λ (σ = 0 is a double pole at −λ of the angle error): for heading by
 //!   default the PID's outer bandwidth ω_o = ω_i / W, so both baselines are asked for the same
 //!   speed; for pitch, the inner loop of the depth cascade, W λ (the PID's ω_i).
-//! - Reaching gain k_d: by default the PID's inner bandwidth ω_i (σ decays at ω_i).
+//! - Reaching gain k_d: by default half the PID's inner bandwidth ω_i, so that with the
+//!   default boundary layer σ decays at ω_i inside it.
 //! - Switching gain k_s = f |β| u_max: the rate acceleration of the fraction f (default 0.1)
 //!   of full fin, the size of unmodelled acceleration the switching term dominates.
 //! - Boundary layer φ: by default k_s / k_d, so inside the layer the switching term adds as
@@ -13,10 +14,13 @@
 //!   layer means a higher gain in the layer, closer to the switching law's chattering (at
 //!   T = 0.2 s a gain (k_d + k_s/φ) T above about 1 makes the sampled loop ring); a thicker
 //!   one leaves a larger error band |σ| ≤ φ to the integral term.
-//! - Depth: the outer depth → pitch PI of the PID (successive loop closure) with its double
-//!   pole at −λ (the heading's λ, W times slower than the pitch surface), on the steady dive's
-//!   depth rate per pitch ([`crate::design::pid::dive_gain`]), since the inner SMC's integral
-//!   makes θ follow θ_d at DC.
+//! - Depth: the outer depth → pitch PI of the PID (successive loop closure), on the steady
+//!   dive's depth rate per pitch ([`crate::design::pid::dive_gain`]), since the inner SMC's
+//!   integral makes θ follow θ_d at DC. Its double pole is at −λ/2, not at the PID's −ω_o = −λ:
+//!   the SMC pitch loop (the surface's double pole and the reaching pole, all at about ω_i)
+//!   answers at about half the speed of the PID's pitch loop, and with the outer loop at λ the
+//!   paper vehicle's depth hold at T = 0.2 s went into a ±0.17 m, ±9° pitch limit cycle
+//!   (measured; at λ/2 none).
 
 use nalgebra::SVector;
 use serde::Serialize;
@@ -33,7 +37,7 @@ pub struct SmcConfig {
     /// The heading surface's λ (the pitch surface's is W λ), rad/s; `None`: the PID's outer
     /// bandwidth ω_i / W.
     pub lambda_radps: Option<f64>,
-    /// k_d, 1/s; `None`: the PID's inner bandwidth.
+    /// k_d, 1/s; `None`: half the PID's inner bandwidth.
     pub reaching_radps: Option<f64>,
     /// f of k_s = f |β| u_max; `None`: 0.1.
     pub switching_fraction: Option<f64>,
@@ -116,7 +120,7 @@ pub fn design_smc(
 ) -> Result<(SmcPlaneDesign, SmcPlaneDesign), CascadeDesignError> {
     let wi = pid.inner_bandwidth(dt);
     let lambda = cfg.lambda_radps.unwrap_or(wi / pid.separation);
-    let k_d = cfg.reaching_radps.unwrap_or(wi);
+    let k_d = cfg.reaching_radps.unwrap_or(0.5 * wi);
     let f = cfg.switching_fraction.unwrap_or(0.1);
     let plane = |name: &'static str, p: &PlaneDesign, vertical: bool| {
         let ix = if vertical { VERTICAL } else { HORIZONTAL };
@@ -137,7 +141,7 @@ pub fn design_smc(
                     "the plane model has no steady dive to design the depth loop on".into(),
                 )
             })?;
-            let wo = lambda;
+            let wo = 0.5 * lambda;
             (Some((2.0 * pid.damping * wo / g, wo * wo / g)), Some(g))
         } else {
             (None, None)
