@@ -169,11 +169,11 @@ fn steps(quick: bool, t: &Timed) {
     );
     println!(
         "pid  step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
-        step_ns(&mut pid_autopilot(d, veh), batches)
+        pid_autopilot(d, veh).map_or(f64::NAN, |mut a| step_ns(&mut a, batches))
     );
     println!(
         "smc  step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
-        step_ns(&mut smc_autopilot(d, veh), batches)
+        smc_autopilot(d, veh).map_or(f64::NAN, |mut a| step_ns(&mut a, batches))
     );
     // The same steps with the scenario's reference shaping (both reference models and the
     // LQR's state reference), as the runner flies them by default.
@@ -192,11 +192,11 @@ fn steps(quick: bool, t: &Timed) {
         );
         println!(
             "pid  step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(&mut pid_autopilot(d, veh).with_shaping(sh), batches)
+            pid_autopilot(d, veh).map_or(f64::NAN, |a| step_ns(&mut a.with_shaping(sh), batches))
         );
         println!(
             "smc  step + shaping + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(&mut smc_autopilot(d, veh).with_shaping(sh), batches)
+            smc_autopilot(d, veh).map_or(f64::NAN, |a| step_ns(&mut a.with_shaping(sh), batches))
         );
     }
 }

@@ -543,7 +543,9 @@ fn design(
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
     let mut margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
     margins.extend(xrudder::design::margins::baseline_margins(
-        &d.lqr, &d.pid, &d.smc,
+        &d.lqr,
+        d.pid.as_ref().map_err(String::as_str),
+        d.smc.as_ref().map_err(String::as_str),
     ));
     if json {
         println!(

@@ -195,51 +195,80 @@ pub fn design_text(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Str
                 .unwrap_or_default()
         );
     }
-    for (name, p, m) in [
-        ("vertical plane", &all.pid.0, &all.smc.0),
-        ("horizontal plane", &all.pid.1, &all.smc.1),
-    ] {
-        let (inner, rate) = if p.rate.is_some() {
-            ("pitch", ", k_q {:.6} on q")
-        } else {
-            ("yaw rate", "")
-        };
-        let _ = writeln!(
-            s,
-            "\nPID, {name} (cascade, inner {inner} loop at {:.4} rad/s, outer at {:.4} rad/s; T = {} s):",
-            p.inner_bandwidth_radps, p.outer_bandwidth_radps, p.dt
-        );
-        let _ = writeln!(
-            s,
-            "  reduced model: alpha_rate {:.6}, alpha_angle {:.6}, beta {:.6}; output rate per inner reference {:.6}",
-            p.model.alpha_rate, p.model.alpha_angle, p.model.beta, p.outer_plant_gain
-        );
-        let _ = writeln!(
-            s,
-            "  outer k_o {:.6}, k_i {:.6} (bound {:.4}, T_t {:.3} s); inner k_c {:.6} on the reference, k_m {:.6}{}",
-            p.k_outer,
-            p.k_integral,
-            p.inner_max,
-            p.tracking_s,
-            p.k_reference,
-            p.k_inner,
-            rate.replace("{:.6}", &format!("{:.6}", p.k_rate))
-        );
-        let _ = writeln!(
-            s,
-            "SMC, {name} (lambda {:.4} rad/s, k_d {:.4} 1/s, k_s {:.6}, boundary layer {:.6} rad/s{}):",
-            m.lambda_radps,
-            m.k_d,
-            m.k_s,
-            m.phi,
-            m.outer
-                .map(|(o, i)| format!("; depth PI k_o {o:.6}, k_i {i:.6}"))
-                .unwrap_or_default()
-        );
-    }
+    s.push_str(&baselines_text(all));
     s.push('\n');
     s.push_str(&margins_text(margins));
     s
+}
+
+/// The PID and SMC design blocks of the text report (or why each was refused).
+fn baselines_text(all: &Designs) -> String {
+    let mut s = String::new();
+    match &all.pid {
+        Err(why) => {
+            let _ = writeln!(s, "\nPID: not designed: {why}");
+        }
+        Ok(pid) => {
+            for (name, p) in [("vertical plane", &pid.0), ("horizontal plane", &pid.1)] {
+                let (inner, rate) = match p.rate {
+                    Some(_) => ("pitch", format!(", k_q {:.6} on q", p.k_rate)),
+                    None => ("yaw rate", String::new()),
+                };
+                let _ = writeln!(
+                    s,
+                    "\nPID, {name} (cascade, inner {inner} loop at {:.4} rad/s, outer at {:.4} rad/s; T = {} s):",
+                    p.inner_bandwidth_radps, p.outer_bandwidth_radps, p.dt
+                );
+                let _ = writeln!(
+                    s,
+                    "  reduced model: alpha_rate {:.6}, alpha_angle {:.6}, beta {:.6}; output rate per inner reference {:.6}",
+                    p.model.alpha_rate, p.model.alpha_angle, p.model.beta, p.outer_plant_gain
+                );
+                let _ = writeln!(
+                    s,
+                    "  outer k_o {:.6}, k_i {:.6} (bound {:.4}, T_t {:.3} s); inner k_c {:.6} on the reference, k_m {:.6}{rate}",
+                    p.k_outer, p.k_integral, p.inner_max, p.tracking_s, p.k_reference, p.k_inner,
+                );
+            }
+        }
+    }
+    match &all.smc {
+        Err(why) => {
+            let _ = writeln!(s, "\nSMC: not designed: {why}");
+        }
+        Ok(smc) => {
+            for (name, m) in [("vertical plane", &smc.0), ("horizontal plane", &smc.1)] {
+                let _ = writeln!(
+                    s,
+                    "\nSMC, {name} (lambda {:.4} rad/s, k_d {:.4} 1/s, k_s {:.6}, boundary layer {:.6} rad/s{}; T = {} s)",
+                    m.lambda_radps,
+                    m.k_d,
+                    m.k_s,
+                    m.phi,
+                    m.outer
+                        .map(|(o, i)| format!("; depth PI k_o {o:.6}, k_i {i:.6}"))
+                        .unwrap_or_default(),
+                    m.dt
+                );
+            }
+        }
+    }
+    s
+}
+
+/// `{vertical, horizontal}` of a baseline design with their margins, or `{error}`.
+fn baseline_json<T: serde::Serialize>(
+    d: &Result<(T, T), String>,
+    controller: &str,
+    margins: &[LoopMargins],
+) -> Value {
+    match d {
+        Err(why) => json!({ "error": why }),
+        Ok((v, h)) => json!({
+            "vertical": with_margins(json!(v), margins_of(margins, controller, "vertical")),
+            "horizontal": with_margins(json!(h), margins_of(margins, controller, "horizontal")),
+        }),
+    }
 }
 
 fn l1_json(l: &L1PlaneDesign) -> Value {
@@ -341,14 +370,8 @@ pub fn design_json(veh: &Vehicle, all: &Designs, margins: &[LoopMargins]) -> Val
             "vertical": with_margins(mrac_json(&all.mrac.0), m("mrac", "vertical")),
             "horizontal": with_margins(mrac_json(&all.mrac.1), m("mrac", "horizontal")),
         },
-        "pid": {
-            "vertical": with_margins(json!(all.pid.0), m("pid", "vertical")),
-            "horizontal": with_margins(json!(all.pid.1), m("pid", "horizontal")),
-        },
-        "smc": {
-            "vertical": with_margins(json!(all.smc.0), m("smc", "vertical")),
-            "horizontal": with_margins(json!(all.smc.1), m("smc", "horizontal")),
-        },
+        "pid": baseline_json(&all.pid, "pid", margins),
+        "smc": baseline_json(&all.smc, "smc", margins),
     })
 }
 

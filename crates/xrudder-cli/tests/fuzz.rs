@@ -462,10 +462,11 @@ fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
     }
 }
 
-/// The keys of `[envelope]` (vehicles), `[guidance]` and each `[[waypoints]]` entry
-/// (scenarios), with values worth trying besides [`NUMBERS`]: each side of the limits the
-/// parsers check, and values a vehicle cannot fly (a pitch limit below the trim, a depth rate
-/// above U sin(pitch_max), an acceptance radius longer than a leg).
+/// The keys of `[envelope]` (vehicles), `[guidance]`, each `[[waypoints]]` entry, `[pid]` and
+/// `[smc]` (scenarios), with values worth trying besides [`NUMBERS`]: each side of the limits
+/// the parsers check, and values a vehicle cannot fly (a pitch limit below the trim, a depth
+/// rate above U sin(pitch_max), an acceptance radius longer than a leg, bandwidths the sampled
+/// loop cannot have).
 const GUIDED: &[(&str, &str, &[&str])] = &[
     (
         "envelope",
@@ -544,6 +545,29 @@ const GUIDED: &[(&str, &str, &[&str])] = &[
         "radius_m",
         &["0.01", "5", "99", "100", "150", "1e4", "1e5"],
     ),
+    (
+        "pid",
+        "bandwidth_radps",
+        &["0.04", "0.05", "0.5", "2", "10", "20", "20.1"],
+    ),
+    ("pid", "separation", &["1.9", "2", "8", "50", "51"]),
+    ("pid", "damping", &["0.29", "0.3", "1", "2", "2.1"]),
+    (
+        "smc",
+        "lambda_radps",
+        &["0.04", "0.05", "0.3", "20", "20.1"],
+    ),
+    ("smc", "reaching_radps", &["0.04", "0.05", "1", "20", "21"]),
+    (
+        "smc",
+        "switching_fraction",
+        &["-0.1", "0", "0.1", "1", "1.1"],
+    ),
+    (
+        "smc",
+        "boundary_layer_radps",
+        &["0", "1e-5", "1e-4", "0.05", "10", "11"],
+    ),
 ];
 
 /// Byte offsets of the lines that are exactly `header` (`[guidance]`, `[[waypoints]]`).
@@ -572,7 +596,8 @@ fn table_end(text: &str, start: usize) -> usize {
     text.len()
 }
 
-/// A mutation aimed at the envelope, guidance and mission keys (issue 12): one of their keys
+/// A mutation aimed at the envelope, guidance and mission keys (issue 12) and the PID and SMC
+/// keys (issue 13): one of their keys
 /// set to a value of [`GUIDED`] (replaced when the file has it, added otherwise, with its table
 /// if need be), an entry of an array of tables deleted or given twice, or a `[[waypoints]]`
 /// entry added to a scenario of commands (or a `[[commands]]` entry to a mission). `None` when
@@ -586,6 +611,12 @@ fn mutate_guided(rng: &mut impl rand::Rng, f: &Shipped) -> Option<(String, Strin
         0..=3 => {
             let table = if is_vehicle {
                 "envelope"
+            } else if chance(rng, 0.3) {
+                if chance(rng, 0.5) {
+                    "pid"
+                } else {
+                    "smc"
+                }
             } else if !wps.is_empty() && chance(rng, 0.5) {
                 "waypoints"
             } else {
@@ -839,17 +870,22 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
     let mut args = vec![command.to_string(), input.clone()];
     match command {
         "simulate" => {
-            let c = pick(&mut rng, &["lqr", "l1ac", "mrac"]);
+            let c = pick(&mut rng, &["lqr", "l1ac", "mrac", "pid", "smc"]);
             args.extend(["--controller".into(), c.to_string()]);
             args.extend(["--out".into(), "out".into()]);
         }
         "compare" => {
-            let c = pick(&mut rng, &["lqr", "l1ac", "mrac", "lqr,mrac", "l1ac,lqr"]);
+            let c = pick(
+                &mut rng,
+                &[
+                    "lqr", "l1ac", "mrac", "lqr,mrac", "l1ac,lqr", "pid,smc", "smc,lqr",
+                ],
+            );
             args.extend(["--controllers".into(), c.to_string()]);
             args.extend(["--out".into(), "out".into()]);
         }
         "montecarlo" => {
-            let c = pick(&mut rng, &["lqr", "l1ac", "mrac"]);
+            let c = pick(&mut rng, &["lqr", "l1ac", "mrac", "pid", "smc"]);
             let n = 1 + rng.next_u64() % if mode.long { 4 } else { 2 };
             args.extend(["--controllers".into(), c.to_string()]);
             args.extend(["--runs".into(), n.to_string()]);
@@ -1486,8 +1522,9 @@ fn the_oracles_catch_bad_outcomes() {
     assert!(!long_number("got 1e300, 12345678901234567890"));
 }
 
-/// The mutations aimed at issue 12's keys keep the TOML syntax and reach every key of
-/// [`GUIDED`] (in both vehicles' `[envelope]`, in `[guidance]` and in the survey's waypoints),
+/// The mutations aimed at issue 12's and 13's keys keep the TOML syntax and reach every key of
+/// [`GUIDED`] (in both vehicles' `[envelope]`, in `[guidance]`, `[pid]`, `[smc]` and in the
+/// survey's waypoints),
 /// the deletion and doubling of a waypoint and a mission given commands.
 #[test]
 fn the_guided_mutations_reach_every_envelope_guidance_and_waypoint_key() {

@@ -215,13 +215,16 @@ fn classes(ks: &[ControllerKind], dt: f64) {
                             .unwrap_or_default()
                     ));
                 }
-                if !(s.max_pitch_deg < 30.0 && s.max_roll_deg < 30.0) {
+                if s.max_pitch_deg.max(s.max_roll_deg).is_nan()
+                    || s.max_pitch_deg >= 30.0
+                    || s.max_roll_deg >= 30.0
+                {
                     why.push("pitch or roll beyond 30°".into());
                 }
-                if !(eh < 1.0) {
+                if eh.is_nan() || eh >= 1.0 {
                     why.push(format!("final heading error {eh:.2}°"));
                 }
-                if !(ed < 0.1) {
+                if ed.is_nan() || ed >= 0.1 {
                     why.push(format!("final depth error {ed:.3} m"));
                 }
                 let sat = 100.0 * s.saturated_steps as f64 / s.steps.max(1) as f64;

@@ -1,7 +1,9 @@
 //! The autopilot's defaults (reference shaping, the sampled LQR, balanced saturation) fly
 //! large manoeuvres within the envelope on both shipped vehicles: a representative subset of
 //! the classes of docs/guidance.md § 7 (the full set is 84 runs, measured in release), at the
-//! longer controller period T = 0.2 s.
+//! longer controller period T = 0.2 s, with the paper's three controllers and the PID and SMC
+//! baselines (which complete every class on both vehicles at 0.1 and 0.2 s:
+//! docs/controllers.md § 5, `cargo run --release -p xrudder --example baselines -- classes`).
 
 mod common;
 
@@ -78,6 +80,8 @@ fn large_turns_and_dives_stay_in_the_envelope_at_the_longer_period() {
             ControllerKind::Lqr,
             ControllerKind::L1ac,
             ControllerKind::Mrac,
+            ControllerKind::Pid,
+            ControllerKind::Smc,
         ] {
             let r = simulate(&scn, kind).unwrap();
             let s = &r.summary;

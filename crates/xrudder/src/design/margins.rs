@@ -394,7 +394,7 @@ pub fn smc_loop(
     d: &SmcPlaneDesign,
 ) -> Result<SampledLoop, MarginsError> {
     let n = a.nrows();
-    if !(d.phi > 0.0) && d.k_s > 0.0 {
+    if d.phi.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) && d.k_s > 0.0 {
         return Err(MarginsError::Parameter(
             "a boundary layer of zero width: the switching law has no linear loop".into(),
         ));
@@ -1032,14 +1032,56 @@ pub fn baseline_check(
 /// the form of [`design_margins`] (roll is the LQR's, listed there).
 pub fn baseline_margins(
     lqr: &LqrDesign,
-    pid: &(PidPlaneDesign, PidPlaneDesign),
-    smc: &(SmcPlaneDesign, SmcPlaneDesign),
+    pid: Result<&(PidPlaneDesign, PidPlaneDesign), &str>,
+    smc: Result<&(SmcPlaneDesign, SmcPlaneDesign), &str>,
 ) -> Vec<LoopMargins> {
     let mut out = Vec::new();
-    for (name, p, d) in [
-        ("vertical", &lqr.vertical, &pid.0),
-        ("horizontal", &lqr.horizontal, &pid.1),
-    ] {
+    let refused = |controller: &'static str, why: &str| {
+        ["vertical", "horizontal"].map(|plane| LoopMargins {
+            controller,
+            plane,
+            note: "no loop: the design was refused".into(),
+            result: Err(MarginsError::Parameter(format!(
+                "the design was refused: {why}"
+            ))),
+        })
+    };
+    let (pid, smc) = match (pid, smc) {
+        (Ok(p), Ok(s)) => (p, s),
+        (p, s) => {
+            if let Err(why) = p {
+                out.extend(refused("pid", why));
+            }
+            if let Err(why) = s {
+                out.extend(refused("smc", why));
+            }
+            let mut rest = Vec::new();
+            if let Ok(p) = p {
+                rest = baseline_margins_of(lqr, Some(p), None);
+            }
+            if let Ok(s) = s {
+                rest.extend(baseline_margins_of(lqr, None, Some(s)));
+            }
+            out.extend(rest);
+            return out;
+        }
+    };
+    out.extend(baseline_margins_of(lqr, Some(pid), Some(smc)));
+    out
+}
+
+fn baseline_margins_of(
+    lqr: &LqrDesign,
+    pid: Option<&(PidPlaneDesign, PidPlaneDesign)>,
+    smc: Option<&(SmcPlaneDesign, SmcPlaneDesign)>,
+) -> Vec<LoopMargins> {
+    let mut out = Vec::new();
+    for (name, p, d) in pid.into_iter().flat_map(|pid| {
+        [
+            ("vertical", &lqr.vertical, &pid.0),
+            ("horizontal", &lqr.horizontal, &pid.1),
+        ]
+    }) {
         out.push(LoopMargins {
             controller: "pid",
             plane: name,
@@ -1050,10 +1092,12 @@ pub fn baseline_margins(
             result: pid_loop(&p.model.a, &p.model.b, d).and_then(|l| margins(&l)),
         });
     }
-    for (name, p, d) in [
-        ("vertical", &lqr.vertical, &smc.0),
-        ("horizontal", &lqr.horizontal, &smc.1),
-    ] {
+    for (name, p, d) in smc.into_iter().flat_map(|smc| {
+        [
+            ("vertical", &lqr.vertical, &smc.0),
+            ("horizontal", &lqr.horizontal, &smc.1),
+        ]
+    }) {
         out.push(LoopMargins {
             controller: "smc",
             plane: name,

@@ -153,7 +153,7 @@ pub fn reduce(
     let p = plane_name(ix);
     let (v, r, g) = (ix.velocity, ix.rate, ix.angle);
     let avv = a[(v, v)];
-    if !(avv < 0.0) {
+    if avv.is_nan() || avv >= 0.0 {
         return Err(model_err(
             p,
             format!("the velocity mode is not stable (A_vv = {avv}): it cannot be residualised"),
@@ -208,7 +208,7 @@ pub fn outer_gain(
     let worst = crate::linalg::eigenvalues(&asub)
         .iter()
         .fold(f64::NEG_INFINITY, |w, e| w.max(e.re));
-    if !(worst < 0.0) {
+    if worst.is_nan() || worst >= 0.0 {
         return Err(model_err(
             p,
             format!("the inner loop closed on the full plane model is not stable (an eigenvalue with real part {worst:.4})"),

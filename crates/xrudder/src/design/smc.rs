@@ -158,7 +158,7 @@ pub fn design_smc(
             dt,
         };
         let nums = [surface, k_d, k_s, phi, d.angle_max];
-        if !nums.iter().all(|v| v.is_finite() && *v >= 0.0) || !(surface > 0.0) {
+        if !nums.iter().all(|v| v.is_finite() && *v >= 0.0) || surface <= 0.0 {
             return Err(err(
                 name,
                 format!("the SMC numbers are not usable (λ, k_d, k_s, φ, bound = {nums:?})"),

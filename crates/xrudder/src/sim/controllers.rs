@@ -67,10 +67,11 @@ pub struct Designs {
     pub l1: (L1PlaneDesign, L1PlaneDesign),
     /// MRAC vertical and horizontal.
     pub mrac: (MracPlaneDesign, MracPlaneDesign),
-    /// PID vertical and horizontal (on the LQR's plane models).
-    pub pid: (PidPlaneDesign, PidPlaneDesign),
-    /// SMC vertical and horizontal (on the LQR's plane models).
-    pub smc: (SmcPlaneDesign, SmcPlaneDesign),
+    /// PID vertical and horizontal (on the LQR's plane models), or why the design was refused
+    /// (a refusal fails the PID only).
+    pub pid: std::result::Result<(PidPlaneDesign, PidPlaneDesign), String>,
+    /// SMC vertical and horizontal (on the LQR's plane models), or why it was refused.
+    pub smc: std::result::Result<(SmcPlaneDesign, SmcPlaneDesign), String>,
 }
 
 /// Design LQR, L1, MRAC and the PID and SMC baselines (with their default settings) for
@@ -117,10 +118,9 @@ fn design_every(
     let l1 = design_l1_pair(&lqr, l1, control_dt_s)?;
     let mrac = design_mrac_pair(&lqr, weights, mrac, control_dt_s)?;
     let pitch_max = veh.envelope.pitch_max_rad;
-    let pid = design_pid(&lqr, pid_cfg, pitch_max, control_dt_s)
-        .map_err(|e| Error::Numerical(format!("PID design: {e}")))?;
-    let smc = design_smc(&lqr, smc_cfg, pid_cfg, pitch_max, control_dt_s)
-        .map_err(|e| Error::Numerical(format!("SMC design: {e}")))?;
+    let pid = design_pid(&lqr, pid_cfg, pitch_max, control_dt_s).map_err(|e| e.to_string());
+    let smc =
+        design_smc(&lqr, smc_cfg, pid_cfg, pitch_max, control_dt_s).map_err(|e| e.to_string());
     Ok(Designs {
         lqr,
         l1,
@@ -193,15 +193,19 @@ pub enum Design<'a> {
 }
 
 impl Designs {
-    /// The designs controller `kind` runs on.
-    pub fn get(&self, kind: ControllerKind) -> Design<'_> {
-        match kind {
+    /// The designs controller `kind` runs on, or why the PID's or SMC's was refused.
+    pub fn get(&self, kind: ControllerKind) -> std::result::Result<Design<'_>, &str> {
+        Ok(match kind {
             ControllerKind::Lqr => Design::Lqr(&self.lqr),
             ControllerKind::L1ac => Design::L1ac(&self.lqr, &self.l1),
             ControllerKind::Mrac => Design::Mrac(&self.lqr, &self.mrac),
-            ControllerKind::Pid => Design::Pid(&self.lqr, &self.pid),
-            ControllerKind::Smc => Design::Smc(&self.lqr, &self.smc),
-        }
+            ControllerKind::Pid => {
+                Design::Pid(&self.lqr, self.pid.as_ref().map_err(String::as_str)?)
+            }
+            ControllerKind::Smc => {
+                Design::Smc(&self.lqr, self.smc.as_ref().map_err(String::as_str)?)
+            }
+        })
     }
 }
 
@@ -476,9 +480,9 @@ fn mrac_autopilot_of(
     )
 }
 
-/// The PID autopilot.
-pub fn pid_autopilot(d: &Designs, veh: &Vehicle) -> PidAp {
-    pid_autopilot_of(&d.lqr, &d.pid, veh)
+/// The PID autopilot (`None` when its design was refused).
+pub fn pid_autopilot(d: &Designs, veh: &Vehicle) -> Option<PidAp> {
+    Some(pid_autopilot_of(&d.lqr, d.pid.as_ref().ok()?, veh))
 }
 
 fn pid_autopilot_of(
@@ -494,9 +498,9 @@ fn pid_autopilot_of(
     )
 }
 
-/// The SMC autopilot.
-pub fn smc_autopilot(d: &Designs, veh: &Vehicle) -> SmcAp {
-    smc_autopilot_of(&d.lqr, &d.smc, veh)
+/// The SMC autopilot (`None` when its design was refused).
+pub fn smc_autopilot(d: &Designs, veh: &Vehicle) -> Option<SmcAp> {
+    Some(smc_autopilot_of(&d.lqr, d.smc.as_ref().ok()?, veh))
 }
 
 fn smc_autopilot_of(
@@ -646,7 +650,10 @@ pub fn simulate_into(
     kind: ControllerKind,
     sink: &mut dyn LogSink,
 ) -> Result<Summary> {
-    run_design_into(scn, d.get(kind), sink)
+    let design = d.get(kind).map_err(|why| {
+        Error::Numerical(format!("the {} design was refused: {why}", kind.name()))
+    })?;
+    run_design_into(scn, design, sink)
 }
 
 /// Run the controller of `design` on a scenario, the rows going to `sink`.
