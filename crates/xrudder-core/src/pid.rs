@@ -24,13 +24,21 @@
 //! error, so a reference step gives no derivative kick. Anti-windup is back-calculation (Åström & Hägglund 1995,
 //! §3.5): the part of the command that the inner clamp or the allocation did not deliver,
 //! `d`, is fed back into the integrator with the tracking time `T_t`, so the integrator stops
-//! growing while saturated and unwinds as soon as the error reverses. `δ_applied` comes from
+//! growing while saturated and unwinds as soon as the error reverses. With reference shaping
+//! the integrator also holds while the shaped reference moves (its inner feedforward above
+//! [`REFERENCE_AT_REST`] of the bound): during a turn or a dive the error is the lag of the
+//! response, which an integrator would store and return as overshoot; the integral is for
+//! the steady disturbance once the reference is at rest. `δ_applied` comes from
 //! [`PlaneController::applied`] (the allocator's delivered command); without it the law's own
 //! clamp is used. The integrator is also bounded by ±`m_max`.
 
 use nalgebra::SVector;
 
 use crate::plane::{all_finite, clamp_finite, PlaneController, PlaneStatus};
+
+/// The shaped reference is taken to be at rest when its inner feedforward (θ_ff, r_ff) is
+/// within this fraction of the inner bound: only then does the integrator charge.
+pub const REFERENCE_AT_REST: f64 = 0.01;
 
 /// Gains of one cascaded PID plane, designed offline (`xrudder::design::pid`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,10 +142,12 @@ impl<const N: usize> PidPlane<N> {
         } else {
             g.dt
         };
-        let integral = clamp_finite(
-            self.integral + g.dt * (g.k_integral * e + self.deficit / tt),
-            lim,
-        );
+        // While the shaped reference moves (its inner feedforward is not negligible) the
+        // error is mostly the lag of the response: it is left to the proportional path, and
+        // only the back-calculation term acts.
+        let moving = m_ff.abs() > REFERENCE_AT_REST * lim;
+        let charge = if moving { 0.0 } else { g.k_integral * e };
+        let integral = clamp_finite(self.integral + g.dt * (charge + self.deficit / tt), lim);
         let m_raw = m_ff + g.k_outer * e + integral;
         let m_c = clamp_finite(m_raw, lim);
         let rate_term = match g.rate {
@@ -330,6 +340,19 @@ mod tests {
             w.update(&x, -0.05) < 0.0,
             "a wound-up integrator keeps the old sign"
         );
+    }
+
+    #[test]
+    fn the_integrator_holds_while_the_shaped_reference_moves() {
+        // A shaped turn (r_ff = 0.1 rad/s, above 1 % of the 0.2 rad/s bound): no charge.
+        let mut h = heading();
+        let moving = Vector3::new(0.0, 0.1, 0.0);
+        h.update_tracking(&Vector3::zeros(), 0.2, &moving);
+        assert_eq!(h.pid_status().integral, 0.0);
+        // At rest (r_ff within 1 %) it charges k_i e T = 0.05 · 0.2 · 0.1.
+        let rest = Vector3::new(0.0, 0.001, 0.0);
+        h.update_tracking(&Vector3::zeros(), 0.2, &rest);
+        assert!((h.pid_status().integral - 0.001).abs() < 1e-15);
     }
 
     #[test]

@@ -27,10 +27,13 @@
 //!
 //! Anti-windup is conditional integration: while the command is saturated (by the law's own
 //! limit or, through [`PlaneController::applied`], by the allocation) z and I integrate only
-//! towards zero. Both are bounded (|λ z| ≤ a_max, |I| ≤ a_max).
+//! towards zero. Both are bounded (|λ z| ≤ a_max, |I| ≤ a_max). As the PID's, they hold while
+//! the shaped reference moves (its angle or rate feedforward above
+//! [`REFERENCE_AT_REST`](crate::pid::REFERENCE_AT_REST) of a_max).
 
 use nalgebra::SVector;
 
+use crate::pid::REFERENCE_AT_REST;
 use crate::plane::{all_finite, clamp_finite, PlaneController, PlaneStatus};
 
 /// The outer depth → pitch PI loop of the vertical-plane SMC.
@@ -160,13 +163,18 @@ impl<const N: usize> SmcPlane<N> {
             Some(f) => (f[g.angle], f[g.rate]),
             None => (0.0, 0.0),
         };
+        // While the shaped reference moves the integrals hold (as the PID's: the error is then
+        // the lag of the response, which they would return as overshoot).
+        let at_rest = REFERENCE_AT_REST * lim;
+        let h = if a_ff.abs() > at_rest || w_d.abs() > at_rest {
+            0.0
+        } else {
+            g.dt
+        };
         let (a_d, integral, outer_limited) = match g.outer {
             Some(o) => {
                 let e = reference - dev(o.output);
-                let i = clamp_finite(
-                    conditional(self.integral, g.dt * o.k_integral * e, free),
-                    lim,
-                );
+                let i = clamp_finite(conditional(self.integral, h * o.k_integral * e, free), lim);
                 let raw = a_ff + o.k_outer * e + i;
                 if !raw.is_finite() {
                     return self.reject();
@@ -180,7 +188,7 @@ impl<const N: usize> SmcPlane<N> {
         let ea = a - a_d;
         let ew = w - w_d;
         let z_max = if g.lambda > 0.0 { lim / g.lambda } else { 0.0 };
-        let z = clamp_finite(conditional(self.z, g.dt * ea, free), z_max);
+        let z = clamp_finite(conditional(self.z, h * ea, free), z_max);
         let lam = g.lambda;
         let sigma = ew + 2.0 * lam * ea + lam * lam * z;
         let wd_dot = match self.last_rate_ref {
@@ -378,6 +386,22 @@ mod tests {
             d.update(&x, 4.0) < 0.02,
             "a shallower reference pitches up at once"
         );
+    }
+
+    #[test]
+    fn the_integrals_hold_while_the_shaped_reference_moves() {
+        let mut h = heading();
+        let moving = Vector3::new(0.0, 0.1, 0.0);
+        h.update_tracking(&Vector3::zeros(), 0.2, &moving);
+        assert_eq!(h.integrals(), (0.0, 0.0));
+        let rest = Vector3::new(0.0, 0.001, 0.0);
+        h.update_tracking(&Vector3::zeros(), 0.2, &rest);
+        // z = T ã = 0.1 · (0 − 0.2).
+        assert!((h.integrals().0 + 0.02).abs() < 1e-15);
+        let mut d = depth();
+        let diving = Vector4::new(0.0, 0.0, -0.1, 0.0);
+        d.update_tracking(&Vector4::new(0.0, 0.0, 0.01, 5.0), 6.0, &diving);
+        assert_eq!(d.integrals(), (0.0, 0.0));
     }
 
     #[test]
