@@ -52,8 +52,8 @@ fn scenarios(ks: &[ControllerKind]) {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     files.sort();
-    println!("| scenario | controller | heading steady error (°) | heading settling (s) | depth steady error (m) | depth settling (s) | rudder RMS (°) | rudder TV (°) | mean speed (m/s) | speed loss (%) | saturated (%) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| scenario | controller | heading steady error (°) | heading overshoot (°) | heading settling (s) | depth steady error (m) | depth overshoot (m) | depth settling (s) | rudder RMS (°) | rudder TV (°) | mean speed (m/s) | speed loss (%) | saturated (%) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for f in files {
         let scn = Scenario::from_file(&f, None).unwrap();
         let d = ControllerDesigns::new(&scn, ks);
@@ -78,11 +78,13 @@ fn scenarios(ks: &[ControllerKind]) {
                 String::new()
             };
             println!(
-                "| {name} | {}{status} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {name} | {}{status} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 k.name(),
                 fmt(m.heading_steady_error_deg, 2),
+                fmt(m.heading_overshoot_deg, 2),
                 fmt(m.heading_settling_s, 1),
                 fmt(m.depth_steady_error_m, 3),
+                fmt(m.depth_overshoot_m, 3),
                 fmt(m.depth_settling_s, 1),
                 fmt(m.rudder_rms_deg, 2),
                 fmt(m.rudder_total_variation_deg, 0),
