@@ -29,7 +29,7 @@
 //! limit or, through [`PlaneController::applied`], by the allocation) z and I integrate only
 //! towards zero. Both are bounded (|λ z| ≤ a_max, |I| ≤ a_max). As the PID's, they hold while
 //! the shaped reference moves (its angle or rate feedforward above
-//! [`REFERENCE_AT_REST`](crate::pid::REFERENCE_AT_REST) of a_max).
+//! [`REFERENCE_AT_REST`] of a_max).
 
 use nalgebra::SVector;
 

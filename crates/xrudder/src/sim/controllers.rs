@@ -714,10 +714,12 @@ mod tests {
     use crate::sim::log::CsvSink;
     use crate::sim::record::COLUMNS;
 
-    const KINDS: [ControllerKind; 3] = [
+    const KINDS: [ControllerKind; 5] = [
         ControllerKind::Lqr,
         ControllerKind::L1ac,
         ControllerKind::Mrac,
+        ControllerKind::Pid,
+        ControllerKind::Smc,
     ];
 
     fn scenario(name: &str, duration_s: f64) -> Scenario {
@@ -738,6 +740,8 @@ mod tests {
             assert_eq!(l1.iter().filter(|c| *c == n).count(), 1, "{n}");
         }
         assert_eq!(MracAp::extra_names().len(), 4);
+        assert_eq!(PidAp::extra_names().len(), 4);
+        assert_eq!(SmcAp::extra_names().len(), 2);
         for k in KINDS {
             let extra = extra_columns(k);
             for (i, n) in extra.iter().enumerate() {
