@@ -238,9 +238,9 @@ fn bad_tuning_values_are_refused() {
                 "compare",
                 "scenarios/paper-heading.toml",
                 "--controllers",
-                "pid",
+                "pi",
             ][..],
-            "unknown variant `pid`, expected one of `lqr`, `l1`, `l1ac`, `mrac`",
+            "unknown variant `pi`, expected one of `lqr`, `l1`, `l1ac`, `mrac`, `pid`, `smc`",
         ),
         (
             &[
