@@ -541,7 +541,12 @@ fn design(
     tuning: &Tuning,
 ) -> Result<()> {
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
-    let margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
+    let mut margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
+    margins.extend(xrudder::design::margins::baseline_margins(
+        &d.lqr,
+        d.pid.as_ref().map_err(String::as_str),
+        d.smc.as_ref().map_err(String::as_str),
+    ));
     if json {
         println!(
             "{}",

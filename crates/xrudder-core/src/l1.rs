@@ -243,6 +243,8 @@ impl<const N: usize> L1Plane<N> {
             if raw.is_finite() {
                 self.u1 = -self.kx;
                 self.held = clamp_finite(raw, g.u_max);
+                // The part of the held command the predictor is not shown, kept with it.
+                self.excess = excess;
                 saturated = raw.abs() > g.u_max;
             } else {
                 // Finite inputs that overflow: hold the last command.
@@ -251,7 +253,6 @@ impl<const N: usize> L1Plane<N> {
         }
         self.counter = self.counter.wrapping_add(1);
         self.v_prev = v;
-        self.excess = excess;
         self.u2_eff = self.held - g.u_trim + self.kx - excess;
         let mut sig = [0.0; 4];
         for (i, s) in sig.iter_mut().enumerate().take(N.min(4)) {

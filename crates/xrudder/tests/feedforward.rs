@@ -23,7 +23,7 @@ fn shaped() -> Shaped {
         heading_rate_radps: 10f64.to_radians(),
         heading_accel_radps2: 2f64.to_radians(),
         pitch_rad: -0.13,
-        pitch_rate_radps: -0.01,
+        depth_accel_mps2: 0.02,
         ..Shaped::default()
     }
 }

@@ -1,7 +1,9 @@
 //! The autopilot's defaults (reference shaping, the sampled LQR, balanced saturation) fly
 //! large manoeuvres within the envelope on both shipped vehicles: a representative subset of
 //! the classes of docs/guidance.md § 7 (the full set is 84 runs, measured in release), at the
-//! longer controller period T = 0.2 s.
+//! longer controller period T = 0.2 s, with the paper's three controllers and the PID and SMC
+//! baselines (which complete every class on both vehicles at 0.1 and 0.2 s:
+//! docs/controllers.md § 5, `cargo run --release -p xrudder --example baselines -- classes`).
 
 mod common;
 
@@ -78,6 +80,8 @@ fn large_turns_and_dives_stay_in_the_envelope_at_the_longer_period() {
             ControllerKind::Lqr,
             ControllerKind::L1ac,
             ControllerKind::Mrac,
+            ControllerKind::Pid,
+            ControllerKind::Smc,
         ] {
             let r = simulate(&scn, kind).unwrap();
             let s = &r.summary;
@@ -89,7 +93,7 @@ fn large_turns_and_dives_stay_in_the_envelope_at_the_longer_period() {
                 s.envelope_violations.first()
             );
             // Measured in release over the classes (docs/guidance.md § 7): |pitch| at most
-            // 22.8°, |roll| 7.2°, final errors 0.22° and 0.002 m; the bounds are the
+            // 24.3°, |roll| 7.2°, final errors 0.22° and 0.002 m; the bounds are the
             // envelope's 30° and 1° / 0.1 m. None has degraded tracking.
             assert!(
                 s.max_pitch_deg < 30.0 && s.max_roll_deg < 30.0,

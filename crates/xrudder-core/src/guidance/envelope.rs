@@ -17,6 +17,8 @@
 //!   error that keeps growing once the reference has stopped is a vehicle out of control);
 //!   an episode whose error (wrapped, for the heading) has grown by [`FAST_GROWTH`]
 //!   thresholds counts at once (a spin away from the reference is not given the set time);
+//!   a step of the reference by at least the threshold (an unshaped command) starts the
+//!   episodes again, since the error it makes is not the vehicle's doing;
 //! - a sample that is not finite.
 //!
 //! And one criterion of degraded tracking, which is not a loss of control: the heading or
@@ -108,6 +110,11 @@ pub struct EnvelopeSample {
     pub heading_ref_rate_radps: f64,
     /// Rate of the depth reference, m/s.
     pub depth_ref_rate_mps: f64,
+    /// The heading reference, rad (any turn): a jump of at least the heading threshold
+    /// between samples (a new step command) starts new episodes.
+    pub heading_ref_rad: f64,
+    /// The depth reference, m: a jump of at least the depth threshold starts new episodes.
+    pub depth_ref_m: f64,
 }
 
 /// A set of violated criteria (a bit set).
@@ -323,6 +330,8 @@ pub struct EnvelopeMonitor {
     depth: Growth,
     heading_hold: Hold,
     depth_hold: Hold,
+    /// The references of the last sample (`None` before the first).
+    last_refs: Option<(f64, f64)>,
     active: Violations,
 }
 
@@ -335,6 +344,7 @@ impl EnvelopeMonitor {
             depth: Growth::default(),
             heading_hold: Hold::default(),
             depth_hold: Hold::default(),
+            last_refs: None,
             active: Violations::default(),
         }
     }
@@ -350,6 +360,7 @@ impl EnvelopeMonitor {
         self.depth = Growth::default();
         self.heading_hold = Hold::default();
         self.depth_hold = Hold::default();
+        self.last_refs = None;
         self.active = Violations::default();
     }
 
@@ -387,7 +398,9 @@ impl EnvelopeMonitor {
             && s.heading_error_rad.is_finite()
             && s.depth_error_m.is_finite()
             && s.heading_ref_rate_radps.is_finite()
-            && s.depth_ref_rate_mps.is_finite();
+            && s.depth_ref_rate_mps.is_finite()
+            && s.heading_ref_rad.is_finite()
+            && s.depth_ref_m.is_finite();
         if !finite {
             self.active = Violations::INVALID;
             return self.active;
@@ -408,8 +421,19 @@ impl EnvelopeMonitor {
         flag(&mut v, s.depth_m < 0.0, Violations::SURFACE);
         flag(&mut v, s.depth_m > l.depth_max_m, Violations::DEEP);
         flag(&mut v, s.speed_mps < l.speed_min_mps, Violations::SLOW);
-        let heading_moving = s.heading_ref_rate_radps.abs() > l.heading_rate_still_radps;
-        let depth_moving = s.depth_ref_rate_mps.abs() > l.depth_rate_still_mps;
+        // A step of the reference (an unshaped command) is movement too: the error it makes
+        // is not growth, so the episodes start again from it.
+        let (heading_jump, depth_jump) = match self.last_refs {
+            Some((h, d)) => (
+                wrap_pi(s.heading_ref_rad - h).abs() >= l.heading_error_min_rad,
+                (s.depth_ref_m - d).abs() >= l.depth_error_min_m,
+            ),
+            None => (false, false),
+        };
+        self.last_refs = Some((s.heading_ref_rad, s.depth_ref_m));
+        let heading_moving =
+            heading_jump || s.heading_ref_rate_radps.abs() > l.heading_rate_still_radps;
+        let depth_moving = depth_jump || s.depth_ref_rate_mps.abs() > l.depth_rate_still_mps;
         let h = self.heading.update(
             s.heading_error_rad,
             true,
@@ -486,6 +510,8 @@ mod tests {
             depth_error_m: 0.0,
             heading_ref_rate_radps: 0.0,
             depth_ref_rate_mps: 0.0,
+            heading_ref_rad: 0.0,
+            depth_ref_m: 5.0,
         }
     }
 
@@ -728,5 +754,48 @@ mod tests {
         assert!(Violations::PITCH.with(Violations::DEPTH_NOT_HELD).is_loss());
         assert!(!Violations::DEGRADED.is_loss());
         assert_eq!(Violations::HEADING_NOT_HELD.reason(), "heading not held");
+    }
+
+    #[test]
+    fn a_new_step_command_is_not_a_fast_growth() {
+        // Without shaping the reference rate is 0: a 10 m step while 1.45 m off, or a 90°
+        // step while 40° off, jumps the error by more than five thresholds in one sample. It
+        // must start a new episode, not count as growth (the reviewer's cases).
+        let dt = 0.1;
+        for heading in [false, true] {
+            let mut m = EnvelopeMonitor::new(limits());
+            let mut s = level();
+            if heading {
+                s.heading_error_rad = 40f64.to_radians();
+            } else {
+                s.depth_error_m = 1.45;
+                s.depth_ref_m = 5.0;
+            }
+            for _ in 0..10 {
+                assert!(m.update(&s, dt).is_empty());
+            }
+            if heading {
+                s.heading_ref_rad = 90f64.to_radians();
+                s.heading_error_rad = -50f64.to_radians();
+            } else {
+                s.depth_ref_m = 15.0;
+                s.depth_error_m = -8.55;
+            }
+            for k in 0..50 {
+                assert!(m.update(&s, dt).is_empty(), "heading {heading}, sample {k}");
+            }
+        }
+        // A ramp of small steps (a line of sight's command) is not a jump: a vehicle
+        // circling against it is still caught by the fast rule.
+        let mut m = EnvelopeMonitor::new(limits());
+        let mut flagged = false;
+        for k in 0..400 {
+            let t = k as f64 * dt;
+            let mut s = level();
+            s.heading_ref_rad = (0.5 * t).to_radians();
+            s.heading_error_rad = wrap_pi((5.0 * t).to_radians());
+            flagged |= m.update(&s, dt).contains(Violations::HEADING_DIVERGING);
+        }
+        assert!(flagged);
     }
 }

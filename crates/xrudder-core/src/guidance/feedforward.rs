@@ -10,7 +10,8 @@
 //! - vertical [w, q, θ, ζ]: given the shaped depth rate ζ̇_d and pitch rate q_d (q̇_d taken as
 //!   0: the shaped pitch changes slowly), the heave w_d, the pitch θ_d and the stern plane
 //!   δ_d with ẇ = 0, q̇ = 0 and ζ̇ = ζ̇_d (rows 0, 1 and 3): the pitch and angle of attack of
-//!   a steady dive, and the plane that holds them against the restoring moment.
+//!   a steady dive, and the plane that holds them against the restoring moment. q_d is the
+//!   rate of that pitch, dθ_d/dζ̇ · ζ̈_d, so that it is the derivative of the θ_d given.
 //!
 //! Both are linear maps computed once ([`Feedforward::from_planes`]). The linear model is
 //! the slope at the trim: a vehicle with quadratic damping needs more deflection for a fast
@@ -148,13 +149,17 @@ impl Feedforward {
         self
     }
 
-    /// The vertical plane's state [w_d, q_d, θ_d, 0] and δs_d for a shaped reference.
+    /// The vertical plane's state [w_d, q_d, θ_d, 0] and δs_d for a shaped reference (q_d
+    /// from its depth acceleration; its `pitch_rad`, `pitch_rate_radps` are not used).
     pub fn vertical(&self, s: &Shaped) -> PlaneFeedforward<4> {
         let z = s.depth_rate_mps;
-        let lin = self.vertical * Vector3::new(z, s.pitch_rate_radps, 0.0);
+        // The rate of θ_d(ζ̇) along the shaped depth acceleration.
+        let slope = self.vertical[(1, 0)] + 2.0 * self.vertical_quadratic[1] * z.abs();
+        let q = slope * s.depth_accel_mps2;
+        let lin = self.vertical * Vector3::new(z, q, 0.0);
         let y = lin + self.vertical_quadratic * (z * z.abs());
         PlaneFeedforward {
-            state: Vector4::new(y[0], s.pitch_rate_radps, y[1], 0.0),
+            state: Vector4::new(y[0], q, y[1], 0.0),
             input: y[2],
             model_input: lin[2],
         }
@@ -202,7 +207,7 @@ mod tests {
         let ff = Feedforward::from_planes(&av, &bv, &ah, &bh).expect("regular");
         let s = Shaped {
             depth_rate_mps: 0.3,
-            pitch_rate_radps: 0.02,
+            depth_accel_mps2: 0.05,
             heading_rate_radps: 0.2,
             heading_accel_radps2: 0.1,
             ..Shaped::default()
@@ -220,7 +225,8 @@ mod tests {
         assert!(dv[0].abs() < 1e-15, "{dv}");
         assert!(dv[1].abs() < 1e-15, "{dv}");
         assert!((dv[3] - 0.3).abs() < 1e-15, "{dv}");
-        assert_eq!(v.state[1], 0.02);
+        // q_d is dθ_d/dζ̇ · ζ̈_d of the linear map (its quadratic term is 0 here).
+        assert_eq!(v.state[1], ff.vertical[(1, 0)] * 0.05);
         // At rest, nothing.
         let z = ff.vertical(&Shaped::default());
         assert_eq!(z, PlaneFeedforward::zero());
@@ -248,9 +254,12 @@ mod tests {
         );
         assert!((f.state[0] - 0.5 * l.state[0]).abs() < 1e-15);
         // The slope at the origin is the linear model's: at 1e-4 of the rate the maps
-        // differ by the quadratic term only, 1e-4 of the fitted difference (relative).
+        // differ by the quadratic term only, (1e-4)² of the fitted difference at the full
+        // rate (2 |l|): 2e-8 |l|, measured to rounding.
         let (a, b) = (ff.horizontal(&at(-2e-5)), lin.horizontal(&at(-2e-5)));
-        assert!((a.input - b.input).abs() <= 1e-4 * (2.0 * l.input.abs()) * 1.0001);
+        let d = (a.input - b.input).abs();
+        let want = 1e-8 * (2.0 * l.input.abs());
+        assert!((d - want).abs() <= 1e-3 * want, "{d} {want}");
         // Odd in the rate: the mirrored turn takes the mirrored rudder.
         assert!((ff.horizontal(&at(0.2)).input + f.input).abs() < 1e-15);
         // The linear model is told the linear map's deflection.

@@ -30,6 +30,8 @@ pub struct Shaped {
     pub depth_m: f64,
     /// Depth rate, m/s.
     pub depth_rate_mps: f64,
+    /// Depth acceleration, m/s².
+    pub depth_accel_mps2: f64,
     /// Heading, rad (continuous).
     pub heading_rad: f64,
     /// Heading rate, rad/s.
@@ -171,6 +173,7 @@ impl Shaper {
         self.last = Shaped {
             depth_m: z.value,
             depth_rate_mps: z.rate,
+            depth_accel_mps2: z.accel,
             heading_rad: h.value,
             heading_rate_radps: h.rate,
             heading_accel_radps2: h.accel,

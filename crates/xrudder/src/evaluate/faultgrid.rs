@@ -774,12 +774,17 @@ impl GridResult {
         let mut v = Verdict::default();
         let mut used = vec![false; grid.known_failures.len()];
         for x in self.violations(grid) {
+            // Any matching entry that must be reported binds, whichever comes first.
+            let must = grid
+                .known_failures
+                .iter()
+                .any(|k| k.must_report && k.matches(&x.case));
             match grid.known_failures.iter().position(|k| k.matches(&x.case)) {
-                Some(i) if grid.known_failures[i].must_report && !x.says_so => {
+                Some(i) if must && !x.says_so => {
                     used[i] = true;
                     v.unexpected.push(Violation {
                         what: format!(
-                            "{}; the run did not report it (known failure [{i}] must be reported)",
+                            "{}; the run did not report it (a matching known failure must be reported)",
                             x.what
                         ),
                         ..x
@@ -964,5 +969,100 @@ mod tests {
         assert!((s.zi - 2.475).abs() < 1e-9, "{}", s.zi);
         assert_eq!(s.hm, 2.0);
         assert_eq!(s.zm, 0.5);
+    }
+
+    /// A grid of no manoeuvres (the verdict reads only the criteria, the allocators and the
+    /// known failures) with one known-failure entry for fin 1 stuck at 5°.
+    fn grid_with(must_report: bool) -> FaultGrid {
+        FaultGrid {
+            name: "t".into(),
+            description: String::new(),
+            source: PathBuf::from("t.toml"),
+            fault_s: 10.0,
+            settle_s: 30.0,
+            fins: vec![1],
+            controllers: vec![ControllerKind::Lqr],
+            baseline: Method::PseudoInverse,
+            candidate: Method::FailureAware,
+            criteria: Criteria {
+                heading_max_deg: 5.0,
+                depth_max_m: 0.5,
+                integral_margin: 0.01,
+                heading_integral_floor_deg_s: 0.0,
+                depth_integral_floor_m_s: 0.0,
+            },
+            manoeuvres: Vec::new(),
+            faults: Vec::new(),
+            known_failures: vec![
+                KnownFailure {
+                    manoeuvres: None,
+                    fins: Some(vec![1]),
+                    faults: None,
+                    controllers: None,
+                    reason: "an earlier, broader entry".into(),
+                    must_report: false,
+                },
+                KnownFailure {
+                    manoeuvres: None,
+                    fins: Some(vec![1]),
+                    faults: Some(FaultMatch::Stuck(vec![5f64.to_radians()])),
+                    controllers: None,
+                    reason: "cannot be flown".into(),
+                    must_report,
+                },
+            ],
+        }
+    }
+
+    fn case(method: Method, depth_max_m: f64, lost: bool) -> CaseResult {
+        CaseResult {
+            spec: CaseSpec {
+                manoeuvre: 0,
+                fin: 1,
+                mode: FaultMode::Stuck(5f64.to_radians()),
+                asked: FaultMode::Stuck(5f64.to_radians()),
+                may_lose_control: false,
+                kind: ControllerKind::Lqr,
+                method,
+            },
+            figures: Figures {
+                heading_integral_deg_s: 1.0,
+                depth_integral_m_s: 1.0,
+                heading_max_deg: 0.1,
+                depth_max_m,
+                lost_control: lost,
+                tracking_degraded: false,
+                failure: None,
+            },
+        }
+    }
+
+    #[test]
+    fn a_known_failure_that_must_be_reported_fails_when_the_run_is_silent() {
+        for (must, lost, unexpected) in [
+            (true, false, 1),
+            (true, true, 0),
+            (false, false, 0),
+            (false, true, 0),
+        ] {
+            let g = grid_with(must);
+            let r = GridResult {
+                cases: vec![
+                    case(Method::PseudoInverse, 3.0, false),
+                    case(Method::FailureAware, 4.0, lost),
+                ],
+                wall_s: 0.0,
+            };
+            let v = r.verdict(&g);
+            assert_eq!(v.unexpected.len(), unexpected, "must {must} lost {lost}");
+            assert_eq!(v.known.len(), 1 - unexpected, "must {must} lost {lost}");
+            if unexpected == 1 {
+                assert!(
+                    v.unexpected[0].what.contains("did not report"),
+                    "{}",
+                    v.unexpected[0].what
+                );
+            }
+        }
     }
 }

@@ -525,6 +525,8 @@ where
                 depth_error_m: x[IZ] - depth_ref,
                 heading_ref_rate_radps: heading_rate,
                 depth_ref_rate_mps: depth_rate,
+                heading_ref_rad: heading_ref,
+                depth_ref_m: depth_ref,
             },
             scn.timing.control_dt_s,
         );

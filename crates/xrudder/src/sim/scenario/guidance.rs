@@ -383,8 +383,8 @@ fn waypoints(
 /// time constant τ and ω = 1/τ; the depth rate is U sin(θ_ref) with θ_ref half the envelope's
 /// pitch limit, or the steady depth rate at 70 % of the stern-plane limit if that is less
 /// ([`dive_rate`]), its acceleration limit the depth rate times the depth model's ω, which is
-/// the heading's. A heading rate above what the full rudder could give (the 70 % rate / 0.7) is
-/// refused.
+/// 1/τ of that steady dive's depth rate (the heading's if the dive does not settle). A heading
+/// rate above what the full rudder could give (the 70 % rate / 0.7) is refused.
 pub fn resolve(
     g: &Guidance,
     vehicle: &Vehicle,
