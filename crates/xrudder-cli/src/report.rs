@@ -421,32 +421,22 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
         );
     }
     if s.lost_control {
-        let n = s.envelope_violations.len() + s.envelope_violations_more;
-        let _ = writeln!(
-            o,
-            "LOST CONTROL: the vehicle left its envelope ({n} event{}); the figures below are not those of a controlled run",
-            if n == 1 { "" } else { "s" }
+        events_block(
+            &mut o,
+            "LOST CONTROL: the vehicle left its envelope",
+            "the figures below are not those of a controlled run",
+            &s.envelope_violations,
+            s.envelope_violations_more,
         );
-        for e in s.envelope_violations.iter().take(5) {
-            let _ = writeln!(o, "  t = {:8.2} s  {} ({})", e.time_s, e.reason, e.detail);
-        }
-        if n > 5 {
-            let _ = writeln!(o, "  ... {} more in metrics.json", n - 5);
-        }
     }
     if s.tracking_degraded {
-        let n = s.tracking_events.len() + s.tracking_events_more;
-        let _ = writeln!(
-            o,
-            "TRACKING DEGRADED: the vehicle was held off its command ({n} event{}); within the envelope, but not where it was sent",
-            if n == 1 { "" } else { "s" }
+        events_block(
+            &mut o,
+            "TRACKING DEGRADED: the vehicle was held off its command",
+            "within the envelope, but not where it was sent",
+            &s.tracking_events,
+            s.tracking_events_more,
         );
-        for e in s.tracking_events.iter().take(5) {
-            let _ = writeln!(o, "  t = {:8.2} s  {} ({})", e.time_s, e.reason, e.detail);
-        }
-        if n > 5 {
-            let _ = writeln!(o, "  ... {} more in metrics.json", n - 5);
-        }
     }
     if let Some(m) = &s.mission {
         match m.time_s {
@@ -503,4 +493,26 @@ pub fn summary_text(scn: &Scenario, controller: &str, s: &Summary, csv: &Path) -
     );
     let _ = writeln!(o, "log:                 {}", csv.display());
     o
+}
+
+/// A summary's block of events: the title with their count, then the first five.
+fn events_block(
+    o: &mut String,
+    title: &str,
+    what: &str,
+    events: &[xrudder::sim::runner::EnvelopeEvent],
+    more: usize,
+) {
+    let n = events.len() + more;
+    let _ = writeln!(
+        o,
+        "{title} ({n} event{}); {what}",
+        if n == 1 { "" } else { "s" }
+    );
+    for e in events.iter().take(5) {
+        let _ = writeln!(o, "  t = {:8.2} s  {} ({})", e.time_s, e.reason, e.detail);
+    }
+    if n > 5 {
+        let _ = writeln!(o, "  ... {} more in metrics.json", n - 5);
+    }
 }

@@ -173,10 +173,8 @@ impl<const N: usize> PlaneController<N> for L1Plane<N> {
         reference: f64,
         feedforward: &PlaneFeedforward<N>,
     ) -> f64 {
-        let mut xd = feedforward.state;
-        xd[self.gains.output] = 0.0;
-        let extra = self.gains.k.dot(&xd) + feedforward.input;
-        let excess = feedforward.input - feedforward.model_input;
+        let (extra, model) = feedforward.law_inputs(&self.gains.k, self.gains.output);
+        let excess = extra - model;
         if !extra.is_finite() || !excess.is_finite() {
             self.status.plane.input_rejected = true;
             return self.held;

@@ -217,10 +217,7 @@ impl<const N: usize> PlaneController<N> for MracPlane<N> {
         reference: f64,
         feedforward: &PlaneFeedforward<N>,
     ) -> f64 {
-        let mut xd = feedforward.state;
-        xd[self.gains.output] = 0.0;
-        let kxd = self.gains.k.dot(&xd);
-        let (extra, model) = (kxd + feedforward.input, kxd + feedforward.model_input);
+        let (extra, model) = feedforward.law_inputs(&self.gains.k, self.gains.output);
         if !extra.is_finite() || !model.is_finite() {
             self.status.plane.input_rejected = true;
             return self.status.plane.command;

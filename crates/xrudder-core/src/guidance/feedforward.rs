@@ -64,6 +64,19 @@ impl<const N: usize> PlaneFeedforward<N> {
         }
     }
 
+    /// What a law with gain `k` (tracking the state component `output` through its own
+    /// reference path) adds to its command, `K x_d + δ_d` with x_d's output component left
+    /// out, and what its internal linear model is to be told, `K x_d + δ_d` of the linear
+    /// plane: (command, model). Not finite if the feedforward or the gain is not.
+    pub fn law_inputs(&self, k: &nalgebra::SVector<f64, N>, output: usize) -> (f64, f64) {
+        let mut xd = self.state;
+        if output < N {
+            xd[output] = 0.0;
+        }
+        let kxd = k.dot(&xd);
+        (kxd + self.input, kxd + self.model_input)
+    }
+
     /// Whether every number is finite.
     pub fn is_finite(&self) -> bool {
         self.state.iter().all(|v| v.is_finite())

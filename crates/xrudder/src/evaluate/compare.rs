@@ -324,27 +324,25 @@ impl Comparison {
     /// The runs whose tracking was degraded, each with its first such event, in the order
     /// asked for.
     pub fn degraded(&self) -> Vec<(&str, &crate::sim::runner::EnvelopeEvent)> {
-        self.runs
-            .iter()
-            .filter(|(_, r, _)| r.summary.tracking_degraded)
-            .filter_map(|(s, r, _)| {
-                r.summary
-                    .tracking_events
-                    .first()
-                    .map(|e| (s.name.as_str(), e))
-            })
-            .collect()
+        self.first_events(|s| s.tracking_degraded.then_some(&s.tracking_events))
     }
 
     /// The runs that lost control, each with its first envelope event, in the order asked for.
     pub fn lost(&self) -> Vec<(&str, &crate::sim::runner::EnvelopeEvent)> {
+        self.first_events(|s| s.lost_control.then_some(&s.envelope_violations))
+    }
+
+    fn first_events<'a>(
+        &'a self,
+        events: impl Fn(
+            &'a crate::sim::runner::Summary,
+        ) -> Option<&'a Vec<crate::sim::runner::EnvelopeEvent>>,
+    ) -> Vec<(&'a str, &'a crate::sim::runner::EnvelopeEvent)> {
         self.runs
             .iter()
-            .filter(|(_, r, _)| r.summary.lost_control)
             .filter_map(|(s, r, _)| {
-                r.summary
-                    .envelope_violations
-                    .first()
+                events(&r.summary)
+                    .and_then(|e| e.first())
                     .map(|e| (s.name.as_str(), e))
             })
             .collect()
