@@ -27,6 +27,8 @@ pub struct Case {
     pub lost_control: bool,
     /// The first envelope event of a lost run (time, reason).
     pub first_violation: Option<(f64, &'static str)>,
+    /// The run's tracking was degraded (held off its command; false for a refused design).
+    pub tracking_degraded: bool,
 }
 
 /// All cases, in (seed, controller) order.
@@ -96,7 +98,14 @@ pub fn monte_carlo_with_progress(
     let jobs: Vec<(u64, ControllerKind)> = (0..runs as u64)
         .flat_map(|i| kinds.iter().map(move |k| (base_seed.wrapping_add(i), *k)))
         .collect();
-    type Outcome = Result<(Metrics, Option<String>, bool, Option<(f64, &'static str)>)>;
+    // (metrics, failure, lost control, first violation, tracking degraded)
+    type Outcome = Result<(
+        Metrics,
+        Option<String>,
+        bool,
+        Option<(f64, &'static str)>,
+        bool,
+    )>;
     let slots: Vec<Mutex<Option<Outcome>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -125,6 +134,7 @@ pub fn monte_carlo_with_progress(
                         Some(format!("design refused: {why}")),
                         false,
                         None,
+                        false,
                     )),
                     Ok(design) => run_design_into(&sc, design, &mut sink).map(|summary| {
                         let failure = summary.status.failed().then(|| summary.status.to_string());
@@ -132,7 +142,13 @@ pub fn monte_carlo_with_progress(
                             .envelope_violations
                             .first()
                             .map(|e| (e.time_s, e.reason));
-                        (sink.metrics(), failure, summary.lost_control, first)
+                        (
+                            sink.metrics(),
+                            failure,
+                            summary.lost_control,
+                            first,
+                            summary.tracking_degraded,
+                        )
                     }),
                 };
                 if let Ok(mut slot) = slots[i].lock() {
@@ -157,7 +173,7 @@ pub fn monte_carlo_with_progress(
             .map_err(|_| Error::Numerical("monte carlo: a worker thread panicked".into()))?
             .take()
             .ok_or_else(|| Error::Numerical("monte carlo: a case was not run".into()))?;
-        let (metrics, failure, lost_control, first_violation) = r?;
+        let (metrics, failure, lost_control, first_violation, tracking_degraded) = r?;
         cases.push(Case {
             seed: *seed,
             kind: *kind,
@@ -165,6 +181,7 @@ pub fn monte_carlo_with_progress(
             failure,
             lost_control,
             first_violation,
+            tracking_degraded,
         });
     }
     Ok(MonteCarlo {
@@ -197,13 +214,13 @@ impl MonteCarlo {
             .filter(|c| c.failure.is_none() && c.lost_control)
     }
 
-    /// One row per case: seed, controller, every metric, `lost_control` and
-    /// `first_violation` (`time_s reason`, empty if none), then `status` (`completed` or
-    /// `failed`) and `failure` (the reason; the metric cells of a failed case are empty).
+    /// One row per case: seed, controller, every metric, `lost_control`, `first_violation`
+    /// (`time_s reason`, empty if none) and `tracking_degraded`, then `status` (`completed`
+    /// or `failed`) and `failure` (the reason; the metric cells of a failed case are empty).
     pub fn csv(&self) -> String {
         let mut s = String::from("seed,controller,");
         s.push_str(&METRIC_NAMES.join(","));
-        s.push_str(",lost_control,first_violation,status,failure\n");
+        s.push_str(",lost_control,first_violation,tracking_degraded,status,failure\n");
         for c in &self.cases {
             let _ = write!(s, "{},{}", c.seed, c.kind.name());
             let first = c
@@ -211,7 +228,13 @@ impl MonteCarlo {
                 .map(|(t, r)| format!("{t} {r}"))
                 .unwrap_or_default();
             let mut lost = String::new();
-            let _ = write!(lost, ",{},{}", c.lost_control, csv_field(&first));
+            let _ = write!(
+                lost,
+                ",{},{},{}",
+                c.lost_control,
+                csv_field(&first),
+                c.tracking_degraded
+            );
             match &c.failure {
                 None => {
                     for v in c.metrics.values() {
@@ -335,6 +358,21 @@ impl MonteCarlo {
                     );
                 }
             }
+            let degraded = self
+                .cases
+                .iter()
+                .filter(|c| c.kind == *k && c.failure.is_none() && c.tracking_degraded)
+                .count();
+            let _ = writeln!(
+                s,
+                "{} {}: {degraded} of {completed} completed runs",
+                if degraded > 0 {
+                    "TRACKING DEGRADED"
+                } else {
+                    "degraded tracking"
+                },
+                k.name()
+            );
         }
         s
     }
@@ -433,6 +471,7 @@ mod tests {
                 // The case that never settles also left its envelope.
                 lost_control: seed == 2,
                 first_violation: (seed == 2).then_some((31.5, "heading error growing")),
+                tracking_degraded: seed == 3,
             }
         };
         MonteCarlo {
@@ -518,10 +557,17 @@ mod tests {
         let csv = mc.csv();
         let row2 = csv.lines().find(|l| l.starts_with("2,lqr,")).unwrap();
         assert!(
-            row2.ends_with(",true,31.5 heading error growing,completed,"),
+            row2.ends_with(",true,31.5 heading error growing,false,completed,"),
             "{row2}"
         );
         let row1 = csv.lines().find(|l| l.starts_with("1,lqr,")).unwrap();
-        assert!(row1.ends_with(",false,,completed,"), "{row1}");
+        assert!(row1.ends_with(",false,,false,completed,"), "{row1}");
+        // Degraded tracking is counted apart from the lost runs (seed 3).
+        let row3 = csv.lines().find(|l| l.starts_with("3,lqr,")).unwrap();
+        assert!(row3.ends_with(",false,,true,completed,"), "{row3}");
+        assert!(
+            summary.contains("TRACKING DEGRADED lqr: 1 of 3 completed runs"),
+            "{summary}"
+        );
     }
 }
