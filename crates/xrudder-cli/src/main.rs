@@ -279,6 +279,10 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Read and check the campaign file and its scenarios and list its cases; fly
+        /// nothing, write nothing.
+        #[arg(long)]
+        check: bool,
     },
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
@@ -435,7 +439,8 @@ fn run(cli: Cli) -> Result<usize> {
             campaign,
             threads,
             out,
-        } => fault_grid(&campaign, threads, &out, quiet).map(|()| 0),
+            check,
+        } => fault_grid(&campaign, threads, &out, quiet, check).map(|()| 0),
         Command::Montecarlo {
             scenario,
             runs,
@@ -798,7 +803,13 @@ fn check_kinds(kinds: &[ControllerKind]) -> Result<Vec<ControllerKind>> {
 
 /// `xrudder faultgrid`: run the grid, write `faultgrid.csv`, print the worst figures per
 /// manoeuvre and controller and every case that breaks the criteria (then exit 1).
-fn fault_grid(campaign: &Path, threads: Option<usize>, out: &Path, quiet: bool) -> Result<()> {
+fn fault_grid(
+    campaign: &Path,
+    threads: Option<usize>,
+    out: &Path,
+    quiet: bool,
+    check: bool,
+) -> Result<()> {
     use xrudder::evaluate::faultgrid::{fault_label, run_grid, FaultGrid};
     if let Some(t) = threads {
         usage((1..=256).contains(&t), || {
@@ -812,6 +823,20 @@ fn fault_grid(campaign: &Path, threads: Option<usize>, out: &Path, quiet: bool) 
             .unwrap_or(1)
     });
     let cases = grid.cases();
+    if check {
+        println!(
+            "campaign: {} ({}): {} manoeuvres x {} fins x {} faults x {} controllers x 2 allocators = {} runs, {} known-failure entries; checked, nothing flown",
+            grid.name,
+            campaign.display(),
+            grid.manoeuvres.len(),
+            grid.fins.len(),
+            grid.faults.len(),
+            grid.controllers.len(),
+            cases.len(),
+            grid.known_failures.len()
+        );
+        return Ok(());
+    }
     let mut st = outputs::begin(out)?;
     if !quiet {
         eprintln!("faultgrid: {} runs on {threads} threads", cases.len());

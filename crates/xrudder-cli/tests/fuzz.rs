@@ -36,7 +36,9 @@
 //!
 //! A new input format (missions, campaigns, geometry, gains files, logs) joins the fuzzer by
 //! adding its shipped directory to [`shipped`] and the commands that read it to [`generate`];
-//! the mutations work on any TOML file through its parsed spans.
+//! the mutations work on any TOML file through its parsed spans. The fault-grid campaign
+//! (`campaigns/fault-grid.toml` and its manoeuvre scenarios) is read by `faultgrid --check`,
+//! which checks the file and its scenarios and flies nothing.
 
 mod common;
 
@@ -200,7 +202,7 @@ fn scalar_kind(v: &DeValue) -> Option<Kind> {
 fn shipped() -> Vec<Shipped> {
     let root = common::workspace_root();
     let mut files = Vec::new();
-    for dir in ["vehicles", "scenarios"] {
+    for dir in ["vehicles", "scenarios", "campaigns", "campaigns/fault-grid"] {
         let mut names: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
             .expect("read shipped dir")
             .map(|e| e.expect("dir entry").path())
@@ -618,6 +620,11 @@ fn table_end(text: &str, start: usize) -> usize {
 /// entry added to a scenario of commands (or a `[[commands]]` entry to a mission). `None` when
 /// nothing applies to the file.
 fn mutate_guided(rng: &mut impl rand::Rng, f: &Shipped) -> Option<(String, String, Expect)> {
+    // The guided keys are the vehicle's and the scenario's; a campaign file has neither (its
+    // own keys are reached by the span mutations).
+    if f.rel == CAMPAIGN {
+        return None;
+    }
     let t = &f.text;
     let is_vehicle = f.rel.starts_with("vehicles/");
     let wps = headers(t, "[[waypoints]]");
@@ -826,6 +833,9 @@ fn flag(rng: &mut impl rand::Rng, command: &str) -> (String, String) {
     (name.to_string(), pick(rng, values).to_string())
 }
 
+/// The shipped campaign (`faultgrid` reads it and its manoeuvre scenarios).
+const CAMPAIGN: &str = "campaigns/fault-grid.toml";
+
 fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
     let mut rng = xrudder::random::stream(mode.seed, id);
     let flags_only = chance(&mut rng, 0.2);
@@ -839,7 +849,11 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
     let is_vehicle = f.rel.starts_with("vehicles/");
     // The command and the file it reads.
     let r = rng.next_u64() % 10;
-    let (command, input) = if is_vehicle {
+    let (command, input) = if f.rel.starts_with("campaigns/") {
+        // A campaign and its manoeuvre scenarios are read by `faultgrid --check` (flying
+        // the grid takes minutes in the debug build).
+        ("faultgrid", CAMPAIGN.to_string())
+    } else if is_vehicle {
         match r {
             // `manoeuvre` flies about 1,500 s open loop (7 s in the debug build): long mode
             // only, where the binary is the release one.
@@ -875,6 +889,19 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
         let s = files.iter().find(|x| x.rel == input).unwrap();
         reads.push(vehicle_of(files, s));
     }
+    if command == "faultgrid" {
+        // Its scenarios, and their vehicles.
+        for s in files
+            .iter()
+            .filter(|x| x.rel.starts_with("campaigns/fault-grid/"))
+        {
+            reads.push(s.rel.clone());
+            let v = vehicle_of(files, s);
+            if !reads.contains(&v) {
+                reads.push(v);
+            }
+        }
+    }
     // A mutated file the command does not read (a scenario when designing its vehicle) is
     // still a case: the shipped file the command reads must then work.
     let expect = if file.as_ref().is_some_and(|(rel, _)| !reads.contains(rel)) {
@@ -908,6 +935,7 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
             args.extend(["--out".into(), "out".into()]);
         }
         "analyze" => args.extend(["--out".into(), "out".into()]),
+        "faultgrid" => args.extend(["--check".into(), "--out".into(), "out".into()]),
         // One turning circle (the fin limit's and the zig-zags and dives still fly): the
         // open-loop runs are 300 s each.
         "manoeuvre" => {
@@ -985,7 +1013,7 @@ struct Outcome {
 
 fn sandbox(files: &[Shipped], case: &Case, root: &Path) {
     let _ = std::fs::remove_dir_all(root);
-    for dir in ["vehicles", "scenarios"] {
+    for dir in ["vehicles", "scenarios", "campaigns/fault-grid"] {
         std::fs::create_dir_all(root.join(dir)).expect("sandbox dir");
     }
     for f in files {

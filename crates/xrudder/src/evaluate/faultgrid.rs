@@ -314,9 +314,10 @@ impl FaultGrid {
                 return Err(bad(
                     "settle_s",
                     format!(
-                        "fault_s + settle_s = {} s leaves nothing of manoeuvre \"{}\" ({} s long)",
+                        "fault_s + settle_s = {} s leaves nothing of manoeuvre \"{}\" (its scenario {} has duration_s = {} s)",
                         short(fault_s + settle_s),
                         m.name,
+                        sp.display(),
                         short(end)
                     ),
                 ));
@@ -339,7 +340,7 @@ impl FaultGrid {
             };
             for (name, v) in [("angles_deg", &fl.angles_deg), ("factors", &fl.factors)] {
                 if v.is_some() && name != used {
-                    return Err(bad(&key(name), "is not used by this mode".into()));
+                    return Err(bad(&key(name), format!("is not used by {}", key("mode"))));
                 }
             }
             let values = |name: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>> {
@@ -423,7 +424,13 @@ impl FaultGrid {
             };
             for (name, v) in [("angles_deg", &kf.angles_deg), ("factors", &kf.factors)] {
                 if v.is_some() && name != used {
-                    return Err(bad(&key(name), "is not used by this mode".into()));
+                    let why = match kf.mode {
+                        None => format!(
+                            "needs known_failures[{k}].mode (\"stuck\" for angles_deg, \"effectiveness\" for factors)"
+                        ),
+                        Some(_) => format!("is not used by known_failures[{k}].mode"),
+                    };
+                    return Err(bad(&key(name), why));
                 }
             }
             let faults = match kf.mode {
