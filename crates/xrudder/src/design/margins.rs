@@ -981,6 +981,15 @@ pub fn sampled_check(
             }
         }
     }
+    stable_loops(planes, control_dt_s)
+}
+
+/// `Ok` if every named plane loop could be formed and its closed-loop spectral radius is
+/// below 1; otherwise which one is not, with the radius (the refusal reason).
+fn stable_loops(
+    planes: Vec<(&str, Result<SampledLoop, MarginsError>)>,
+    control_dt_s: f64,
+) -> Result<(), String> {
     for (name, l) in planes {
         let rho = l.and_then(|l| spectral_radius(&l)).map_err(|e| {
             format!("the {name}-plane sampled loop at T = {control_dt_s} s cannot be formed: {e}")
@@ -1015,17 +1024,7 @@ pub fn baseline_check(
         planes.push(("vertical", smc_loop(&pv.a, &pv.b, &m.0)));
         planes.push(("horizontal", smc_loop(&ph.a, &ph.b, &m.1)));
     }
-    for (name, l) in planes {
-        let rho = l.and_then(|l| spectral_radius(&l)).map_err(|e| {
-            format!("the {name}-plane sampled loop at T = {control_dt_s} s cannot be formed: {e}")
-        })?;
-        if rho.is_nan() || rho >= 1.0 {
-            return Err(format!(
-                "the {name}-plane loop sampled at T = {control_dt_s} s is unstable: its closed-loop spectral radius is {rho:.4} (>= 1)"
-            ));
-        }
-    }
-    Ok(())
+    stable_loops(planes, control_dt_s)
 }
 
 /// The margins of the PID and SMC baselines' plane loops ([`pid_loop`], [`smc_loop`]), in
