@@ -133,6 +133,13 @@ impl SampledLoop {
         }
     }
 
+    /// `L(e^{jθ})` at each normalised frequency θ = ωT of `thetas`, rad ([`Self::response`]
+    /// at each): the one evaluation [`margins`] and the Nyquist figures of `xrudder analyze`
+    /// both use.
+    pub fn responses(&self, thetas: &[f64]) -> Vec<Complex<f64>> {
+        thetas.iter().map(|&th| self.response(th)).collect()
+    }
+
     /// Eigenvalues of the closed loop `1/(1 + L)`: of `A − B (1 + D)⁻¹ C`.
     ///
     /// # Errors
@@ -592,7 +599,7 @@ pub fn margins(l: &SampledLoop) -> Result<Margins, MarginsError> {
         .map(|i| theta_min * (ratio * i as f64).exp())
         .collect();
     *grid.last_mut().expect("grid") = pi;
-    let resp: Vec<Complex<f64>> = grid.iter().map(|&th| l.response(th)).collect();
+    let resp = l.responses(&grid);
 
     // Phase crossovers: L real and negative. Interior ones where Im L changes sign; the ends
     // θ = 0 (when L(1) is finite) and θ = π, where L is real.
@@ -828,32 +835,58 @@ impl LoopMargins {
     }
 }
 
+/// One plane's sampled loop under one controller, as [`design_loops`] forms it (the loop
+/// whose margins [`design_margins`] reports).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaneLoop {
+    /// Controller: `lqr`, `l1ac` or `mrac`.
+    pub controller: &'static str,
+    /// Plane: `vertical`, `horizontal` or `roll`.
+    pub plane: &'static str,
+    /// What the loop models (the law, its period, the break point).
+    pub note: String,
+    /// The loop, or why it could not be formed.
+    pub result: Result<SampledLoop, MarginsError>,
+}
+
+impl PlaneLoop {
+    /// The loop's margins ([`margins`]), with its names and note.
+    pub fn margins(&self) -> LoopMargins {
+        LoopMargins {
+            controller: self.controller,
+            plane: self.plane,
+            note: self.note.clone(),
+            result: self.result.clone().and_then(|l| margins(&l)),
+        }
+    }
+}
+
 fn lqr_plane(
     name: &'static str,
     controller: &'static str,
     p: &PlaneDesign,
     t: f64,
     note: String,
-) -> LoopMargins {
-    LoopMargins {
+) -> PlaneLoop {
+    PlaneLoop {
         controller,
         plane: name,
         note,
-        result: state_feedback_loop(&p.model.a, &p.model.b, &p.lqr.k, t).and_then(|l| margins(&l)),
+        result: state_feedback_loop(&p.model.a, &p.model.b, &p.lqr.k, t),
     }
 }
 
-/// Every plane's margins under every controller of a design: LQR (vertical, horizontal,
-/// roll) at the controller period `control_dt_s`, L1AC (vertical, horizontal) as
-/// [`l1_loop`] models it, MRAC (vertical, horizontal) with its adaptive gains frozen at
+/// Every plane's sampled loop under every controller of a design: LQR (vertical,
+/// horizontal, roll) at the controller period `control_dt_s`, L1AC (vertical, horizontal)
+/// as [`l1_loop`] models it, MRAC (vertical, horizontal) with its adaptive gains frozen at
 /// their initial value θ̂ = 0 at its own period. Roll is the LQR regulator under every
 /// controller and is listed once. A loop that cannot be formed carries its reason.
-pub fn design_margins(
+pub fn design_loops(
     lqr: &LqrDesign,
     l1: &(L1PlaneDesign, L1PlaneDesign),
     mrac: &(MracPlaneDesign, MracPlaneDesign),
     control_dt_s: f64,
-) -> Vec<LoopMargins> {
+) -> Vec<PlaneLoop> {
     let state_fb =
         |t: f64| format!("state feedback -K x, ZOH at T = {t} s, broken at the plane input");
     let mut out = vec![
@@ -883,7 +916,7 @@ pub fn design_margins(
         ("vertical", &lqr.vertical, &l1.0),
         ("horizontal", &lqr.horizontal, &l1.1),
     ] {
-        out.push(LoopMargins {
+        out.push(PlaneLoop {
             controller: "l1ac",
             plane: name,
             note: format!(
@@ -891,7 +924,7 @@ pub fn design_margins(
                 d.config.ts_s,
                 d.config.ts_s * d.hold as f64
             ),
-            result: l1_loop(&p.model.a, &p.model.b, &p.lqr.k, d).and_then(|l| margins(&l)),
+            result: l1_loop(&p.model.a, &p.model.b, &p.lqr.k, d),
         });
     }
     for (name, p, d) in [
@@ -910,6 +943,19 @@ pub fn design_margins(
         ));
     }
     out
+}
+
+/// The margins ([`PlaneLoop::margins`]) of every loop of [`design_loops`], in its order.
+pub fn design_margins(
+    lqr: &LqrDesign,
+    l1: &(L1PlaneDesign, L1PlaneDesign),
+    mrac: &(MracPlaneDesign, MracPlaneDesign),
+    control_dt_s: f64,
+) -> Vec<LoopMargins> {
+    design_loops(lqr, l1, mrac, control_dt_s)
+        .iter()
+        .map(PlaneLoop::margins)
+        .collect()
 }
 
 /// `{controller: {plane: margins}}` of [`LoopMargins::json`] for a list of loops.

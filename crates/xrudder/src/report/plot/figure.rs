@@ -34,6 +34,8 @@ pub struct Series {
     pub color: usize,
     /// Draw the line dashed instead of solid.
     pub dashed: bool,
+    /// Draw each point as a marker (a filled dot) and no line between them.
+    pub markers: bool,
 }
 
 impl Series {
@@ -45,7 +47,15 @@ impl Series {
             y,
             color,
             dashed: false,
+            markers: false,
         }
+    }
+
+    /// Draw each point of this series as a marker, with no line (e.g. marked points on a
+    /// curve).
+    pub fn markers(mut self) -> Self {
+        self.markers = true;
+        self
     }
 
     /// Draw this series dashed.
@@ -69,6 +79,9 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Fixed y range `(lo, hi)`; `None` (or an invalid range) means automatic.
     pub y_range: Option<(f64, f64)>,
+    /// Fixed x range `(lo, hi)` of a linear x axis (lines are clipped at the frame);
+    /// `None` (or an invalid range, or a log-x panel) means automatic.
+    pub x_range: Option<(f64, f64)>,
     /// Logarithmic x axis (x values ≤ 0 are skipped).
     pub log_x: bool,
 }
@@ -86,6 +99,7 @@ impl Panel {
             y_label: y_label.into(),
             series: Vec::new(),
             y_range: None,
+            x_range: None,
             log_x: false,
         }
     }
@@ -99,6 +113,13 @@ impl Panel {
     /// Fix the y range to `lo..hi` (lines are clipped at the frame).
     pub fn y_range(mut self, lo: f64, hi: f64) -> Self {
         self.y_range = Some((lo, hi));
+        self
+    }
+
+    /// Fix the x range of a linear x axis to `lo..hi` (lines are clipped at the frame; with
+    /// [`Panel::y_range`] this gives e.g. a Nyquist plane of chosen extent).
+    pub fn x_range(mut self, lo: f64, hi: f64) -> Self {
+        self.x_range = Some((lo, hi));
         self
     }
 

@@ -82,7 +82,15 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
     let runs: Vec<Vec<Vec<(f64, f64)>>> = panel
         .series
         .iter()
-        .map(|s| finite_runs(s, panel.log_x))
+        .map(|s| {
+            let runs = finite_runs(s, panel.log_x);
+            if s.markers {
+                // A marker series: every point on its own (drawn as a dot, clipped alone).
+                runs.into_iter().flatten().map(|p| vec![p]).collect()
+            } else {
+                runs
+            }
+        })
         .collect();
     let (mut xlo, mut xhi, mut ylo, mut yhi) = (
         f64::INFINITY,
@@ -106,16 +114,33 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
         (None, true) => padded_range(ylo, yhi),
         (None, false) => (0.0, 1.0),
     };
-    let x = match (has_data, panel.log_x) {
-        (true, true) => log_x_range(xlo, xhi),
-        (true, false) => linear_x_range(xlo, xhi),
-        (false, true) => (1.0, 10.0),
-        (false, false) => (0.0, 1.0),
+    let fixed_x = panel
+        .x_range
+        .filter(|&(lo, hi)| !panel.log_x && lo.is_finite() && hi.is_finite() && lo < hi);
+    let x = match (fixed_x, has_data, panel.log_x) {
+        (Some(r), _, _) => r,
+        (None, true, true) => log_x_range(xlo, xhi),
+        (None, true, false) => linear_x_range(xlo, xhi),
+        (None, false, true) => (1.0, 10.0),
+        (None, false, false) => (0.0, 1.0),
     };
     let runs = match fixed_y {
         Some((lo, hi)) => runs
             .into_iter()
             .map(|r| clip_runs(r, lo, hi, panel.log_x))
+            .collect(),
+        None => runs,
+    };
+    let swap = |r: Vec<Vec<(f64, f64)>>| -> Vec<Vec<(f64, f64)>> {
+        r.into_iter()
+            .map(|run| run.into_iter().map(|(x, y)| (y, x)).collect())
+            .collect()
+    };
+    let runs = match fixed_x {
+        // Clip in x as in y, on the swapped coordinates (a linear axis).
+        Some((lo, hi)) => runs
+            .into_iter()
+            .map(|r| swap(clip_runs(swap(r), lo, hi, false)))
             .collect(),
         None => runs,
     };
@@ -306,6 +331,7 @@ impl PanelContext<'_> {
         let dash = st.px(12.0) as i32;
         let gap = st.px(7.0) as i32;
         let legend_len = st.px(34.0) as i32;
+        let marker = st.line_width + 4;
         for (s, runs) in self.panel.series.iter().zip(self.runs) {
             let (r, g, b) = PALETTE[s.color % PALETTE.len()];
             let style = RGBColor(r, g, b).stroke_width(st.line_width);
@@ -315,7 +341,10 @@ impl PanelContext<'_> {
                     return;
                 }
                 anno.label(s.label.as_str());
-                if s.dashed {
+                if s.markers {
+                    let dot = style.filled();
+                    anno.legend(move |(x, y)| Circle::new((x + legend_len / 2, y), marker, dot));
+                } else if s.dashed {
                     anno.legend(move |(x, y)| {
                         DashedPathElement::new(vec![(x, y), (x + legend_len, y)], 8, 5, style)
                     });
@@ -328,8 +357,9 @@ impl PanelContext<'_> {
             for run in runs {
                 let anno = if run.len() == 1 {
                     let dot = style.filled();
+                    let size = if s.markers { marker } else { st.line_width + 1 };
                     chart
-                        .draw_series(std::iter::once(Circle::new(run[0], st.line_width + 1, dot)))
+                        .draw_series(std::iter::once(Circle::new(run[0], size, dot)))
                         .map_err(stringify)?
                 } else if s.dashed {
                     chart
