@@ -14,7 +14,9 @@
 //!   clipped, lifted over the T/Ts calls of one command period.
 //! - [`margins`]: the margins of a [`SampledLoop`] from `L(e^{jωT})` on a logarithmic grid up
 //!   to the Nyquist frequency π/T, with each crossing refined by bisection and each minimum
-//!   of the disk margin by golden-section search.
+//!   of the disk margin by golden-section search; [`SampledLoop::responses`] is the one
+//!   evaluation of `L`, which the Nyquist figures of `xrudder analyze` draw too.
+//! - [`design_loops`]: every plane's loop under each controller of a design.
 //!
 //! Disk margin: Seiler, Packard & Gahinet, "An introduction to disk margins", *IEEE Control
 //! Systems Magazine* 40(5), 2020, the balanced (skew σ = 0) disk, α = 1/max_ω |S − ½| with
