@@ -603,6 +603,25 @@ impl Staging {
         Ok(target)
     }
 
+    /// Stage the output `rel` (see [`Staging::path`]) as a copy of the file `src`, synced
+    /// (for outputs too large to hold in memory). Returns its final path.
+    pub fn copy(&mut self, rel: &str, src: &Path) -> Result<PathBuf> {
+        let p = self.path(rel)?;
+        let target = self.final_path(rel);
+        let err = |error| Error::Output {
+            file: target.clone(),
+            error,
+        };
+        {
+            let _g = pending();
+            std::fs::copy(src, &p).map_err(&err)?;
+        }
+        std::fs::File::open(&p)
+            .and_then(|f| f.sync_all())
+            .map_err(&err)?;
+        Ok(target)
+    }
+
     /// Stage a file outside the output directory (e.g. `reproduce --doc`): written now to
     /// `<path>.tmp`, renamed onto `path` after the output directory's files are in place.
     /// It is not in the list of outputs. Returns `path`.

@@ -555,8 +555,10 @@ pub struct Figures {
     pub failure: Option<String>,
 }
 
-/// A [`LogSink`] that keeps only the grid's figures.
-struct FigureSink {
+/// A [`LogSink`] that keeps only the grid's figures (the campaigns' reference-error
+/// metrics too).
+#[derive(Debug, Clone)]
+pub(crate) struct FigureSink {
     fault_s: f64,
     settle_from_s: f64,
     last: Option<(f64, f64, f64)>,
@@ -567,16 +569,36 @@ struct FigureSink {
 }
 
 impl FigureSink {
-    fn new(fault_s: f64, settle_s: f64) -> Self {
+    /// Integrals from `fault_s` on, maxima from `fault_s + settle_s` on.
+    pub(crate) fn new(fault_s: f64, settle_s: f64) -> Self {
+        FigureSink::window(fault_s, fault_s + settle_s)
+    }
+
+    /// Integrals from `from_s` on, maxima from `settle_from_s` on.
+    pub(crate) fn window(from_s: f64, settle_from_s: f64) -> Self {
         FigureSink {
-            fault_s,
-            settle_from_s: fault_s + settle_s,
+            fault_s: from_s,
+            settle_from_s,
             last: None,
             hi: 0.0,
             zi: 0.0,
             hm: 0.0,
             zm: 0.0,
         }
+    }
+
+    /// (∫|e_ψ| deg·s, ∫|e_z| m·s, max |e_ψ| deg, max |e_z| m); the maxima are NaN when no
+    /// row came after the settling time.
+    pub(crate) fn values(&self) -> [f64; 4] {
+        let settled = self
+            .last
+            .is_some_and(|(t, _, _)| t >= self.settle_from_s - 1e-9);
+        let (hm, zm) = if settled {
+            (self.hm, self.zm)
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        [self.hi, self.zi, hm, zm]
     }
 }
 

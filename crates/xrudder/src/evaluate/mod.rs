@@ -1,6 +1,7 @@
 //! Judging designs and runs: metrics, comparisons, Monte Carlo, frequency analysis.
 
 pub mod analysis;
+pub mod campaign;
 pub mod compare;
 pub mod faultgrid;
 pub mod manoeuvre;

@@ -263,6 +263,41 @@ fn sense(
     }
 }
 
+/// A transport delay of whole controller calls on what the controller sees
+/// (`measurement_delay_s`): `pass` returns the measurement of `n` calls before (the first one
+/// until `n` have been seen). With no delay it returns its input.
+struct MeasurementDelay {
+    buffer: std::collections::VecDeque<Measurement>,
+    n: usize,
+}
+
+impl MeasurementDelay {
+    fn new(delay_s: f64, call_dt_s: f64) -> Self {
+        let n = if delay_s > 0.0 && call_dt_s > 0.0 {
+            (delay_s / call_dt_s).round() as usize
+        } else {
+            0
+        };
+        MeasurementDelay {
+            buffer: std::collections::VecDeque::with_capacity(n + 1),
+            n,
+        }
+    }
+
+    fn pass(&mut self, m: Measurement) -> Measurement {
+        if self.n == 0 {
+            return m;
+        }
+        if self.buffer.is_empty() {
+            for _ in 0..self.n {
+                self.buffer.push_back(m);
+            }
+        }
+        self.buffer.push_back(m);
+        self.buffer.pop_front().unwrap_or(m)
+    }
+}
+
 fn virtual_array(v: &xrudder_core::allocation::Virtual) -> [f64; 3] {
     [v.rudder, v.stern, v.roll]
 }
@@ -385,9 +420,18 @@ where
     Autopilot<V, H, R>: ControllerColumns,
 {
     // The plant's own copy of the vehicle: fin faults change it, not the controller's model.
-    let mut plant = scn.vehicle.clone();
+    // A campaign's perturbed plant starts from its own trim; the estimator keeps the
+    // designed vehicle's.
+    let mut plant = scn.plant.as_deref().unwrap_or(&scn.vehicle).clone();
     let trim_point = trim(&scn.vehicle)?;
-    let mut x = initial_state_at(scn, &trim_point);
+    let mut x = match &scn.plant {
+        None => initial_state_at(scn, &trim_point),
+        Some(p) => initial_state_at(
+            scn,
+            &trim(p)
+                .map_err(|e| Error::Numerical(format!("the perturbed plant does not trim: {e}")))?,
+        ),
+    };
     let mut next_fault = 0usize;
     let mut known = [FinHealth::Healthy; N_FINS];
     let mut told = vec![false; scn.faults.len()];
@@ -430,6 +474,10 @@ where
         )));
     }
     let n_inner = n_sub / calls;
+    let mut delay = MeasurementDelay::new(
+        scn.measurement_delay_s,
+        scn.timing.control_dt_s / calls as f64,
+    );
     let n_ctrl = scn.timing.periods();
     sink.start(&<Autopilot<V, H, R>>::extra_names(), n_ctrl + 1)?;
     let mut extra: Vec<f64> = Vec::with_capacity(<Autopilot<V, H, R>>::EXTRA.len());
@@ -500,7 +548,7 @@ where
             ap.set_fin_health(known);
         }
         ap.observe_fins(&model::fin_angles(&x));
-        let meas = sense(&mut sensing, t, &x, applied);
+        let meas = delay.pass(sense(&mut sensing, t, &x, applied));
         let cmd = ap.update(&meas, &reference);
         applied = virtual_array(&cmd.allocation.delivered);
         let mut fins = cmd.allocation.fins;
@@ -664,7 +712,7 @@ where
                 // the held one except for the L1 law's own refresh logic.
                 ap.observe_fins(&model::fin_angles(&x));
                 let tc = t + (call * n_inner) as f64 * dt;
-                let meas = sense(&mut sensing, tc, &x, applied);
+                let meas = delay.pass(sense(&mut sensing, tc, &x, applied));
                 let c = ap.update(&meas, &reference);
                 applied = virtual_array(&c.allocation.delivered);
                 fins = c.allocation.fins;

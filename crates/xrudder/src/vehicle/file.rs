@@ -637,6 +637,7 @@ impl Vehicle {
 
         Ok(Vehicle {
             envelope,
+            plant_speed_mps: None,
             name: f.name,
             description: f.description,
             source: path.to_path_buf(),

@@ -8,6 +8,7 @@ pub mod hull_waves;
 pub mod linearise;
 pub mod model;
 pub mod params;
+pub mod perturb;
 pub mod propeller;
 pub mod surface;
 pub mod trim;

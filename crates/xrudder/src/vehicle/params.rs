@@ -451,6 +451,10 @@ pub struct Vehicle {
     pub hull: HullGeometry,
     /// The flight envelope (`[envelope]`).
     pub envelope: Envelope,
+    /// The speed the propulsion is trimmed to when it is not the design speed (a campaign's
+    /// `plant.speed_mps`; `None` in a vehicle file): the fin derivatives stay given at the
+    /// design speed.
+    pub plant_speed_mps: Option<f64>,
 }
 
 /// The flight envelope of a vehicle (`[envelope]`, docs/guidance.md): what the autopilot
@@ -544,6 +548,12 @@ impl Vehicle {
             .as_ref()
             .map(|p| format!(", preset {p}"))
             .unwrap_or_default()
+    }
+
+    /// The speed [`crate::vehicle::trim::trim_thrust`] trims the propulsion to: the design
+    /// speed unless a campaign set `plant_speed_mps`.
+    pub fn trim_speed_mps(&self) -> f64 {
+        self.plant_speed_mps.unwrap_or(self.design_speed_mps)
     }
 
     /// The vehicle's pseudo-inverse allocator (a copy).

@@ -91,12 +91,12 @@ fn evaluate(
     let u = match which {
         Unknown::Thrust => {
             v.thrust_n = z0;
-            veh.design_speed_mps
+            veh.trim_speed_mps()
         }
         Unknown::Speed => z0,
         Unknown::Shaft => {
             shaft = z0;
-            veh.design_speed_mps
+            veh.trim_speed_mps()
         }
     };
     let [w, theta, ds, dp, sway, dr] = rest;
@@ -161,7 +161,7 @@ fn solve(veh: &Vehicle, which: Unknown) -> Result<Trim> {
 }
 
 fn solve_full(veh: &Vehicle, which: Unknown, mut z: SVector<f64, 7>) -> Result<Trim> {
-    let u0 = veh.design_speed_mps;
+    let u0 = veh.trim_speed_mps();
     for _ in 0..60 {
         let (r, trim) = residual_full(veh, &z, which);
         // Tighter than the first stage's: the sway and yaw residuals left there are small.
@@ -198,7 +198,7 @@ fn solve_full(veh: &Vehicle, which: Unknown, mut z: SVector<f64, 7>) -> Result<T
 
 /// The vertical-plane problem (5 unknowns); returns its solution vector.
 fn solve_vertical(veh: &Vehicle, which: Unknown) -> Result<SVector<f64, 5>> {
-    let u0 = veh.design_speed_mps;
+    let u0 = veh.trim_speed_mps();
     let mut z = SVector::<f64, 5>::zeros();
     z[0] = match which {
         Unknown::Thrust => -veh.hydro.x_uabsu * u0 * u0,
@@ -291,7 +291,7 @@ pub fn trim_thrust(veh: &mut Vehicle) -> Result<()> {
                 "propulsion.max_shaft_rps",
                 format!(
                     "the design speed {} m/s needs a shaft speed of {:.3} rev/s at trim, above the limit {max} rev/s",
-                    veh.design_speed_mps, t.shaft_rps
+                    veh.trim_speed_mps(), t.shaft_rps
                 ),
             )
             .into());

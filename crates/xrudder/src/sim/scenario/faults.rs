@@ -180,7 +180,8 @@ pub(super) fn detection(
             threshold_rad: c
                 .range(
                     "fault_detection.threshold_deg",
-                    d.threshold_deg.unwrap_or(3.0),
+                    d.threshold_deg
+                        .unwrap_or(super::DEFAULT_DETECTION_THRESHOLD_DEG),
                     0.01,
                     45.0,
                 )?
@@ -188,14 +189,20 @@ pub(super) fn detection(
             still_rad: c
                 .range(
                     "fault_detection.still_deg",
-                    d.still_deg.unwrap_or(0.2),
+                    d.still_deg.unwrap_or(super::DEFAULT_DETECTION_STILL_DEG),
                     0.0,
                     10.0,
                 )?
                 .to_radians(),
             persistence_s: {
                 let key = "fault_detection.persistence_s";
-                let p = c.range(key, d.persistence_s.unwrap_or(1.0), 0.0, 100.0)?;
+                let p = c.range(
+                    key,
+                    d.persistence_s
+                        .unwrap_or(super::DEFAULT_DETECTION_PERSISTENCE_S),
+                    0.0,
+                    100.0,
+                )?;
                 if p < control_dt_s {
                     return Err(InputError::invalid(
                         c.file,

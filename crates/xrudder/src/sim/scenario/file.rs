@@ -83,6 +83,8 @@ pub(super) struct ScenarioFile {
     pub(super) sensors: Option<SensorsFile>,
     pub(super) estimator: Option<EstimatorFile>,
     pub(super) plant: Option<PlantFile>,
+    #[serde(default)]
+    pub(super) measurement_delay_s: f64,
 }
 
 /// `[[waypoints]]`: a mission (docs/scenarios.md).

@@ -105,6 +105,24 @@ pub struct DetectionConfig {
     pub persistence_s: f64,
 }
 
+impl Default for DetectionConfig {
+    /// The `[fault_detection]` defaults: 3° of mismatch, 0.2° of movement, held 1 s.
+    fn default() -> Self {
+        DetectionConfig {
+            threshold_rad: DEFAULT_DETECTION_THRESHOLD_DEG.to_radians(),
+            still_rad: DEFAULT_DETECTION_STILL_DEG.to_radians(),
+            persistence_s: DEFAULT_DETECTION_PERSISTENCE_S,
+        }
+    }
+}
+
+/// `fault_detection.threshold_deg` when absent.
+pub const DEFAULT_DETECTION_THRESHOLD_DEG: f64 = 3.0;
+/// `fault_detection.still_deg` when absent.
+pub const DEFAULT_DETECTION_STILL_DEG: f64 = 0.2;
+/// `fault_detection.persistence_s` when absent.
+pub const DEFAULT_DETECTION_PERSISTENCE_S: f64 = 1.0;
+
 /// Initial condition (the rest of the state is the trim point).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Initial {
@@ -187,6 +205,14 @@ pub struct Scenario {
     pub guidance: guidance::Guidance,
     /// Which LQR the autopilot is designed with (`controller.lqr_design`).
     pub lqr_mode: crate::design::lqr::LqrMode,
+    /// The controller sees the measurement of this long ago, s (`measurement_delay_s`; 0:
+    /// none): a transport delay in the loop, rounded to whole controller calls.
+    pub measurement_delay_s: f64,
+    /// The true plant, when it is not `vehicle` (a campaign's perturbed model, built after
+    /// calibration and trim): the runner flies it and starts from its trim, while the designs,
+    /// the estimator, the shaping limits and the envelope keep `vehicle` (what the autopilot
+    /// was designed on). `None`: the plant is `vehicle`.
+    pub plant: Option<Box<Vehicle>>,
 }
 
 /// A scenario file read and checked, its vehicle parsed but not yet built (calibration and
@@ -358,7 +384,11 @@ impl Scenario {
             &commands,
             &vehicle,
         )?;
+        let measurement_delay_s =
+            c.range("measurement_delay_s", f.measurement_delay_s, 0.0, 10.0)?;
         let scenario = Scenario {
+            measurement_delay_s,
+            plant: None,
             lqr_mode: f.controller.lqr_design.unwrap_or_default(),
             guidance,
             sensors,
