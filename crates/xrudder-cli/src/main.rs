@@ -17,6 +17,7 @@ use xrudder_core::allocation::Method;
 use long_run::Long;
 
 mod bench;
+mod campaign;
 mod disk;
 mod long_run;
 mod manoeuvre;
@@ -284,6 +285,11 @@ enum Command {
         #[arg(long)]
         check: bool,
     },
+    /// Fly a robustness campaign (docs/campaigns.md): base scenarios x sampled perturbations
+    /// of the vehicle and the scenario x seeds x controllers x allocators, judged by the
+    /// file's criteria; write runs.csv, summary.json, manifest.json, figures and report.html.
+    /// `campaign merge DIR...` merges shards.
+    Campaign(campaign::Args),
     /// Benchmark the simulator and the controller steps; print medians.
     Bench {
         /// Fewer repetitions (for a smoke test).
@@ -435,6 +441,7 @@ fn run(cli: Cli) -> Result<usize> {
             &tuning,
         )
         .map(|()| 0),
+        Command::Campaign(a) => campaign::run(a, quiet),
         Command::Faultgrid {
             campaign,
             threads,

@@ -1,6 +1,7 @@
 //! Results for people: figures, the frequency-analysis outputs, the paper reproduction.
 
 pub mod analyze;
+pub mod campaign;
 pub mod compare;
 pub mod manoeuvre;
 pub mod plot;

@@ -263,7 +263,7 @@ pub fn run_cell(camp: &Campaign, designs: &[ControllerDesigns], cell: u64) -> Ve
             let vehicle_perturbed = camp
                 .columns()
                 .iter()
-                .any(|c| matches!(c.target, Target::Vehicle(_)));
+                .any(|c| c.targets.iter().any(|t| matches!(t, Target::Vehicle(_))));
             let own;
             let d = if camp.redesign && vehicle_perturbed {
                 own = ControllerDesigns::new(&scn, &[kind]);

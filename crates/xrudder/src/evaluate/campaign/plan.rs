@@ -219,14 +219,15 @@ impl Target {
     }
 }
 
-/// One perturbed quantity of a factor: a column of `runs.csv`.
+/// One value of a sample: a column of `runs.csv`, applied to one quantity or to a group's
+/// quantities together.
 #[derive(Debug, Clone)]
 pub struct Column {
     /// The column name (the factor's name, or `factor:quantity` for a group drawn per
     /// quantity or a correlated set).
     pub name: String,
-    /// What it perturbs.
-    pub target: Target,
+    /// What it perturbs (several quantities for a group scaled together).
+    pub targets: Vec<Target>,
     /// How the value applies to the nominal.
     pub perturbation: Perturbation,
 }
@@ -258,8 +259,8 @@ pub struct FaultLevel {
 /// A factor of the campaign.
 #[derive(Debug, Clone)]
 pub enum Factor {
-    /// Numeric quantities; `shared`: one draw gives every column its value (a group scaled
-    /// together, or one quantity), else each column is drawn on its own.
+    /// Numeric quantities; `shared`: one column (one draw) for all the factor's quantities,
+    /// else a column per quantity, each drawn on its own.
     Numeric {
         /// Name.
         name: String,
@@ -634,7 +635,7 @@ impl Campaign {
                 let target = target(path, &format!("correlated[{k}].quantities[{i}]"), q, &bases)?;
                 columns.push(Column {
                     name: format!("{}:{q}", cf.name),
-                    target,
+                    targets: vec![target],
                     perturbation,
                 });
             }
@@ -923,6 +924,7 @@ impl Campaign {
                                 Spec::Values(v) => v[d],
                                 Spec::Distribution(dist) => dist.quantile(0.5),
                             };
+                            // A grid has no `each` factors: one column per factor.
                             values.extend(std::iter::repeat_n(v, columns.len()));
                         }
                         Factor::Levels { .. } => levels.push(d),
@@ -954,13 +956,9 @@ impl Campaign {
                             spec,
                             ..
                         } => {
-                            if *shared {
-                                let v = pick(spec, next(&mut rng));
-                                values.extend(std::iter::repeat_n(v, columns.len()));
-                            } else {
-                                for _ in columns {
-                                    values.push(pick(spec, next(&mut rng)));
-                                }
+                            let _ = shared;
+                            for _ in columns {
+                                values.push(pick(spec, next(&mut rng)));
                             }
                         }
                         Factor::Levels { levels: l, .. } => {
@@ -1002,15 +1000,17 @@ impl Campaign {
         let mut plant = scn.vehicle.clone();
         let mut perturbed_plant = false;
         for (col, v) in self.columns().iter().zip(&sample.values) {
-            match col.target {
-                Target::Vehicle(q) => {
-                    let x = col.perturbation.apply(q.get(&plant), *v);
-                    q.set(&mut plant, x);
-                    perturbed_plant = true;
-                }
-                Target::Scenario(q) => {
-                    let x = col.perturbation.apply(q.get(&scn), *v);
-                    q.set(&mut scn, x)?;
+            for t in &col.targets {
+                match *t {
+                    Target::Vehicle(q) => {
+                        let x = col.perturbation.apply(q.get(&plant), *v);
+                        q.set(&mut plant, x);
+                        perturbed_plant = true;
+                    }
+                    Target::Scenario(q) => {
+                        let x = col.perturbation.apply(q.get(&scn), *v);
+                        q.set(&mut scn, x)?;
+                    }
                 }
             }
         }
@@ -1377,18 +1377,22 @@ fn factor(
         ));
     }
     let shared = !f.each || targets.len() == 1;
-    let columns = targets
-        .iter()
-        .map(|t| Column {
-            name: if shared && f.group.is_none() {
-                name.clone()
-            } else {
-                format!("{name}:{}", t.name())
-            },
-            target: *t,
+    let columns = if shared {
+        vec![Column {
+            name: name.clone(),
+            targets,
             perturbation,
-        })
-        .collect();
+        }]
+    } else {
+        targets
+            .iter()
+            .map(|t| Column {
+                name: format!("{name}:{}", t.name()),
+                targets: vec![*t],
+                perturbation,
+            })
+            .collect()
+    };
     Ok(Factor::Numeric {
         name,
         columns,

@@ -556,3 +556,72 @@ pub fn summarise(m: &Manifest, runs: &Path) -> Result<Summary> {
         envelope: super::search::envelope(m, &kept),
     })
 }
+
+impl Summary {
+    /// The summary for people: per controller × allocator over every scenario, then per
+    /// scenario, the runs, the successes and the failures by criterion; a search's
+    /// envelopes.
+    pub fn text(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "campaign {}: {} runs, {} successes ({:.1} %)",
+            self.campaign,
+            self.runs,
+            self.successes,
+            if self.runs == 0 {
+                0.0
+            } else {
+                100.0 * self.successes as f64 / self.runs as f64
+            }
+        );
+        let _ = writeln!(
+            s,
+            "{:<28} {:<6} {:<15} {:>7} {:>9} {:>7}  failures",
+            "scenario", "ctrl", "allocator", "runs", "successes", "rate"
+        );
+        for g in self.totals.iter().chain(&self.groups) {
+            let f: Vec<String> = g.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            let _ = writeln!(
+                s,
+                "{:<28} {:<6} {:<15} {:>7} {:>9} {:>6.1}%  {}",
+                g.scenario,
+                g.controller,
+                g.allocator,
+                g.runs,
+                g.successes,
+                100.0 * g.success_rate,
+                if f.is_empty() {
+                    "-".into()
+                } else {
+                    f.join(", ")
+                }
+            );
+        }
+        for e in &self.envelope {
+            let num = |v: f64| {
+                if v.is_finite() {
+                    format!("{v:.4}")
+                } else {
+                    "-".into()
+                }
+            };
+            let _ = writeln!(
+                s,
+                "envelope {} {} {} {}: succeeds over [{}, {}] (nominal {}; fails at {} and {}; searched [{}, {}])",
+                e.scenario,
+                e.controller,
+                e.allocator,
+                e.factor,
+                num(e.low),
+                num(e.high),
+                num(e.nominal),
+                num(e.low_failed_at),
+                num(e.high_failed_at),
+                num(e.range[0]),
+                num(e.range[1])
+            );
+        }
+        s
+    }
+}

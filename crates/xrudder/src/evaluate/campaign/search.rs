@@ -37,6 +37,7 @@ pub fn run_unit(camp: &Campaign, designs: &[ControllerDesigns], u: u64) -> Vec<R
     let controller = (rest % nc) as usize;
     let base = (rest / nc) as usize;
     let kind = camp.controllers[controller];
+    // The searched factor is shared: one column.
     let ncols = match &camp.factors[s.factor] {
         Factor::Numeric { columns, .. } => columns.len(),
         Factor::Levels { .. } => 0,
