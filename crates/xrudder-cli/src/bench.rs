@@ -248,3 +248,122 @@ fn step_ns<V: PlaneController<4>, H: PlaneController<3>, R: PlaneController<2>>(
     }
     median(ns)
 }
+
+/// The peak resident memory of this process (`VmHWM` of /proc/self/status), bytes.
+fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let l = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = l.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// `xrudder bench --campaign`: `runs` runs in all (every controller, seeds k = 0, 1, … of
+/// `scenario` set to 100 s; no per-step CSV) through the campaign machinery (rows streamed
+/// to disk, criteria, summary, commit of runs.csv, summary.json and the report) and through
+/// the in-process path (the designs and `run_design_into` into a metrics sink on the same
+/// threads, nothing written), alternated `reps` times; prints the medians, the overhead and
+/// the peak memory.
+pub fn campaign(quick: bool, scenario: &std::path::Path) -> Result<()> {
+    use xrudder::evaluate::campaign::{execute, results, Campaign};
+    println!("machine: {}", machine());
+    let runs_per_kind: u64 = if quick { 20 } else { 2000 };
+    let reps = if quick { 1 } else { 2 };
+    let dir = std::env::temp_dir().join(format!("xrudder-bench-campaign-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let scn_path = scenario
+        .canonicalize()
+        .with_context(|| format!("bench --campaign: {}", scenario.display()))?;
+    let file = dir.join("bench.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"bench\"\nscenarios = [{:?}]\ncontrollers = [\"lqr\", \"l1ac\", \"mrac\", \"pid\", \"smc\"]\nseeds = {runs_per_kind}\nduration_s = 100.0\n",
+            scn_path.display().to_string()
+        ),
+    )?;
+    let camp = Campaign::from_file(&file)?;
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let total = camp.runs();
+    let base = camp.bases[0].scenario.clone();
+    let (mut t_camp, mut t_direct) = (Vec::new(), Vec::new());
+    for _ in 0..reps {
+        // The in-process path: the same runs, nothing written.
+        let t0 = Instant::now();
+        let designs = xrudder::sim::controllers::ControllerDesigns::new(&base, &KINDS);
+        let next = std::sync::atomic::AtomicU64::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..threads {
+                s.spawn(|| loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if i >= total {
+                        break;
+                    }
+                    let (seed, kind) = (i / 5, KINDS[(i % 5) as usize]);
+                    let mut scn = base.clone();
+                    scn.seed = scn.seed.wrapping_add(seed);
+                    if let Some(w) = &mut scn.environment.waves {
+                        w.seed = w.seed.wrapping_add(seed);
+                    }
+                    let mut sink = xrudder::evaluate::metrics::MetricsSink::new(None);
+                    if let Ok(d) = designs.get(kind) {
+                        let _ = black_box(xrudder::sim::controllers::run_design_into(
+                            &scn, d, &mut sink,
+                        ));
+                    }
+                    black_box(sink.metrics());
+                });
+            }
+        });
+        t_direct.push(t0.elapsed().as_secs_f64());
+        // The campaign machinery, as `xrudder campaign` runs it.
+        let out = dir.join("out");
+        let t0 = Instant::now();
+        let opts = execute::Options {
+            threads,
+            force: true,
+            ..execute::Options::default()
+        };
+        let execute::Outcome::Flown { manifest, rows, .. } =
+            execute::run(&camp, &out, &opts, &|_, _| {})?
+        else {
+            anyhow::bail!("bench: the campaign was not flown");
+        };
+        let s = results::summarise(&manifest, &rows)?;
+        let extra = xrudder::report::campaign::files(&manifest, &s, &rows)?;
+        execute::commit(
+            &out,
+            &xrudder::output::Producer::new("bench", Vec::new()),
+            &manifest,
+            &rows,
+            &s,
+            &extra,
+        )?;
+        t_camp.push(t0.elapsed().as_secs_f64());
+        black_box(s);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let (c, d) = (median(t_camp.clone()), median(t_direct.clone()));
+    println!(
+        "campaign: {total} runs of {} set to 100 s ({} controllers x {runs_per_kind} seeds) on {threads} threads, {reps} repetition(s)",
+        base.name,
+        KINDS.len()
+    );
+    println!(
+        "  through the campaign machinery: median {c:.2} s ({:.0} runs/s); in-process path: median {d:.2} s; overhead {:+.1} % (per repetition: {})",
+        total as f64 / c,
+        100.0 * (c / d - 1.0),
+        t_camp
+            .iter()
+            .zip(&t_direct)
+            .map(|(a, b)| format!("{:+.1} %", 100.0 * (a / b - 1.0)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    match peak_rss_bytes() {
+        Some(b) => println!("  peak memory (VmHWM): {:.1} MiB", b as f64 / 1048576.0),
+        None => println!("  peak memory: not available on this system"),
+    }
+    Ok(())
+}

@@ -33,9 +33,14 @@ pub struct Args {
     /// Fly only the runs with an index below N.
     #[arg(long, value_name = "N")]
     limit: Option<u64>,
-    /// Print the run count and an estimate of the time; fly nothing, write nothing.
+    /// Print the run count and an estimate of the time (from one nominal run of each
+    /// scenario, flown now); write nothing.
     #[arg(long)]
     dry_run: bool,
+    /// Read and check the campaign file and its scenarios and print what it would fly; fly
+    /// nothing, write nothing.
+    #[arg(long)]
+    check: bool,
     /// Continue an interrupted run from the rows it has.
     #[arg(long)]
     resume: bool,
@@ -126,6 +131,11 @@ pub fn run(a: Args, quiet: bool) -> Result<usize> {
         resume: a.resume,
         force: a.force,
     };
+    if a.check {
+        print!("{}", xrudder::evaluate::campaign::plan::describe(&camp));
+        println!("checked, nothing flown");
+        return Ok(0);
+    }
     if a.dry_run {
         return dry_run(&camp, &opts).map(|()| 0);
     }

@@ -295,6 +295,14 @@ enum Command {
         /// Fewer repetitions (for a smoke test).
         #[arg(long)]
         quick: bool,
+        /// Time 10,000 runs (200 with --quick) of a scenario set to 100 s through the
+        /// campaign machinery and through the in-process path; print both, the overhead and
+        /// the peak memory.
+        #[arg(long)]
+        campaign: bool,
+        /// The scenario of --campaign.
+        #[arg(long, default_value = "scenarios/lake-heading.toml")]
+        campaign_scenario: PathBuf,
         /// Scenarios to time (the controller-step figures use the first).
         #[arg(
             long,
@@ -541,7 +549,17 @@ fn run(cli: Cli) -> Result<usize> {
             Ok(0)
         }
         Command::Manoeuvre(args) => manoeuvre::run(&args),
-        Command::Bench { quick, scenario } => bench::run(quick, &scenario).map(|()| 0),
+        Command::Bench {
+            quick,
+            scenario,
+            campaign,
+            campaign_scenario,
+        } => if campaign {
+            bench::campaign(quick, &campaign_scenario)
+        } else {
+            bench::run(quick, &scenario)
+        }
+        .map(|()| 0),
     }
 }
 

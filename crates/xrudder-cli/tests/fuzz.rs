@@ -38,7 +38,8 @@
 //! adding its shipped directory to [`shipped`] and the commands that read it to [`generate`];
 //! the mutations work on any TOML file through its parsed spans. The fault-grid campaign
 //! (`campaigns/fault-grid.toml` and its manoeuvre scenarios) is read by `faultgrid --check`,
-//! which checks the file and its scenarios and flies nothing.
+//! which checks the file and its scenarios and flies nothing; every other campaign file in
+//! `campaigns/` by `campaign --check` (likewise).
 
 mod common;
 
@@ -849,10 +850,14 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
     let is_vehicle = f.rel.starts_with("vehicles/");
     // The command and the file it reads.
     let r = rng.next_u64() % 10;
-    let (command, input) = if f.rel.starts_with("campaigns/") {
+    let (command, input) = if f.rel == CAMPAIGN || f.rel.starts_with("campaigns/fault-grid/") {
         // A campaign and its manoeuvre scenarios are read by `faultgrid --check` (flying
         // the grid takes minutes in the debug build).
         ("faultgrid", CAMPAIGN.to_string())
+    } else if f.rel.starts_with("campaigns/") {
+        // A robustness campaign is read and checked, with its scenarios, by
+        // `campaign --check` (it flies nothing).
+        ("campaign", f.rel.clone())
     } else if is_vehicle {
         match r {
             // `manoeuvre` flies about 1,500 s open loop (7 s in the debug build): long mode
@@ -936,6 +941,7 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
         }
         "analyze" => args.extend(["--out".into(), "out".into()]),
         "faultgrid" => args.extend(["--check".into(), "--out".into(), "out".into()]),
+        "campaign" => args.extend(["--check".into(), "--out".into(), "out".into()]),
         // One turning circle (the fin limit's and the zig-zags and dives still fly): the
         // open-loop runs are 300 s each.
         "manoeuvre" => {
