@@ -1,6 +1,8 @@
-//! Results for people: figures, the frequency-analysis outputs, the paper reproduction.
+//! Results for people: figures, the frequency-analysis outputs, the paper reproduction,
+//! the campaign report.
 
 pub mod analyze;
+pub mod campaign;
 pub mod compare;
 pub mod manoeuvre;
 pub mod plot;
