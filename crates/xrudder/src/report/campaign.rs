@@ -217,19 +217,9 @@ fn success_figure(m: &Manifest, s: &Summary) -> Figure {
         x.extend([left, left, right, right, left, f64::NAN]);
         y.extend([0.0, rate, rate, 0.0, 0.0, f64::NAN]);
     }
-    let key: Vec<String> = m
-        .scenarios
-        .iter()
-        .enumerate()
-        .map(|(i, n)| format!("{} = {n}", i + 1))
-        .collect();
-    let mut p = Panel::new(
-        "Success rate per scenario",
-        format!("scenario ({})", key.join(", ")),
-        "success rate (%)",
-    )
-    .x_range(0.5, m.scenarios.len() as f64 + 0.5)
-    .y_range(0.0, 130.0);
+    let mut p = Panel::new("Success rate per scenario", "scenario", "success rate (%)")
+        .x_categories(m.scenarios.clone())
+        .y_range(0.0, 130.0);
     for (j, (x, y)) in bars.into_iter().enumerate() {
         if !x.is_empty() {
             p = p.series(Series::new(series_label(m, j), x, y, series_colour(j)));
@@ -247,7 +237,23 @@ fn cdf_figure(m: &Manifest, f: &Flown) -> Option<Figure> {
         if !col.iter().any(|v| v.is_finite()) {
             continue;
         }
-        let mut p = Panel::new(*name, *name, "fraction of runs").y_range(0.0, 1.05);
+        // The steps start at 0 and end at 1 a little outside the data, so the first and
+        // last steps show.
+        let (lo, hi) = col
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        let pad = if hi > lo {
+            0.05 * (hi - lo)
+        } else {
+            (0.05 * lo.abs()).max(1e-9)
+        };
+        let (lo, hi) = (lo - pad, hi + pad);
+        let mut p = Panel::new(*name, *name, "fraction of runs")
+            .x_range(lo, hi)
+            .y_range(0.0, 1.05);
         for j in 0..n_series(m) {
             let mut v: Vec<f64> = col
                 .iter()
@@ -260,11 +266,13 @@ fn cdf_figure(m: &Manifest, f: &Flown) -> Option<Figure> {
             }
             v.sort_by(f64::total_cmp);
             let n = v.len() as f64;
-            let (mut x, mut y) = (Vec::new(), Vec::new());
+            let (mut x, mut y) = (vec![lo], vec![0.0]);
             for (i, val) in v.iter().enumerate() {
                 x.extend([*val, *val]);
                 y.extend([i as f64 / n, (i + 1) as f64 / n]);
             }
+            x.push(hi);
+            y.push(1.0);
             p = p.series(Series::new(series_label(m, j), x, y, series_colour(j)));
         }
         fig = fig.panel(p);

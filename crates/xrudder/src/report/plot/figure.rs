@@ -84,6 +84,9 @@ pub struct Panel {
     pub x_range: Option<(f64, f64)>,
     /// Logarithmic x axis (x values ≤ 0 are skipped).
     pub log_x: bool,
+    /// Category names of a linear x axis: the k-th (from 0) labels x = k + 1 and no other
+    /// tick is labelled (bar groups); empty for a numeric axis.
+    pub x_categories: Vec<String>,
 }
 
 impl Panel {
@@ -101,6 +104,7 @@ impl Panel {
             y_range: None,
             x_range: None,
             log_x: false,
+            x_categories: Vec::new(),
         }
     }
 
@@ -120,6 +124,13 @@ impl Panel {
     /// [`Panel::y_range`] this gives e.g. a Nyquist plane of chosen extent).
     pub fn x_range(mut self, lo: f64, hi: f64) -> Self {
         self.x_range = Some((lo, hi));
+        self
+    }
+
+    /// Label the x axis with categories: x = 1, 2, … carry `names` and the x range is
+    /// 0.5 to n + 0.5 unless [`Panel::x_range`] fixes another (ignored on a log-x panel).
+    pub fn x_categories(mut self, names: Vec<String>) -> Self {
+        self.x_categories = names;
         self
     }
 

@@ -114,9 +114,12 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
         (None, true) => padded_range(ylo, yhi),
         (None, false) => (0.0, 1.0),
     };
+    let categories = (!panel.log_x && !panel.x_categories.is_empty())
+        .then_some((0.5, panel.x_categories.len() as f64 + 0.5));
     let fixed_x = panel
         .x_range
-        .filter(|&(lo, hi)| !panel.log_x && lo.is_finite() && hi.is_finite() && lo < hi);
+        .filter(|&(lo, hi)| !panel.log_x && lo.is_finite() && hi.is_finite() && lo < hi)
+        .or(categories);
     let x = match (fixed_x, has_data, panel.log_x) {
         (Some(r), _, _) => r,
         (None, true, true) => log_x_range(xlo, xhi),
@@ -185,9 +188,22 @@ impl PanelContext<'_> {
 
         let x_span = x.1 - x.0;
         let y_span = y.1 - y.0;
+        let categories = if log_x {
+            &[][..]
+        } else {
+            &panel.x_categories[..]
+        };
         let fmt_x = move |v: &f64| {
             if log_x {
                 log_tick(*v)
+            } else if !categories.is_empty() {
+                // Only whole positions 1..=n carry a label (their category's name).
+                let k = v.round();
+                if (v - k).abs() < 1e-9 * x_span.max(1.0) && k >= 1.0 {
+                    categories.get(k as usize - 1).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
             } else {
                 linear_tick(*v, x_span)
             }
@@ -251,6 +267,9 @@ impl PanelContext<'_> {
             if log_x {
                 // One label per decade; light lines fill in 2..9.
                 mesh.x_labels(decades);
+            } else if !categories.is_empty() {
+                // A tick step of at most 1 puts a tick on every whole position.
+                mesh.x_labels(categories.len() + 2).x_max_light_lines(1);
             } else {
                 mesh.x_labels(11).x_max_light_lines(1);
             }

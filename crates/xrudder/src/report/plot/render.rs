@@ -328,4 +328,38 @@ mod tests {
         assert!(text.contains("0.001") && text.contains("100"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn category_axis_labels_whole_positions_only() {
+        let names = ["alpha-scenario", "beta-scenario", "gamma-scenario"];
+        let fig = Figure::new("bars").panel(
+            Panel::new("rate", "scenario", "rate (%)")
+                .x_categories(names.iter().map(|n| n.to_string()).collect())
+                .series(Series::new(
+                    "a",
+                    vec![0.8, 0.8, 1.2, 1.2, f64::NAN, 2.8, 2.8, 3.2, 3.2],
+                    vec![0.0, 50.0, 50.0, 0.0, f64::NAN, 0.0, 90.0, 90.0, 0.0],
+                    0,
+                )),
+        );
+        let svg = fig.to_svg_string().unwrap();
+        let texts: Vec<&str> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| t.split_once('>').and_then(|(_, r)| r.split_once("</text>")))
+            .map(|(body, _)| body.trim())
+            .collect();
+        for n in names {
+            assert_eq!(
+                texts.iter().filter(|t| **t == n).count(),
+                1,
+                "{n}: {texts:?}"
+            );
+        }
+        // No numeric x tick (the y ticks are multiples of 20).
+        for t in ["0.5", "1", "1.5", "2", "2.5", "3", "3.5"] {
+            assert!(!texts.contains(&t), "{t}: {texts:?}");
+        }
+        assert!(texts.contains(&"40"), "{texts:?}");
+    }
 }
