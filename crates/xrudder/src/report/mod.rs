@@ -1,4 +1,5 @@
-//! Results for people: figures, the frequency-analysis outputs, the paper reproduction.
+//! Results for people: figures, the frequency-analysis outputs, the paper reproduction,
+//! the campaign report.
 
 pub mod analyze;
 pub mod campaign;
