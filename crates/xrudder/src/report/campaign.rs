@@ -48,9 +48,6 @@ const FAILURE_COLOUR: usize = 1;
 /// Palette index of references.
 const REFERENCE_COLOUR: usize = 6;
 
-/// Failure categories of runs that did not fly (their metrics are all undefined).
-const NOT_FLOWN: [&str; 4] = ["invalid-sample", "design-refused", "cannot-run", "diverged"];
-
 /// Spearman's rank correlation of the pairs `(x[i], y[i])` where both are finite: the
 /// Pearson correlation of their ranks, tied values taking the mean of the ranks they span
 /// (Kendall & Gibbons, *Rank Correlation Methods*, 5th ed., ch. 2 and 3). NaN with fewer
@@ -154,7 +151,7 @@ fn read_flown(m: &Manifest, runs: &Path) -> Result<Flown> {
                 "controller or allocator not in the manifest".into(),
             ));
         };
-        if r.failed.iter().any(|f| NOT_FLOWN.contains(&f.as_str())) {
+        if !r.flew() {
             continue;
         }
         out.series.push(c * m.allocators.len() + a);

@@ -13,7 +13,7 @@ use nalgebra::Matrix6;
 use super::params::{FinModel, HullGeometry, Vehicle, N_FINS};
 use crate::error::{Error, Result};
 
-/// What a quantity of [`QUANTITIES`] describes: the groups a campaign can perturb at once.
+/// What a quantity of [`quantities`] describes: the groups a campaign can perturb at once.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Group {
     /// The hydrodynamic derivatives of `[hydrodynamics]` (Prestero's set).

@@ -61,7 +61,7 @@ pub enum Outcome {
     /// committed with [`commit`].
     Flown {
         /// The slice's manifest.
-        manifest: Manifest,
+        manifest: Box<Manifest>,
         /// `runs.csv` in the partial directory.
         rows: PathBuf,
         /// Runs flown by this call (not those resumed).
@@ -600,7 +600,7 @@ fn run_units(
         .sync_all()
         .map_err(io_err(&part.rows))?;
     Ok(Outcome::Flown {
-        manifest,
+        manifest: Box::new(manifest),
         rows: part.rows.clone(),
         flown: flown.into_inner(),
         resumed,
@@ -772,16 +772,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Manifest, PathBuf)> {
         .map_err(io_err(&part.rows))?;
     let mut w = std::io::BufWriter::new(out_rows);
     let mut last: Option<u64> = None;
-    loop {
-        let Some(k) = heads
-            .iter()
-            .enumerate()
-            .filter_map(|(k, h)| h.as_ref().map(|(i, _)| (*i, k)))
-            .min()
-            .map(|(_, k)| k)
-        else {
-            break;
-        };
+    while let Some(k) = heads
+        .iter()
+        .enumerate()
+        .filter_map(|(k, h)| h.as_ref().map(|(i, _)| (*i, k)))
+        .min()
+        .map(|(_, k)| k)
+    {
         let Some((i, line)) = heads[k].take() else {
             break;
         };

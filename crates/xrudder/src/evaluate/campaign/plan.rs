@@ -160,7 +160,7 @@ impl ScenarioQuantity {
                 }
             }
             ScenarioQuantity::WavesTp => {
-                if !(x > 0.0) {
+                if x.is_nan() || x <= 0.0 {
                     return Err(format!("{} = {x} must be positive", self.name()));
                 }
                 if let Some(w) = &mut e.waves {
@@ -639,7 +639,7 @@ impl Campaign {
                     perturbation,
                 });
             }
-            if names.iter().any(|n| *n == cf.name) {
+            if names.contains(&cf.name) {
                 return Err(bad(
                     key("name"),
                     format!("a second factor named `{}`", cf.name),
@@ -1312,7 +1312,7 @@ fn factor(
                     no("mean", f.mean)?;
                     no("sd", f.sd)?;
                     let (low, high) = (need("low", f.low)?, need("high", f.high)?);
-                    if !(low < high) {
+                    if low >= high {
                         return Err(bad(
                             "high",
                             format!(
@@ -1328,7 +1328,7 @@ fn factor(
                     no("low", f.low)?;
                     no("high", f.high)?;
                     let (mean, sd) = (need("mean", f.mean)?, need("sd", f.sd)?);
-                    if !(sd > 0.0) {
+                    if sd <= 0.0 {
                         return Err(bad("sd", format!("must be positive, got {}", short(sd))));
                     }
                     Distribution::Normal { mean, sd }
@@ -1336,10 +1336,10 @@ fn factor(
                 DistributionName::TruncatedNormal => {
                     let (mean, sd) = (need("mean", f.mean)?, need("sd", f.sd)?);
                     let (low, high) = (need("low", f.low)?, need("high", f.high)?);
-                    if !(sd > 0.0) {
+                    if sd <= 0.0 {
                         return Err(bad("sd", format!("must be positive, got {}", short(sd))));
                     }
-                    if !(low < high) {
+                    if low >= high {
                         return Err(bad(
                             "high",
                             format!(
@@ -1355,7 +1355,7 @@ fn factor(
                         low,
                         high,
                     };
-                    if !(d.kept_mass() > 1e-9) {
+                    if d.kept_mass().is_nan() || d.kept_mass() <= 1e-9 {
                         return Err(bad("low", format!("the window [{}, {}] holds almost none of the normal's probability (mean {}, sd {})", short(low), short(high), short(mean), short(sd))));
                     }
                     d

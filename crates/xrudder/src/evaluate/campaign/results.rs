@@ -343,6 +343,17 @@ pub struct ParsedRow {
     pub failed: Vec<String>,
 }
 
+/// The failure categories of a run that did not fly to its end (its metrics are empty).
+pub const NOT_FLOWN: [&str; 4] = ["invalid-sample", "design-refused", "cannot-run", "diverged"];
+
+impl ParsedRow {
+    /// Whether the run flew to its end (its metrics are its own; undefined ones are
+    /// undefined, not missing).
+    pub fn flew(&self) -> bool {
+        !self.failed.iter().any(|c| NOT_FLOWN.contains(&c.as_str()))
+    }
+}
+
 /// Parse a `runs.csv` line of manifest `m`.
 ///
 /// # Errors
@@ -429,13 +440,7 @@ impl Acc {
             *self.failures.entry(c.clone()).or_insert(0) += 1;
         }
         // Runs that did not fly have every metric empty; they are not "undefined".
-        let flew = !r.failed.iter().any(|c| {
-            matches!(
-                c.as_str(),
-                "invalid-sample" | "design-refused" | "cannot-run" | "diverged"
-            )
-        });
-        if flew {
+        if r.flew() {
             self.flew += 1;
             for (v, x) in self.values.iter_mut().zip(&r.metrics) {
                 if x.is_finite() {

@@ -177,7 +177,7 @@ pub fn cholesky(c: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
             let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
             if i == j {
                 let d = c[i][i] - s;
-                if !(d > 1e-12 * scale) {
+                if d.is_nan() || d <= 1e-12 * scale {
                     return None;
                 }
                 l[i][i] = d.sqrt();
