@@ -231,7 +231,7 @@ pub fn run_cell(camp: &Campaign, designs: &[ControllerDesigns], cell: u64) -> Ve
         .level_factors()
         .iter()
         .zip(&sample.levels)
-        .map(|((_, lv), l)| lv[*l].as_ref().map_or("none".into(), |x| x.name.clone()))
+        .map(|((_, lv), l)| lv[*l].name.clone())
         .collect();
     let na = camp.allocators.len() as u64;
     let mut rows: Vec<Row> = (0..camp.allocators.len())

@@ -250,10 +250,19 @@ pub struct FaultLevel {
     pub fin: usize,
     /// The fault as asked (a stuck angle is flown at most at each vehicle's fin limit).
     pub mode: FaultMode,
-    /// When it happens, s (`None`: the level has no fault: the healthy twin).
+    /// When it happens, s.
     pub time_s: f64,
     /// How the controller learns of it.
     pub known: Knowledge,
+}
+
+/// One level of a `levels` factor: its name and its fault (`None`: the healthy vehicle).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Level {
+    /// The name (the column value, and what criteria filters name).
+    pub name: String,
+    /// The fault, if any.
+    pub fault: Option<FaultLevel>,
 }
 
 /// A factor of the campaign.
@@ -271,12 +280,12 @@ pub enum Factor {
         /// How values are chosen.
         spec: Spec,
     },
-    /// Fault levels (`None` in a level list is "no fault").
+    /// Fault levels.
     Levels {
         /// Name (the column).
         name: String,
         /// The levels, in the file's order (a level with several fins is one level per fin).
-        levels: Vec<Option<FaultLevel>>,
+        levels: Vec<Level>,
     },
 }
 
@@ -837,7 +846,7 @@ impl Campaign {
     }
 
     /// The levels factors, in factor order: (name, levels).
-    pub fn level_factors(&self) -> Vec<(&str, &[Option<FaultLevel>])> {
+    pub fn level_factors(&self) -> Vec<(&str, &[Level])> {
         self.factors
             .iter()
             .filter_map(|f| match f {
@@ -1016,7 +1025,7 @@ impl Campaign {
         }
         let fin_max = scn.vehicle.fins.max_rad;
         for ((_, levels), &l) in self.level_factors().iter().zip(&sample.levels) {
-            let Some(level) = &levels[l] else {
+            let Some(level) = &levels[l].fault else {
                 continue;
             };
             let mode = match level.mode {
@@ -1176,21 +1185,13 @@ fn factor(
         if levels.is_empty() {
             return Err(bad("levels", "must not be empty".into()));
         }
-        let mut out: Vec<Option<FaultLevel>> = Vec::new();
+        let mut out: Vec<Level> = Vec::new();
         for (j, l) in levels.iter().enumerate() {
             for lv in fault_levels(c, path, &format!("factors[{k}].levels[{j}]"), l, bases)? {
-                if out
-                    .iter()
-                    .flatten()
-                    .any(|o| Some(&o.name) == lv.as_ref().map(|x| &x.name))
-                    || (lv.is_none() && out.iter().any(Option::is_none))
-                {
+                if out.iter().any(|o| o.name == lv.name) {
                     return Err(bad(
                         &format!("levels[{j}]"),
-                        format!(
-                            "a second level named `{}`",
-                            lv.as_ref().map_or("none", |x| x.name.as_str())
-                        ),
+                        format!("a second level named `{}`", lv.name),
                     ));
                 }
                 out.push(lv);
@@ -1416,15 +1417,28 @@ fn fault_levels(
     key: &str,
     l: &LevelFile,
     bases: &[Base],
-) -> Result<Vec<Option<FaultLevel>>> {
+) -> Result<Vec<Level>> {
     let k = |n: &str| format!("{key}.{n}");
     let bad =
         |n: &str, why: String| -> crate::Error { InputError::invalid(path, k(n), why).into() };
     let Some(mode_name) = l.mode else {
-        if !l.fins.is_empty() || l.angle_deg.is_some() || l.factor.is_some() {
-            return Err(bad("mode", "missing: a level without `mode` is the healthy vehicle and takes no fins, angle or factor".into()));
+        if !l.fins.is_empty()
+            || l.angle_deg.is_some()
+            || l.factor.is_some()
+            || l.rate_factor.is_some()
+            || l.lag_factor.is_some()
+            || l.time_s.is_some()
+        {
+            return Err(bad("mode", "missing: a level without `mode` is the healthy vehicle and takes no fins, angle, factors or time".into()));
         }
-        return Ok(vec![None]);
+        let name = l.name.clone().unwrap_or_else(|| "healthy".into());
+        if name.trim().is_empty() || name.contains([',', '"', '\n', '\r']) {
+            return Err(bad(
+                "name",
+                "must not be empty nor hold a comma, quote or line break".into(),
+            ));
+        }
+        return Ok(vec![Level { name, fault: None }]);
     };
     let mode = match mode_name {
         FaultModeName::Stuck => {
@@ -1514,13 +1528,16 @@ fn fault_levels(
                 "must not be empty nor hold a comma, quote or line break".into(),
             ));
         }
-        out.push(Some(FaultLevel {
-            name,
-            fin: (*fin - 1) as usize,
-            mode,
-            time_s: time,
-            known: l.known,
-        }));
+        out.push(Level {
+            name: name.clone(),
+            fault: Some(FaultLevel {
+                name,
+                fin: (*fin - 1) as usize,
+                mode,
+                time_s: time,
+                known: l.known,
+            }),
+        });
     }
     Ok(out)
 }
@@ -1605,7 +1622,7 @@ fn criterion(
                 .collect::<Result<Vec<_>>>()?,
         ),
     };
-    let level_factors: Vec<(&str, &[Option<FaultLevel>])> = factors
+    let level_factors: Vec<(&str, &[Level])> = factors
         .iter()
         .filter_map(|f| match f {
             Factor::Levels { name, levels } => Some((name.as_str(), levels.as_slice())),
@@ -1625,7 +1642,7 @@ fn criterion(
             let j = level_factors[fi]
                 .1
                 .iter()
-                .position(|l| l.as_ref().map_or("none", |x| x.name.as_str()) == n)
+                .position(|l| &l.name == n)
                 .ok_or_else(|| {
                     bad(
                         &format!("levels.{fname}[{i}]"),
