@@ -5,8 +5,8 @@
 #    root, non-interactive), and playwright-core pinned by scripts/report-check/package-lock.json
 #    into target/report-check (no browser download: the check drives /usr/bin/chromium).
 # 2. Writes the reports: `compare --report` for every shipped scenario into
-#    target/ci-reports/<name>/, and target/ci-out/report.html and target/ci-reproduce/ when an
-#    earlier CI step has not already written them.
+#    target/ci-reports/<name>/, and target/ci-out/report.html, target/ci-reproduce/ and the
+#    smoke campaign's target/ci-campaign/ when an earlier CI step has not already written them.
 # 3. Runs scripts/check-reports.mjs with its self-test on all of them; screenshots go to
 #    target/report-screenshots/. Extra arguments are more report files, directories or globs.
 set -euo pipefail
@@ -50,7 +50,10 @@ fi
 if [ ! -d target/ci-reproduce ]; then
   "$xrudder" reproduce --scenarios scenarios --out target/ci-reproduce >/dev/null
 fi
+if [ ! -f target/ci-campaign/report.html ]; then
+  "$xrudder" campaign campaigns/smoke.toml --out target/ci-campaign --force --quiet >/dev/null
+fi
 
 node scripts/check-reports.mjs --self-test target/ci-out/report.html \
-  target/ci-out target/ci-reports target/ci-reproduce "$@"
+  target/ci-out target/ci-reports target/ci-reproduce target/ci-campaign "$@"
 echo "report check: $((SECONDS - start)) s in all, $((SECONDS - installed)) s without the installs"

@@ -1,14 +1,17 @@
 //! Monte Carlo: one scenario run over many seeds (waves, current variation, sensor noise),
-//! for each controller, on any number of threads. Every run is seeded from its index alone
-//! and results are stored by index, so the output is bit-identical whatever the thread count.
+//! for each controller, on any number of threads: a seed-only campaign
+//! ([`Campaign::seeds_only`]) flown on the campaigns' machinery and kept in memory. Every run
+//! is seeded from its index alone and results are taken in index order, so the output is
+//! bit-identical whatever the thread count.
 
 use std::fmt::Write as _;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use crate::error::{Error, Result};
-use crate::evaluate::metrics::{csv_field, push_metric, Metrics, MetricsSink, METRIC_NAMES};
-use crate::sim::controllers::{run_design_into, ControllerDesigns, ControllerKind};
+use crate::evaluate::campaign::execute::{nominal_designs, ordered, run_cell};
+use crate::evaluate::campaign::results::Row;
+use crate::evaluate::campaign::Campaign;
+use crate::evaluate::metrics::{csv_field, push_metric, Metrics, METRIC_NAMES, N_METRICS};
+use crate::sim::controllers::ControllerKind;
 use crate::sim::scenario::Scenario;
 
 /// One Monte Carlo case's result.
@@ -93,113 +96,60 @@ pub fn monte_carlo_with_progress(
             "monte carlo: {runs} runs is more than the {MAX_RUNS} allowed"
         )));
     }
-    let d = ControllerDesigns::new(scn, kinds);
-    let fault = scn.faults.first().map(|f| f.time_s);
-    let jobs: Vec<(u64, ControllerKind)> = (0..runs as u64)
-        .flat_map(|i| kinds.iter().map(move |k| (base_seed.wrapping_add(i), *k)))
-        .collect();
-    // (metrics, failure, lost control, first violation, tracking degraded)
-    type Outcome = Result<(
-        Metrics,
-        Option<String>,
-        bool,
-        Option<(f64, &'static str)>,
-        bool,
-    )>;
-    let slots: Vec<Mutex<Option<Outcome>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let stop = AtomicBool::new(false);
+    // A seed-only campaign on the campaigns' machinery: cell k is (seed k / controllers,
+    // controller k mod controllers), the order of the cases.
+    let mut base = scn.clone();
+    base.seed = base_seed;
+    let camp = Campaign::seeds_only(&base, kinds, runs as u64);
+    let designs = nominal_designs(&camp);
+    let cells = camp.cells() as usize;
+    let mut cases = Vec::with_capacity(cells);
     let t0 = std::time::Instant::now();
-    let spawned = std::thread::scope(|s| -> std::io::Result<()> {
-        for _ in 0..worker_threads(threads, jobs.len()) {
-            let worker = std::thread::Builder::new().spawn_scoped(s, || loop {
-                if stop.load(Ordering::Relaxed) {
-                    break;
+    ordered(
+        cells,
+        0,
+        worker_threads(threads, cells),
+        &|c| run_cell(&camp, &designs, c as u64),
+        &mut |c, rows: Vec<Row>| {
+            for r in rows {
+                if r.failed.iter().any(|f| f == "cannot-run") {
+                    return Err(Error::Numerical(r.reason));
                 }
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some((seed, kind)) = jobs.get(i).copied() else {
-                    break;
-                };
-                let mut sc = scn.clone();
-                sc.seed = seed;
-                if let Some(w) = &mut sc.environment.waves {
-                    w.seed = seed;
-                }
-                // Only the metrics are kept: no log, the metrics accumulate as the rows come.
-                let mut sink = MetricsSink::new(fault);
-                let r = match d.get(kind) {
-                    Err(why) => Ok((
-                        sink.metrics(),
-                        Some(format!("design refused: {why}")),
-                        false,
-                        None,
-                        false,
-                    )),
-                    Ok(design) => run_design_into(&sc, design, &mut sink).map(|summary| {
-                        let failure = summary.status.failed().then(|| summary.status.to_string());
-                        let first = summary
-                            .envelope_violations
-                            .first()
-                            .map(|e| (e.time_s, e.reason));
-                        (
-                            sink.metrics(),
-                            failure,
-                            summary.lost_control,
-                            first,
-                            summary.tracking_degraded,
-                        )
-                    }),
-                };
-                if let Ok(mut slot) = slots[i].lock() {
-                    *slot = Some(r);
-                }
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len());
-            });
-            if let Err(e) = worker {
-                // The workers already started stop at their next case.
-                stop.store(true, Ordering::Relaxed);
-                return Err(e);
+                let kind = camp.controllers[r.controller];
+                let mut m = [f64::NAN; N_METRICS];
+                m.copy_from_slice(&r.metrics[..N_METRICS]);
+                let failure = r
+                    .failed
+                    .iter()
+                    .any(|f| f == "design-refused" || f == "diverged")
+                    .then_some(r.reason);
+                cases.push(Case {
+                    seed: r.seed,
+                    kind,
+                    metrics: Metrics::from_values(m),
+                    failure,
+                    lost_control: r.lost_control,
+                    first_violation: r.first_violation,
+                    tracking_degraded: r.tracking_degraded,
+                });
             }
+            progress(c + 1, cells);
+            Ok(())
+        },
+    )
+    .map_err(|e| match e {
+        Error::Numerical(m) if !m.starts_with("cannot run") => {
+            Error::Numerical(format!("monte carlo: {m}"))
         }
-        Ok(())
-    });
-    spawned
-        .map_err(|e| Error::Numerical(format!("monte carlo: cannot start a worker thread: {e}")))?;
-    let mut cases = Vec::with_capacity(jobs.len());
-    for (i, (seed, kind)) in jobs.iter().enumerate() {
-        let r = slots[i]
-            .lock()
-            .map_err(|_| Error::Numerical("monte carlo: a worker thread panicked".into()))?
-            .take()
-            .ok_or_else(|| Error::Numerical("monte carlo: a case was not run".into()))?;
-        let (metrics, failure, lost_control, first_violation, tracking_degraded) = r?;
-        cases.push(Case {
-            seed: *seed,
-            kind: *kind,
-            metrics,
-            failure,
-            lost_control,
-            first_violation,
-            tracking_degraded,
-        });
-    }
+        e => e,
+    })?;
     Ok(MonteCarlo {
         cases,
         wall_s: t0.elapsed().as_secs_f64(),
     })
 }
 
-/// Quantile `q` ∈ [0, 1] of sorted data (linear interpolation).
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
-}
+pub use crate::evaluate::metrics::quantile;
 
 impl MonteCarlo {
     /// The cases that failed.

@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 use std::io::{BufRead as _, Write as _};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use super::plan::{Bound, Campaign, Target, EXTRA_METRICS};
@@ -113,7 +113,7 @@ pub(crate) struct Flight {
     pub(crate) metrics: Vec<f64>,
     pub(crate) lost_control: bool,
     pub(crate) tracking_degraded: bool,
-    pub(crate) first_violation: String,
+    pub(crate) first_violation: Option<(f64, &'static str)>,
     /// (category, reason) when it did not fly to its end.
     pub(crate) failure: Option<(&'static str, String)>,
 }
@@ -137,7 +137,7 @@ pub(crate) fn fly(
                 metrics: nan_metrics(),
                 lost_control: false,
                 tracking_degraded: false,
-                first_violation: String::new(),
+                first_violation: None,
                 failure: Some(("design-refused", format!("design refused: {why}"))),
             }
         }
@@ -154,7 +154,7 @@ pub(crate) fn fly(
             metrics: nan_metrics(),
             lost_control: false,
             tracking_degraded: false,
-            first_violation: String::new(),
+            first_violation: None,
             failure: Some(("cannot-run", format!("cannot run: {e}"))),
         },
         Ok(summary) => {
@@ -170,8 +170,7 @@ pub(crate) fn fly(
                 first_violation: summary
                     .envelope_violations
                     .first()
-                    .map(|e| format!("{} {}", e.time_s, e.reason))
-                    .unwrap_or_default(),
+                    .map(|e| (e.time_s, e.reason)),
                 failure: failed.then(|| ("diverged", summary.status.to_string())),
             }
         }
@@ -247,7 +246,7 @@ pub fn run_cell(camp: &Campaign, designs: &[ControllerDesigns], cell: u64) -> Ve
             metrics: nan_metrics(),
             lost_control: false,
             tracking_degraded: false,
-            first_violation: String::new(),
+            first_violation: None,
             failed: Vec::new(),
             reason: String::new(),
         })
@@ -484,114 +483,49 @@ fn run_units(
     let total = mine.len() as u64 * runs_per_unit;
     let limit = opts.limit;
     let t0 = std::time::Instant::now();
-    let rows_file = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&part.rows)
-        .map_err(io_err(&part.rows))?;
-    let done_file = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&part.done)
-        .map_err(io_err(&part.done))?;
-    let mut len0 = std::fs::metadata(&part.rows)
+    let append = |p: &Path| {
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(p)
+            .map_err(io_err(p))
+    };
+    let mut rows_out = std::io::BufWriter::new(append(&part.rows)?);
+    let mut done_out = append(&part.done)?;
+    let mut len = std::fs::metadata(&part.rows)
         .map_err(io_err(&part.rows))?
         .len();
-    struct Writer {
-        rows: std::io::BufWriter<std::fs::File>,
-        done: std::fs::File,
-        next: usize,
-        pending: BTreeMap<usize, Vec<Row>>,
-        len: u64,
-    }
-    let writer = Mutex::new(Writer {
-        rows: std::io::BufWriter::new(rows_file),
-        done: done_file,
-        next: start,
-        pending: BTreeMap::new(),
-        len: std::mem::take(&mut len0),
-    });
-    let next = AtomicUsize::new(start);
-    let stop = AtomicBool::new(false);
-    let failure: Mutex<Option<Error>> = Mutex::new(None);
-    let done_runs = AtomicU64::new(start as u64 * runs_per_unit);
-    let flown = AtomicU64::new(0);
-    let threads = opts.threads.clamp(1, 256).min(mine.len().max(1));
+    let mut flown = 0u64;
+    let mut done_units = start;
     let m = &manifest;
-    let spawned = std::thread::scope(|s| -> std::io::Result<()> {
-        for _ in 0..threads {
-            let r = std::thread::Builder::new().spawn_scoped(s, || loop {
-                if stop.load(Ordering::Relaxed) {
-                    break;
-                }
-                let p = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&u) = mine.get(p) else {
-                    break;
-                };
-                let mut rows = work(u);
-                if let Some(l) = limit {
-                    rows.retain(|r| r.index < l);
-                }
-                flown.fetch_add(rows.len() as u64, Ordering::Relaxed);
-                let Ok(mut w) = writer.lock() else {
-                    stop.store(true, Ordering::Relaxed);
-                    break;
-                };
-                w.pending.insert(p, rows);
-                let res = (|| -> std::io::Result<()> {
-                    while let Some(rows) = {
-                        let n = w.next;
-                        w.pending.remove(&n)
-                    } {
-                        let mut bytes = 0u64;
-                        for r in &rows {
-                            let line = r.csv(m);
-                            bytes += line.len() as u64;
-                            w.rows.write_all(line.as_bytes())?;
-                        }
-                        w.rows.flush()?;
-                        w.len += bytes;
-                        w.next += 1;
-                        let line = format!("{} {}\n", w.next, w.len);
-                        w.done.write_all(line.as_bytes())?;
-                    }
-                    Ok(())
-                })();
-                drop(w);
-                if let Err(e) = res {
-                    if let Ok(mut f) = failure.lock() {
-                        f.get_or_insert(Error::Output {
-                            file: part.rows.clone(),
-                            error: e,
-                        });
-                    }
-                    stop.store(true, Ordering::Relaxed);
-                    break;
-                }
-                let d = done_runs.fetch_add(runs_per_unit, Ordering::Relaxed) + runs_per_unit;
-                progress(d.min(total), total);
-            });
-            if let Err(e) = r {
-                stop.store(true, Ordering::Relaxed);
-                return Err(e);
+    ordered(
+        mine.len(),
+        start,
+        opts.threads,
+        &|p| {
+            let mut rows = work(mine[p]);
+            if let Some(l) = limit {
+                rows.retain(|r| r.index < l);
             }
-        }
-        Ok(())
-    });
-    spawned
-        .map_err(|e| Error::Numerical(format!("campaign: cannot start a worker thread: {e}")))?;
-    if let Some(e) = failure.into_inner().ok().flatten() {
-        return Err(e);
-    }
-    let w = writer
-        .into_inner()
-        .map_err(|_| Error::Numerical("campaign: a worker thread panicked".into()))?;
-    if w.next != mine.len() {
-        return Err(Error::Numerical(format!(
-            "campaign: {} of {} units were flown (a worker thread stopped)",
-            w.next,
-            mine.len()
-        )));
-    }
-    w.rows
+            rows
+        },
+        &mut |_, rows: Vec<Row>| {
+            let err = io_err(&part.rows);
+            for r in &rows {
+                let line = r.csv(m);
+                len += line.len() as u64;
+                rows_out.write_all(line.as_bytes()).map_err(&err)?;
+            }
+            rows_out.flush().map_err(&err)?;
+            done_units += 1;
+            done_out
+                .write_all(format!("{done_units} {len}\n").as_bytes())
+                .map_err(io_err(&part.done))?;
+            flown += rows.len() as u64;
+            progress((done_units as u64 * runs_per_unit).min(total), total);
+            Ok(())
+        },
+    )?;
+    rows_out
         .into_inner()
         .map_err(|e| Error::Output {
             file: part.rows.clone(),
@@ -602,10 +536,93 @@ fn run_units(
     Ok(Outcome::Flown {
         manifest: Box::new(manifest),
         rows: part.rows.clone(),
-        flown: flown.into_inner(),
+        flown,
         resumed,
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// Compute `work(p)` for positions `start..n` on `threads` scoped threads (at least 1, at
+/// most 256 and one per position) and hand each result to `sink` in position order, from
+/// whichever thread completes the next one; results that are ready early wait in a reorder
+/// buffer (at most about one per thread). The first error of `sink` stops the workers at
+/// their next position and is returned.
+///
+/// # Errors
+///
+/// `sink`'s first error, a worker thread that could not start or panicked.
+pub fn ordered<T: Send>(
+    n: usize,
+    start: usize,
+    threads: usize,
+    work: &(dyn Fn(usize) -> T + Sync),
+    sink: &mut (dyn FnMut(usize, T) -> Result<()> + Send),
+) -> Result<()> {
+    struct Order<'a, T> {
+        next: usize,
+        pending: BTreeMap<usize, T>,
+        sink: &'a mut (dyn FnMut(usize, T) -> Result<()> + Send),
+        error: Option<Error>,
+    }
+    let order = Mutex::new(Order {
+        next: start,
+        pending: BTreeMap::new(),
+        sink,
+        error: None,
+    });
+    let next = AtomicUsize::new(start);
+    let stop = AtomicBool::new(false);
+    let threads = threads.clamp(1, 256).min(n.saturating_sub(start).max(1));
+    let spawned = std::thread::scope(|s| -> std::io::Result<()> {
+        for _ in 0..threads {
+            let r = std::thread::Builder::new().spawn_scoped(s, || loop {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                let p = next.fetch_add(1, Ordering::Relaxed);
+                if p >= n {
+                    break;
+                }
+                let value = work(p);
+                let Ok(mut o) = order.lock() else {
+                    stop.store(true, Ordering::Relaxed);
+                    break;
+                };
+                o.pending.insert(p, value);
+                loop {
+                    let k = o.next;
+                    let Some(v) = o.pending.remove(&k) else {
+                        break;
+                    };
+                    if let Err(e) = (o.sink)(k, v) {
+                        o.error.get_or_insert(e);
+                        stop.store(true, Ordering::Relaxed);
+                        break;
+                    }
+                    o.next += 1;
+                }
+            });
+            if let Err(e) = r {
+                stop.store(true, Ordering::Relaxed);
+                return Err(e);
+            }
+        }
+        Ok(())
+    });
+    spawned.map_err(|e| Error::Numerical(format!("cannot start a worker thread: {e}")))?;
+    let o = order
+        .into_inner()
+        .map_err(|_| Error::Numerical("a worker thread panicked".into()))?;
+    if let Some(e) = o.error {
+        return Err(e);
+    }
+    if o.next != n {
+        return Err(Error::Numerical(format!(
+            "{} of {n} units were done (a worker thread stopped)",
+            o.next
+        )));
+    }
+    Ok(())
 }
 
 /// Remove `out`'s partial directory (after its rows were committed).

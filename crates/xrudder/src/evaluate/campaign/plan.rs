@@ -831,6 +831,38 @@ impl Campaign {
         Ok(camp)
     }
 
+    /// A seed-only campaign (what `montecarlo` flies): `scn` as its one base scenario, seeds
+    /// `scn.seed` + 0 … `seeds` − 1, every controller of `kinds`, the scenario's own
+    /// allocator, no factors and no criteria beyond the run's own end.
+    pub fn seeds_only(scn: &Scenario, kinds: &[ControllerKind], seeds: u64) -> Campaign {
+        Campaign {
+            name: scn.name.clone(),
+            description: scn.description.clone(),
+            source: scn.source.clone(),
+            bases: vec![Base {
+                name: scn.name.clone(),
+                path: scn.source.clone(),
+                scenario: scn.clone(),
+            }],
+            controllers: kinds.to_vec(),
+            allocators: vec![None],
+            seeds: seeds.max(1),
+            redesign: false,
+            settle_s: 30.0,
+            method: SamplingMethod::Grid,
+            samples: 1,
+            sampling_seed: 1,
+            factors: Vec::new(),
+            correlated: Vec::new(),
+            fail_on_lost_control: true,
+            fail_on_tracking_degraded: false,
+            criteria: Vec::new(),
+            search: None,
+            hash: String::new(),
+            lhs: Vec::new(),
+        }
+    }
+
     /// The numeric columns, in `runs.csv` order: each factor's, then each correlated set's.
     pub fn columns(&self) -> Vec<&Column> {
         let mut v: Vec<&Column> = Vec::new();
@@ -1002,9 +1034,10 @@ impl Campaign {
         seed: u64,
     ) -> std::result::Result<Scenario, String> {
         let mut scn = self.bases[base].scenario.clone();
+        // As `montecarlo`: the run's seed, and the waves' (a scenario's waves take its seed).
         scn.seed = scn.seed.wrapping_add(seed);
         if let Some(w) = &mut scn.environment.waves {
-            w.seed = w.seed.wrapping_add(seed);
+            w.seed = scn.seed;
         }
         let mut plant = scn.vehicle.clone();
         let mut perturbed_plant = false;

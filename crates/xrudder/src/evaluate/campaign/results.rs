@@ -15,8 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::plan::{metric_names, Campaign};
 use crate::error::{Error, Result};
-use crate::evaluate::metrics::csv_field;
-use crate::evaluate::montecarlo::quantile;
+use crate::evaluate::metrics::{csv_field, quantile};
 
 /// The format tag of a campaign manifest.
 pub const MANIFEST_FORMAT: &str = "xrudder-campaign-1";
@@ -178,8 +177,8 @@ pub struct Row {
     pub lost_control: bool,
     /// Its tracking was degraded.
     pub tracking_degraded: bool,
-    /// Its first envelope event (`time_s reason`), or empty.
-    pub first_violation: String,
+    /// Its first envelope event (time, reason), if any.
+    pub first_violation: Option<(f64, &'static str)>,
     /// The criteria it failed (also `invalid-sample`, `design-refused`, `diverged`,
     /// `cannot-run`, `lost_control`, `tracking_degraded`).
     pub failed: Vec<String>,
@@ -222,7 +221,12 @@ impl Row {
             ",{},{},{},{},{},{}",
             self.lost_control,
             self.tracking_degraded,
-            csv_field(&one_line(&self.first_violation)),
+            csv_field(
+                &self
+                    .first_violation
+                    .map(|(t, r)| format!("{t} {r}"))
+                    .unwrap_or_default()
+            ),
             self.success(),
             self.failed.join(";"),
             csv_field(&one_line(&self.reason))

@@ -66,7 +66,7 @@ pub fn run_unit(camp: &Campaign, designs: &[ControllerDesigns], u: u64) -> Vec<R
                 metrics: vec![f64::NAN; super::plan::metric_names().count()],
                 lost_control: false,
                 tracking_degraded: false,
-                first_violation: String::new(),
+                first_violation: None,
                 failed: Vec::new(),
                 reason: String::new(),
             };
