@@ -1,5 +1,6 @@
-//! Progress of long work on stderr: an indicatif bar with an ETA when stderr is a terminal,
-//! plain lines otherwise (`simulate: 1200/6001 rows, 20 %, ETA 12 s`), nothing with `--quiet`.
+//! Progress of long work on stderr: an indicatif bar with the rate and an ETA when stderr is a
+//! terminal, plain lines otherwise (`simulate: 1200/6001 rows, 20 %, ETA 12 s, 98.3 rows/s`),
+//! nothing with `--quiet`.
 //!
 //! Progress is shown for work of at least [`MIN_WORK`] plant steps (about a second of an
 //! optimised build), and only once it has run for [`DELAY_S`] seconds: short runs (the
@@ -152,7 +153,7 @@ impl Reporter {
                     .with_elapsed(elapsed)
                     .with_position(done as u64);
                     let template = format!(
-                        "{{prefix}}: [{{bar:30}}] {{pos}}/{{len}} {} ({{percent}} %, ETA {{eta}})",
+                        "{{prefix}}: [{{bar:30}}] {{pos}}/{{len}} {} ({{percent}} %, {{per_sec}}, ETA {{eta}})",
                         self.unit
                     );
                     if let Ok(style) = ProgressStyle::with_template(&template) {
@@ -181,8 +182,13 @@ impl Reporter {
                     let eta = secs * (total - done) as f64 / done as f64;
                     format!("ETA {}", short_duration(eta))
                 };
+                let rate = if secs > 0.0 {
+                    format!(", {:.1} {}/s", done as f64 / secs, self.unit)
+                } else {
+                    String::new()
+                };
                 let line = format!(
-                    "{}: {done}/{total} {}, {pct} %, {tail}\n",
+                    "{}: {done}/{total} {}, {pct} %, {tail}{rate}\n",
                     self.label, self.unit
                 );
                 // Progress is best effort: a closed stderr must not end the command.
