@@ -96,6 +96,7 @@ impl Allocator {
             t_eff: t,
             p: t_pinv,
             fixed: [None; N_FINS],
+            p_planes: t_pinv,
         })
     }
 

@@ -42,11 +42,14 @@ impl Allocator {
 impl Allocator {
     /// What is left of each axis' authority with the fin health the allocator acts on, as
     /// fractions of the healthy tail's, `[rudder, stern, roll]`, each `(positive, negative)`
-    /// direction: for axis k, the largest deflection of that axis alone (the others held at
-    /// zero, the fixed fins' lift cancelled by the free fins) that keeps every fin within
-    /// ±δ_max, divided by the same with every fin healthy and the plain pseudo-inverse
-    /// (`δ_max / max_i |T⁺ e_k|_i`). Each is within [0, 1]; all are 1 when the method does
-    /// not act on the health (every method but
+    /// direction: for axis k, the largest deflection of that axis alone that keeps every fin
+    /// within ±δ_max, divided by the same with every fin healthy and the plain pseudo-inverse
+    /// (`δ_max / max_i |T⁺ e_k|_i`). For the two planes, the other plane is held at zero and
+    /// roll is left free, as the saturation rule does once a fin has failed (roll gives way
+    /// first): the fixed fins' rudder and stern lift are cancelled by the free fins and the
+    /// plane moved along the minimum-norm solution of the two plane rows. For roll, both
+    /// planes are held and the fixed fins' lift cancelled on all three axes. Each is within
+    /// [0, 1]; all are 1 when the method does not act on the health (every method but
     /// [`Method::FailureAware`](super::Method::FailureAware)) or every fin is healthy. A fin
     /// stuck at its limit leaves 0 in the directions it cannot be cancelled in.
     pub fn authority(&self) -> [(f64, f64); 3] {
@@ -57,21 +60,32 @@ impl Allocator {
         let m = self.fin_max;
         let (lo, hi) = ([-m; N_FINS], [m; N_FINS]);
         let zero = nalgebra::SVector::<f64, 3>::zeros();
-        let raw0 = super::pseudo_inverse::solve(&self.t_eff, &zero, &self.fixed, &self.p).2;
-        // Without the fixed fins cancelled there is no reach.
-        let cancelled = super::pseudo_inverse::within(&raw0, &self.fixed, &lo, &hi);
+        // The fins that cancel the fixed fins' lift: on the planes only (roll free), and on
+        // all three axes for the roll authority.
+        let (base, mut r, _) =
+            super::pseudo_inverse::solve(&self.t_eff, &zero, &self.fixed, &self.p_planes);
+        r[super::Axis::Roll.index()] = 0.0;
+        let planes0 = base + self.p_planes * r;
+        let all0 = super::pseudo_inverse::solve(&self.t_eff, &zero, &self.fixed, &self.p).2;
         let mut out = [(1.0, 1.0); 3];
         for (k, o) in out.iter_mut().enumerate() {
+            let (raw0, p) = if k == super::Axis::Roll.index() {
+                (&all0, &self.p)
+            } else {
+                (&planes0, &self.p_planes)
+            };
+            // Without the fixed fins cancelled there is no reach.
+            let cancelled = super::pseudo_inverse::within(raw0, &self.fixed, &lo, &hi);
             let healthy_col: nalgebra::SVector<f64, N_FINS> = self.t_pinv.column(k).into();
             let peak = healthy_col.amax();
             if peak.is_nan() || peak <= 0.0 {
                 continue;
             }
             let healthy = m / peak;
-            let col: nalgebra::SVector<f64, N_FINS> = self.p.column(k).into();
+            let col: nalgebra::SVector<f64, N_FINS> = p.column(k).into();
             let frac = |dir: &nalgebra::SVector<f64, N_FINS>| {
                 let f = if cancelled {
-                    super::saturation::max_step(dir, &raw0, &lo, &hi, healthy) / healthy
+                    super::saturation::max_step(dir, raw0, &lo, &hi, healthy) / healthy
                 } else {
                     0.0
                 };
@@ -89,17 +103,25 @@ impl Allocator {
 
 /// The saturation rule of the failure-aware method once it knows of a failed fin: the
 /// configured rule ([`SaturationMode`](super::SaturationMode)) on the depth and heading
-/// demands alone (in the configured order, roll taken out of it), then the roll demand with
-/// the room that is left. With a fin gone the tail can seldom hold the roll trim (a
-/// propeller's torque) and both planes at once, and roll is the one axis the hull restores
-/// by itself (the metacentric height, BG), while depth and heading have no restoring: so
-/// roll gives way first. The healthy tail keeps the configured rule unchanged.
+/// demands alone (in the configured order, roll taken out of it) with roll left free, then
+/// the rest of the roll demand with the room that is left. With a fin gone the tail can
+/// seldom hold the roll trim (a propeller's torque) and both planes at once, and roll is the
+/// one axis the hull restores by itself (the metacentric height, BG), while depth and heading
+/// have no restoring: so roll gives way first. The planes are served along `pp`'s columns, the
+/// weighted minimum-norm solution of the two plane rows alone (`weighted::planes_pinv`): they
+/// do not hold roll at zero, which would spend fin travel on an axis that gives way anyway
+/// and stop the planes short. The roll they leave (the demand less what the planes' fins
+/// make, `t_eff`) is then served along `p`'s roll column, which moves no plane when three
+/// fins are free. The healthy tail keeps the configured rule unchanged.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn roll_last(
     mode: super::SaturationMode,
     order: [super::Axis; 3],
     r: &nalgebra::SVector<f64, 3>,
     base: &nalgebra::SVector<f64, N_FINS>,
+    pp: &SMatrix<f64, 4, 3>,
     p: &SMatrix<f64, 4, 3>,
+    t_eff: &SMatrix<f64, 3, 4>,
     lo: &[f64; N_FINS],
     hi: &[f64; N_FINS],
 ) -> nalgebra::SVector<f64, N_FINS> {
@@ -113,19 +135,20 @@ pub(super) fn roll_last(
         }
     }
     planes_first[2] = Axis::Roll;
+    let k = Axis::Roll.index();
     let mut planes = *r;
-    planes[Axis::Roll.index()] = 0.0;
+    planes[k] = 0.0;
     let from = match mode {
-        SaturationMode::Scale => super::saturation::scale(&planes, base, p, lo, hi),
+        SaturationMode::Scale => super::saturation::scale(&planes, base, pp, lo, hi),
         SaturationMode::Priority => {
-            super::priority::prioritize(planes_first, &planes, base, p, lo, hi)
+            super::priority::prioritize(planes_first, &planes, base, pp, lo, hi)
         }
         SaturationMode::Balanced => {
-            super::saturation::balanced(planes_first, &planes, base, p, lo, hi)
+            super::saturation::balanced(planes_first, &planes, base, pp, lo, hi)
         }
     };
     let mut roll = nalgebra::SVector::<f64, 3>::zeros();
-    roll[Axis::Roll.index()] = r[Axis::Roll.index()];
+    roll[k] = r[k] - (t_eff * (from - base))[k];
     super::priority::prioritize(planes_first, &roll, &from, p, lo, hi)
 }
 
@@ -261,6 +284,42 @@ mod tests {
         assert!(a.authority()[1].1.abs() < TOL);
         let b = a.with_method(Method::PseudoInverse);
         assert_eq!(b.authority(), [(1.0, 1.0); 3]);
+    }
+
+    #[test]
+    fn with_a_fin_lost_roll_gives_way_to_the_planes() {
+        // Cruciform, stern fin 1 floating: δs = ½ δ3, δr = ½ (δ2 + δ4), δp = ¼ (δ2 − δ3 − δ4).
+        // Rudder 0.6 m and stern 0.45 m with no roll: δ3 = 0.9 m, and holding roll at zero
+        // would need δ2 − δ4 = δ3, i.e. δ2 = 0.6 m + 0.45 m > m. With roll free the planes
+        // take δ2 = δ4 = 0.6 m (roll −0.225 m), then roll gets what fin 2 has left: it moves
+        // by +2 per unit roll (fin 4 by −2), 0.4 m of room, 0.2 m of roll: −0.025 m remains.
+        let m = 0.4;
+        let mut a = Allocator::new(cruciform_t(), m)
+            .expect("valid")
+            .with_method(Method::FailureAware);
+        a.set_health([
+            FinHealth::Floating,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+        ]);
+        let d = Virtual::new(0.6 * m, 0.45 * m, 0.0);
+        let out = a.allocate(d);
+        assert!(out.saturated);
+        check_invariants(&a, d, &out);
+        assert_virtual_close(
+            out.delivered,
+            Virtual::new(0.6 * m, 0.45 * m, -0.025 * m),
+            TOL,
+        );
+        let expect = [0.0, m, 0.9 * m, 0.2 * m];
+        for (f, e) in out.fins.iter().zip(expect) {
+            assert!(close(*f, e, TOL), "{:?}", out.fins);
+        }
+        // The stern authority with roll free: fin 3 alone (δs = ½ δ3), half of the healthy
+        // tail's either way.
+        let (up, down) = a.authority()[1];
+        assert!(close(up, 0.5, TOL) && close(down, 0.5, TOL), "{up} {down}");
     }
 
     #[test]

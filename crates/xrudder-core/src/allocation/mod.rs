@@ -218,6 +218,8 @@ pub struct Allocator {
     p: SMatrix<f64, 4, 3>,
     /// Fins whose angle is fixed (stuck, floating at 0).
     fixed: [Option<f64>; N_FINS],
+    /// The failure-aware saturation rule's inverse with roll free (`weighted::planes_pinv`).
+    p_planes: SMatrix<f64, 4, 3>,
 }
 
 impl Allocator {
@@ -247,13 +249,17 @@ impl Allocator {
         };
         self.t_eff = t_eff;
         self.fixed = fixed;
-        let weighted = self.method != Method::PseudoInverse || self.weights != [1.0; N_FINS];
+        // The failure-aware method on a healthy tail is the pseudo-inverse (with the weights,
+        // if any): what it adds is for failed fins.
+        let weighted = !matches!(self.method, Method::PseudoInverse | Method::FailureAware)
+            || self.weights != [1.0; N_FINS];
         let healthy = fixed.iter().all(Option::is_none) && t_eff == self.t;
         self.p = if healthy && !weighted {
             self.t_pinv
         } else {
             weighted::restricted_pinv(&t_eff, &free, &self.weights)
         };
+        self.p_planes = weighted::planes_pinv(&t_eff, &free, &self.weights, &self.p);
     }
 
     /// Allocates the virtual demand `d = [δr, δs, δp]ᵀ` to the four fins.
@@ -312,7 +318,14 @@ impl Allocator {
                 input_rejected,
             };
         }
-        let exact = if matches!(self.method, Method::Redistributed | Method::FailureAware) {
+        // Redistribution: always for that method; for the failure-aware one only once it
+        // knows of a failed fin (on the healthy tail it is the pseudo-inverse).
+        let redistributes = match self.method {
+            Method::Redistributed => true,
+            Method::FailureAware => !nominal,
+            _ => false,
+        };
+        let exact = if redistributes {
             redistributed::redistribute(&self.t_eff, &self.weights, &dv, raw, self.fixed, &lo, &hi)
         } else {
             None
@@ -328,7 +341,9 @@ impl Allocator {
                 self.priority,
                 &residual,
                 &base,
+                &self.p_planes,
                 &self.p,
+                &self.t_eff,
                 &lo,
                 &hi,
             ),

@@ -68,21 +68,36 @@ mod tests {
         // T⁺ d = [0.5, 0.1, 0.1, -0.3]: fin 1 passes 0.4, the other three can make up for it.
         let m = 0.4;
         let d = Virtual::new(0.1, 0.2, 0.2);
-        for method in [Method::Redistributed, Method::FailureAware] {
-            let a = Allocator::x_rudder(m).expect("valid").with_method(method);
-            let out = a.allocate(d);
-            assert!(out.saturated);
-            assert!(close(out.fins[0], m, TOL), "{:?}", out.fins);
-            assert_virtual_close(out.delivered, d, 1e-9);
-            check_invariants(&a, d, &out);
-        }
-        // The plain pseudo-inverse cannot deliver it.
+        let a = Allocator::x_rudder(m)
+            .expect("valid")
+            .with_method(Method::Redistributed);
+        let out = a.allocate(d);
+        assert!(out.saturated);
+        assert!(close(out.fins[0], m, TOL), "{:?}", out.fins);
+        assert_virtual_close(out.delivered, d, 1e-9);
+        check_invariants(&a, d, &out);
+        // The plain pseudo-inverse cannot deliver it, nor the failure-aware method on the
+        // healthy tail, which is the pseudo-inverse until a fin fails.
         let a = Allocator::x_rudder(m).expect("valid");
         assert!(!close(
             a.allocate(d).undelivered.to_vector().amax(),
             0.0,
             1e-9
         ));
+        let fa = a.with_method(Method::FailureAware);
+        assert_eq!(fa.allocate(d), a.allocate(d));
+        // With fin 4 known floating it re-solves with fins 1–3.
+        let mut fa = fa;
+        fa.set_health([
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+            FinHealth::Healthy,
+            FinHealth::Floating,
+        ]);
+        let d = Virtual::new(0.05, 0.05, 0.0);
+        let out = fa.allocate(d);
+        assert!(!out.saturated && out.fins[3] == 0.0, "{out:?}");
+        assert_virtual_close(out.delivered, d, TOL);
     }
 
     #[test]

@@ -62,11 +62,47 @@ pub(super) fn restricted_pinv(
     }
 }
 
+/// The plane columns of the failure-aware saturation rule: the rudder and stern columns are
+/// the weighted minimum-norm solution of the two plane rows of `t` alone over the free fins,
+/// `W⁻¹T₂ᵀ(T₂W⁻¹T₂ᵀ)⁻¹` (roll left to fall where it may); the roll column is `p`'s. When
+/// the free fins do not span the two planes, `p` itself.
+pub(super) fn planes_pinv(
+    t: &SMatrix<f64, 3, 4>,
+    free: &[bool; N_FINS],
+    w: &[f64; N_FINS],
+    p: &SMatrix<f64, 4, 3>,
+) -> SMatrix<f64, 4, 3> {
+    let mut t2 = SMatrix::<f64, 2, 4>::zeros();
+    let mut winv = SMatrix::<f64, 4, 4>::zeros();
+    for j in 0..N_FINS {
+        if free[j] && w[j] > 0.0 && w[j].is_finite() {
+            winv[(j, j)] = 1.0 / w[j];
+            t2[(0, j)] = t[(0, j)];
+            t2[(1, j)] = t[(1, j)];
+        }
+    }
+    let a = winv * t2.transpose();
+    let g = t2 * a;
+    let diag = g[(0, 0)] * g[(1, 1)];
+    let det = g.determinant();
+    let mut out = *p;
+    if diag > 0.0 && det.is_finite() && det / diag >= 1e-9 {
+        if let Some(gi) = g.try_inverse() {
+            let q = a * gi;
+            if q.iter().all(|x| x.is_finite()) {
+                out.set_column(0, &q.column(0));
+                out.set_column(1, &q.column(1));
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::test_util::*;
     use super::super::*;
-    use super::restricted_pinv;
+    use super::{planes_pinv, restricted_pinv};
 
     #[test]
     fn unit_weights_over_all_fins_give_the_pseudo_inverse() {
@@ -88,6 +124,32 @@ mod tests {
         let p = restricted_pinv(&t, &[true, false, false, true], &[1.0; N_FINS]);
         assert!(p.iter().all(|x| x.is_finite()));
         assert!(p.row(1).iter().chain(p.row(2).iter()).all(|x| *x == 0.0));
+    }
+
+    #[test]
+    fn plane_columns_leave_roll_free() {
+        let t = cruciform_t();
+        // Fin 1 (a stern fin) lost: the stern plane comes from fin 3 alone, δs = ½ δ3, so a
+        // unit stern demand is δ3 = 2, and the rudder from fins 2 and 4 equally (δr = ½(δ2 +
+        // δ4): 1 each), whatever roll they make; the roll column stays the exact inverse's.
+        let free = [false, true, true, true];
+        let p = restricted_pinv(&t, &free, &[1.0; N_FINS]);
+        let q = planes_pinv(&t, &free, &[1.0; N_FINS], &p);
+        let expect = [[0.0, 0.0], [1.0, 0.0], [0.0, 2.0], [1.0, 0.0]];
+        for (i, row) in expect.iter().enumerate() {
+            for (k, e) in row.iter().enumerate() {
+                assert!(close(q[(i, k)], *e, TOL), "{q}");
+            }
+        }
+        assert_eq!(q.column(2), p.column(2));
+        let planes = (t * q).fixed_view::<2, 2>(0, 0).into_owned();
+        assert!((planes - nalgebra::Matrix2::identity())
+            .iter()
+            .all(|x| fabs(*x) <= TOL));
+        // Both rudder fins gone: no rudder, the exact (damped) inverse is kept.
+        let free = [true, false, true, false];
+        let p = restricted_pinv(&t, &free, &[1.0; N_FINS]);
+        assert_eq!(planes_pinv(&t, &free, &[1.0; N_FINS], &p), p);
     }
 
     #[test]

@@ -120,8 +120,8 @@ impl ReferenceModel {
 
     /// Scale the limits: the rate may reach `rate_max · up` upwards (increasing value) and
     /// `rate_max · down` downwards, the acceleration `accel_max · accel` either way (the
-    /// state is kept; a rate beyond the new limit is brought within it at the next
-    /// [`ReferenceModel::update`]). Each factor is bounded to [`SCALE_MIN`, 1]; a non-finite
+    /// state is kept; a rate beyond the new limit is brought back within it at the
+    /// acceleration limit by the next [`ReferenceModel::update`]s). Each factor is bounded to [`SCALE_MIN`, 1]; a non-finite
     /// one counts as 1. `(1, 1, 1)` restores the configuration's limits.
     pub fn scale_limits(&mut self, up: f64, down: f64, accel: f64) {
         let f = |x: f64| {
@@ -186,6 +186,18 @@ impl ReferenceModel {
             }
             let jerk = w * w * w * e - k * w * w * s.rate - k * w * s.accel;
             s.value += h * s.rate;
+            if s.rate > r_up || s.rate < -r_down {
+                // Beyond limits lowered since the last step (`scale_limits`): back within them
+                // at the acceleration limit, not at once, so the reference never asks for
+                // more deceleration than the shaping allows.
+                s.rate = if s.rate > r_up {
+                    (s.rate - h * a_max).max(r_up)
+                } else {
+                    (s.rate + h * a_max).min(-r_down)
+                };
+                s.accel = 0.0;
+                continue;
+            }
             s.rate = (s.rate + h * s.accel).clamp(-r_down, r_up);
             s.accel = (s.accel + h * jerk).clamp(-a_max, a_max);
             // At the rate limit the acceleration may not push further out.
@@ -245,6 +257,36 @@ mod tests {
         m.scale_limits(1.0, 1.0, 1.0);
         let (v, _, _) = run(&mut m, 10.0, 200.0, 0.1);
         assert!((v - 0.2).abs() < 1e-12, "{v}");
+    }
+
+    #[test]
+    fn a_rate_beyond_lowered_limits_comes_back_at_the_acceleration_limit() {
+        let mut m = ReferenceModel::new(config(false), 0.0).expect("valid");
+        let (v, _, _) = run(&mut m, 100.0, 60.0, 0.1);
+        assert!((v - 0.2).abs() < 1e-12 && (m.reference().rate - 0.2).abs() < 1e-12);
+        // Rate limit to 0.25 × 0.2 = 0.05, acceleration limit to 0.5 × 0.1 = 0.05: the rate
+        // falls by 0.05 per second (0.15 after 1 s), reaches 0.05 after 3 s and stays there.
+        m.scale_limits(0.25, 1.0, 0.5);
+        let mut prev = m.reference();
+        for step in 1..=40 {
+            let s = m.update(100.0, 0.1);
+            let t = step as f64 * 0.1;
+            let expect = (0.2 - 0.05 * t).max(0.05);
+            assert!(
+                (s.rate - expect).abs() < 1e-12,
+                "t {t}: {} vs {expect}",
+                s.rate
+            );
+            // Moving on with the rate it has (no jump in the value).
+            assert!(s.value > prev.value && s.value - prev.value <= 0.1 * prev.rate + 1e-12);
+            prev = s;
+        }
+        // Downwards the same, and a rate within the limits is not touched.
+        let mut m = ReferenceModel::new(config(false), 0.0).expect("valid");
+        run(&mut m, -100.0, 60.0, 0.1);
+        m.scale_limits(1.0, 0.5, 1.0);
+        let s = m.update(-100.0, 0.1);
+        assert!((s.rate + 0.19).abs() < 1e-12, "{}", s.rate);
     }
 
     #[test]
