@@ -120,8 +120,9 @@ impl ReferenceModel {
 
     /// Scale the limits: the rate may reach `rate_max · up` upwards (increasing value) and
     /// `rate_max · down` downwards, the acceleration `accel_max · accel` either way (the
-    /// state is kept; a rate beyond the new limit is brought back within it at the
-    /// acceleration limit by the next [`ReferenceModel::update`]s). Each factor is bounded to [`SCALE_MIN`, 1]; a non-finite
+    /// state is kept; a rate beyond the new limit is brought back within it by the next
+    /// [`ReferenceModel::update`]s, at the configured acceleration limit times the factor of
+    /// the opposite direction, the one that slows it). Each factor is bounded to [`SCALE_MIN`, 1]; a non-finite
     /// one counts as 1. `(1, 1, 1)` restores the configuration's limits.
     pub fn scale_limits(&mut self, up: f64, down: f64, accel: f64) {
         let f = |x: f64| {
@@ -188,12 +189,13 @@ impl ReferenceModel {
             s.value += h * s.rate;
             if s.rate > r_up || s.rate < -r_down {
                 // Beyond limits lowered since the last step (`scale_limits`): back within them
-                // at the acceleration limit, not at once, so the reference never asks for
-                // more deceleration than the shaping allows.
+                // at the acceleration limit of the direction that slows it (slowing a rate
+                // upwards takes the authority downwards), not at once: the reference never
+                // asks for more deceleration than the shaping allows.
                 s.rate = if s.rate > r_up {
-                    (s.rate - h * a_max).max(r_up)
+                    (s.rate - h * c.accel_max * self.scale.1).max(r_up)
                 } else {
-                    (s.rate + h * a_max).min(-r_down)
+                    (s.rate + h * c.accel_max * self.scale.0).min(-r_down)
                 };
                 s.accel = 0.0;
                 continue;
@@ -264,9 +266,10 @@ mod tests {
         let mut m = ReferenceModel::new(config(false), 0.0).expect("valid");
         let (v, _, _) = run(&mut m, 100.0, 60.0, 0.1);
         assert!((v - 0.2).abs() < 1e-12 && (m.reference().rate - 0.2).abs() < 1e-12);
-        // Rate limit to 0.25 × 0.2 = 0.05, acceleration limit to 0.5 × 0.1 = 0.05: the rate
-        // falls by 0.05 per second (0.15 after 1 s), reaches 0.05 after 3 s and stays there.
-        m.scale_limits(0.25, 1.0, 0.5);
+        // Rate limit up to 0.25 × 0.2 = 0.05; slowing it takes the downward authority, 0.5 of
+        // the acceleration limit 0.1: the rate falls by 0.05 per second (0.15 after 1 s),
+        // reaches 0.05 after 3 s and stays there (whatever the acceleration factor).
+        m.scale_limits(0.25, 0.5, 0.2);
         let mut prev = m.reference();
         for step in 1..=40 {
             let s = m.update(100.0, 0.1);
@@ -281,12 +284,12 @@ mod tests {
             assert!(s.value > prev.value && s.value - prev.value <= 0.1 * prev.rate + 1e-12);
             prev = s;
         }
-        // Downwards the same, and a rate within the limits is not touched.
+        // Downwards the same with the upward factor: −0.2 towards −0.1 at 0.3 × 0.1 per second.
         let mut m = ReferenceModel::new(config(false), 0.0).expect("valid");
         run(&mut m, -100.0, 60.0, 0.1);
-        m.scale_limits(1.0, 0.5, 1.0);
+        m.scale_limits(0.3, 0.5, 1.0);
         let s = m.update(-100.0, 0.1);
-        assert!((s.rate + 0.19).abs() < 1e-12, "{}", s.rate);
+        assert!((s.rate + 0.197).abs() < 1e-12, "{}", s.rate);
     }
 
     #[test]
