@@ -38,10 +38,11 @@ if ! $render_only; then
     name="$(basename "$f" .toml)"
     case "$f" in campaigns/envelopes/*) name="envelope-$name" ;; esac
     t0=$(date +%s)
-    # --resume continues a half-flown directory and leaves a finished one as it is.
+    # --resume continues a half-flown directory (.campaign-partial/) and leaves a finished one
+    # of the same campaign file as it is (xrudder skips it).
     m="--force"
     if $resume; then
-      if [ -f "$out/$name/manifest.json" ]; then m="--resume"; else m=""; fi
+      if [ -d "$out/$name/.campaign-partial" ]; then m="--resume"; else m=""; fi
     fi
     "$bin" campaign "$f" --out "$out/$name" --threads "$threads" $m --quiet > /dev/null
     echo "$name: $(( $(date +%s) - t0 )) s" >&2
@@ -50,4 +51,4 @@ fi
 wall=$(( $(date +%s) - start ))
 python3 scripts/robustness.py --out "$out" --doc docs/robustness.md --threads "$threads" \
   $($render_only || echo "--wall-s $wall") "${files[@]}"
-echo "wrote docs/robustness.md ($wall s)" >&2
+$render_only && echo "wrote docs/robustness.md" >&2 || echo "wrote docs/robustness.md (flown and rendered in $wall s)" >&2
