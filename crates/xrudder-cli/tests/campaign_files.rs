@@ -24,11 +24,7 @@ fn campaign_files(dir: &Path) -> Vec<PathBuf> {
 
 /// The first line of a dry run of `file`, after checking that it exits 0.
 fn dry_run(file: &Path) -> String {
-    let (code, out, err) = run_text([
-        "campaign".as_ref(),
-        file.as_os_str(),
-        "--dry-run".as_ref(),
-    ]);
+    let (code, out, err) = run_text(["campaign".as_ref(), file.as_os_str(), "--dry-run".as_ref()]);
     assert_eq!(
         code,
         0,
@@ -56,20 +52,22 @@ fn every_shipped_campaign_file_plans() {
         ("sea-states", 1200),
         ("smoke", 60),
     ];
-    for (name, runs) in expected {
+    for (name, _) in expected {
         assert!(
             names.iter().any(|n| n == name),
             "campaigns/{name}.toml is missing (found {names:?})"
         );
-        let line = dry_run(&root.join("campaigns").join(format!("{name}.toml")));
-        assert!(
-            line.starts_with(&format!("campaign {name}: {runs} runs (")),
-            "campaigns/{name}.toml: {line}"
-        );
     }
-    for f in &files {
+    for (f, name) in files.iter().zip(&names) {
         let line = dry_run(f);
-        assert!(line.starts_with("campaign "), "{}: {line}", f.display());
+        let runs = expected.iter().find(|e| e.0 == name).map(|e| e.1);
+        match runs {
+            Some(runs) => assert!(
+                line.starts_with(&format!("campaign {name}: {runs} runs (")),
+                "campaigns/{name}.toml: {line}"
+            ),
+            None => assert!(line.starts_with("campaign "), "{}: {line}", f.display()),
+        }
     }
 }
 
@@ -100,11 +98,7 @@ fn every_envelope_file_is_a_one_factor_search() {
         // The loader refuses a search with any other factor; a search's plan is counted in
         // units of one side of one scenario x controller, and its runs are an upper bound:
         // 4 scenarios x 5 controllers x 2 sides x (nominal + end + 7 bisections).
-        let (code, out, err) = run_text([
-            "campaign".as_ref(),
-            f.as_os_str(),
-            "--dry-run".as_ref(),
-        ]);
+        let (code, out, err) = run_text(["campaign".as_ref(), f.as_os_str(), "--dry-run".as_ref()]);
         assert_eq!(code, 0, "{}: exit {code}\n{out}\n{err}", f.display());
         assert!(
             out.contains("this slice: 360 runs at most in 40 units"),
@@ -118,6 +112,10 @@ fn every_envelope_file_is_a_one_factor_search() {
             "{}: one factor",
             f.display()
         );
-        assert!(text.contains("\n[search]\n"), "{}: no [search]", f.display());
+        assert!(
+            text.contains("\n[search]\n"),
+            "{}: no [search]",
+            f.display()
+        );
     }
 }
