@@ -154,6 +154,11 @@ class Campaign:
                     k = (c, reason_key(r["reason"]))
                     reasons[k] += 1
                     example.setdefault(k, r["reason"])
+                elif c == "lost_control" and r["first_violation"]:
+                    # The envelope event, without its time: "heading error growing".
+                    k = (c, re.sub(r"^\S+\s+", "", r["first_violation"]))
+                    reasons[k] += 1
+                    example.setdefault(k, k[1])
         if not crit:
             return "Every run succeeded."
         n = len(rows)
@@ -161,7 +166,7 @@ class Campaign:
         for c, k in crit.most_common(top):
             by = ", ".join(f"{x.upper()} {per_ctrl[c][x]}" for x in self.controllers if per_ctrl[c][x])
             lines.append(f"- `{c}`: {k} of {n} runs ({by})")
-        for (c, _), k in reasons.most_common(3):
+        for (c, _), k in reasons.most_common(4):
             lines.append(f"  - {k} runs `{c}`: {clean_reason(example[(c, _)])}")
         return "\n".join(lines)
 
