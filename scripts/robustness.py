@@ -189,14 +189,14 @@ def envelope_section(c):
                 e[k] += off
         e["offset"] = off
         env[(e["scenario"], e["controller"])] = e
-    low_token = s["low"] < 0 and pert == "absolute" and s["low"] > -0.05
+    # A one-sided search (its low end is the nominal) has no lower side to report.
+    low_token = s["low"] == (0.0 if pert in ("absolute", "relative") else 1.0)
     cells = {}
     for (scn, ctrl), e in env.items():
         if e["low"] is None or e["high"] is None:
             cells[(scn, ctrl)] = f"fails at {num(e['nominal'])}"
             continue
-        # A token low end (a search from a nominal of 0, which cannot go below it) is shown
-        # as the nominal itself.
+        # A one-sided search's low end is the nominal itself.
         lo = ("≤ " if e["low_failed_at"] is None and not low_token else "") + num(e["low"])
         hi = ("≥ " if e["high_failed_at"] is None else "") + num(e["high"])
         cells[(scn, ctrl)] = f"{lo} – {hi}"
@@ -351,7 +351,13 @@ def main():
         "criteria: here |e_ψ| ≤ 5° and |e_z| ≤ 0.5 m against the shaped reference from `settle_s` "
         "(30 s) after the last command or the fault to the end, as in issue 12's fault grid; a "
         "run that cannot fly (a plant that does not trim, a sea the wave model refuses) counts "
-        "as a failure with its reason.\n")
+        "as a failure with its reason. Most `cannot-run` failures are REMUS 100 samples without a "
+        "level trim, which is physics, not a defect: Prestero's REMUS trims with fin 1 at "
+        "about −10.7° of its 13.6° (−5.9° of stern plane against its 7 N of positive buoyancy "
+        "and the pitch-unstable M_uw, −4.8° of roll fin against the propeller torque; "
+        "vehicles/remus100.toml), so more buoyancy, less fin lift or larger hull moments leave "
+        "no trim within the fins (the message then shows the solver's last, out-of-limit "
+        "iterate).\n")
     md.append(table(["campaign", "runs", "successes", "rate"],
                     [[f"[{c.name}](#{c.name})", c.summary["runs"], c.summary["successes"],
                       pct(c.summary["successes"], c.summary["runs"])] for c in camps]))

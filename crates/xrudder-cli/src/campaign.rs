@@ -133,7 +133,15 @@ pub fn run(a: Args, quiet: bool) -> Result<usize> {
     };
     if a.check {
         print!("{}", xrudder::evaluate::campaign::plan::describe(&camp));
-        println!("checked, nothing flown");
+        let (runs, units) = slice(&camp, &opts);
+        println!(
+            "this slice: {runs} runs{} in {units} units; checked, nothing flown",
+            if camp.search.is_some() {
+                " at most"
+            } else {
+                ""
+            }
+        );
         return Ok(0);
     }
     if a.dry_run {
@@ -190,8 +198,8 @@ fn plant_steps(camp: &Campaign) -> u64 {
     per_run.saturating_mul(camp.runs().max(1))
 }
 
-fn dry_run(camp: &Campaign, opts: &Options) -> Result<()> {
-    print!("{}", xrudder::evaluate::campaign::plan::describe(camp));
+/// The runs (at most, for a search) and the units of the slice `opts` asks for.
+fn slice(camp: &Campaign, opts: &Options) -> (u64, usize) {
     let units = if camp.search.is_some() {
         xrudder::evaluate::campaign::search::units(camp)
     } else {
@@ -203,7 +211,12 @@ fn dry_run(camp: &Campaign, opts: &Options) -> Result<()> {
         camp.allocators.len() as u64
     };
     let mine = execute::slice_units(units, per, opts.shard, opts.limit);
-    let runs = mine.len() as u64 * per;
+    (mine.len() as u64 * per, mine.len())
+}
+
+fn dry_run(camp: &Campaign, opts: &Options) -> Result<()> {
+    print!("{}", xrudder::evaluate::campaign::plan::describe(camp));
+    let (runs, units) = slice(camp, opts);
     // The time of one nominal run of each scenario with the first controller, flown now.
     let designs = execute::nominal_designs(camp);
     let mut per_run = 0.0;
@@ -219,7 +232,7 @@ fn dry_run(camp: &Campaign, opts: &Options) -> Result<()> {
     println!(
         "this slice: {runs} runs{} in {} units; about {} on {} threads ({:.3} s per run measured on the nominal scenarios); nothing flown",
         if camp.search.is_some() { " at most" } else { "" },
-        mine.len(),
+        units,
         progress::short_duration(eta),
         opts.threads,
         per_run

@@ -1,5 +1,5 @@
 //! The shipped campaign files (campaigns/*.toml, campaigns/envelopes/*.toml) parse, check and
-//! plan: `xrudder campaign FILE --dry-run` exits 0 and prints the expected run count, and
+//! plan: `xrudder campaign FILE --check` exits 0 and prints the expected run count, and
 //! every envelope file is a search. Dry runs only: nothing is flown (scripts/robustness.sh
 //! flies them, outside CI).
 
@@ -22,13 +22,13 @@ fn campaign_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
-/// The first line of a dry run of `file`, after checking that it exits 0.
+/// The first line of `campaign --check` of `file`, after checking that it exits 0.
 fn dry_run(file: &Path) -> String {
-    let (code, out, err) = run_text(["campaign".as_ref(), file.as_os_str(), "--dry-run".as_ref()]);
+    let (code, out, err) = run_text(["campaign".as_ref(), file.as_os_str(), "--check".as_ref()]);
     assert_eq!(
         code,
         0,
-        "{} --dry-run: exit {code}\n{out}\n{err}",
+        "{} --check: exit {code}\n{out}\n{err}",
         file.display()
     );
     out.lines().next().unwrap_or_default().to_string()
@@ -98,7 +98,7 @@ fn every_envelope_file_is_a_one_factor_search() {
         // The loader refuses a search with any other factor; a search's plan is counted in
         // units of one side of one scenario x controller, and its runs are an upper bound:
         // 4 scenarios x 5 controllers x 2 sides x (nominal + end + 7 bisections).
-        let (code, out, err) = run_text(["campaign".as_ref(), f.as_os_str(), "--dry-run".as_ref()]);
+        let (code, out, err) = run_text(["campaign".as_ref(), f.as_os_str(), "--check".as_ref()]);
         assert_eq!(code, 0, "{}: exit {code}\n{out}\n{err}", f.display());
         assert!(
             out.contains("this slice: 360 runs at most in 40 units"),

@@ -508,7 +508,10 @@ impl Campaign {
         let settle_s = c.range("settle_s", f.settle_s.unwrap_or(30.0), 0.0, 1e6)?;
         let mut bases = Vec::new();
         for (k, s) in f.scenarios.iter().enumerate() {
+            // Canonical, so that the rows (which may quote a scenario's or a vehicle's path)
+            // do not depend on how the campaign file's path was spelled.
             let p = dir.join(s);
+            let p = p.canonicalize().unwrap_or(p);
             if !p.is_file() {
                 return Err(bad(
                     format!("scenarios[{k}]"),
@@ -748,10 +751,10 @@ impl Campaign {
                 })?;
                 c.finite("search.low", s.low)?;
                 c.finite("search.high", s.high)?;
-                if !(s.low < nominal && nominal < s.high) {
+                if !(s.low <= nominal && nominal <= s.high && s.low < s.high) {
                     return Err(bad(
                         "search.low".into(),
-                        format!("the search range [{}, {}] must hold the nominal value {} strictly inside", short(s.low), short(s.high), short(nominal)),
+                        format!("the search range [{}, {}] must hold the nominal value {} (one end may be the nominal: a one-sided search)", short(s.low), short(s.high), short(nominal)),
                     ));
                 }
                 let steps = s.steps.unwrap_or(6);
@@ -1539,8 +1542,9 @@ fn fault_levels(
                 format!("must be a fin number 1 to 4, got {fin}"),
             ));
         }
+        // The angle as the file gave it (not its round trip through radians).
         let what = match mode {
-            FaultMode::Stuck(a) => format!("stuck{}", short(a.to_degrees())),
+            FaultMode::Stuck(_) => format!("stuck{}", short(l.angle_deg.unwrap_or(0.0))),
             FaultMode::Floating => "floating".into(),
             FaultMode::Effectiveness(e) => format!("effectiveness{}", short(e)),
             FaultMode::Slow {

@@ -104,7 +104,8 @@ pub fn run_unit(camp: &Campaign, designs: &[ControllerDesigns], u: u64) -> Vec<R
         point += 1;
         all
     };
-    if !eval(s.nominal, &mut rows) {
+    // A side whose end is the nominal (a one-sided search) flies the nominal only.
+    if !eval(s.nominal, &mut rows) || end == s.nominal {
         return rows;
     }
     if eval(end, &mut rows) {
