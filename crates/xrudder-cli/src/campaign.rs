@@ -68,8 +68,12 @@ fn parse_shard(s: &str) -> Result<(u64, u64)> {
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let k: u64 = k.trim().parse().map_err(|_| bad())?;
     let n: u64 = n.trim().parse().map_err(|_| bad())?;
-    if k == 0 || n == 0 || k > n {
-        return Err(bad().into());
+    if k == 0 || n == 0 || k > n || n > execute::MAX_SHARDS {
+        return Err(Usage(format!(
+            "--shard must be K/N with 1 <= K <= N <= {}, got `{s}`",
+            execute::MAX_SHARDS
+        ))
+        .into());
     }
     Ok((k, n))
 }

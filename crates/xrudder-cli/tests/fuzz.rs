@@ -200,10 +200,49 @@ fn scalar_kind(v: &DeValue) -> Option<Kind> {
     })
 }
 
+/// The directories of shipped input files: vehicles, scenarios, campaigns and each
+/// subdirectory of `campaigns/` (a campaign's own scenarios, the envelope searches).
+fn shipped_dirs() -> Vec<String> {
+    let root = common::workspace_root();
+    let mut dirs = vec![
+        "vehicles".to_string(),
+        "scenarios".into(),
+        "campaigns".into(),
+    ];
+    let mut subs: Vec<String> = std::fs::read_dir(root.join("campaigns"))
+        .expect("read campaigns")
+        .map(|e| e.expect("dir entry").path())
+        .filter(|p| p.is_dir())
+        .map(|p| format!("campaigns/{}", p.file_name().unwrap().to_string_lossy()))
+        .collect();
+    subs.sort();
+    dirs.extend(subs);
+    dirs
+}
+
+/// Whether a shipped file is a robustness campaign (a top-level `scenarios` list), not a
+/// scenario of one.
+fn is_campaign_file(f: &Shipped) -> bool {
+    f.rel.starts_with("campaigns/")
+        && f.rel != CAMPAIGN
+        && DeTable::parse(&f.text).is_ok_and(|t| t.get_ref().contains_key("scenarios"))
+}
+
+/// The robustness campaign that reads the scenario `rel` (under `campaigns/X/`), if any.
+fn campaign_of(files: &[Shipped], rel: &str) -> Option<String> {
+    let tail = rel.strip_prefix("campaigns/")?;
+    files
+        .iter()
+        .filter(|c| is_campaign_file(c) && c.text.contains(tail))
+        .map(|c| c.rel.clone())
+        .next()
+}
+
 fn shipped() -> Vec<Shipped> {
     let root = common::workspace_root();
     let mut files = Vec::new();
-    for dir in ["vehicles", "scenarios", "campaigns", "campaigns/fault-grid"] {
+    for dir in shipped_dirs() {
+        let dir = dir.as_str();
         let mut names: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
             .expect("read shipped dir")
             .map(|e| e.expect("dir entry").path())
@@ -333,6 +372,14 @@ fn vehicle_of(files: &[Shipped], scenario: &Shipped) -> String {
         .expect("a scenario's vehicle is shipped")
 }
 
+/// Whether the keyed leaf `l` is in an inline table (`{ name = "a", fins = [1] }`, on one
+/// line or several): its value is followed by a comma or a closing brace.
+fn in_inline_table(t: &str, l: &Leaf) -> bool {
+    t[l.value.end..]
+        .trim_start_matches([' ', '\t'])
+        .starts_with([',', '}'])
+}
+
 /// A mutation of `f`: the new text, a description and what an exit-2 message must name.
 fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
     if chance(rng, 0.2) {
@@ -384,9 +431,14 @@ fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
             let l = pick(rng, &keyed);
             let k = l.key.clone().unwrap();
             let end = line_end(t, l.value.end);
-            let line = format!("{}\n", &t[k.start..l.value.end]);
+            // In an inline table the copy goes in the braces, after the value.
+            let (at, line) = if in_inline_table(t, l) {
+                (l.value.end, format!(", {}", &t[k.start..l.value.end]))
+            } else {
+                (end, format!("{}\n", &t[k.start..l.value.end]))
+            };
             (
-                splice(t, end..end, &line),
+                splice(t, at..at, &line),
                 format!("duplicate {}", l.path),
                 Expect::Key(l.path.clone()),
             )
@@ -400,8 +452,15 @@ fn mutate(rng: &mut impl rand::Rng, f: &Shipped) -> (String, String, Expect) {
             } else {
                 format!("{}.fuzz_extra", l.table)
             };
+            // In an inline table (`{ name = "a", fins = [1] }`, one line) the key goes in the
+            // braces, after the value; elsewhere on a line of its own.
+            let (at, add) = if in_inline_table(t, l) {
+                (l.value.end, ", fuzz_extra = 1")
+            } else {
+                (end, "fuzz_extra = 1\n")
+            };
             (
-                splice(t, end..end, "fuzz_extra = 1\n"),
+                splice(t, at..at, add),
                 format!("add {path}"),
                 Expect::Key(path),
             )
@@ -623,7 +682,7 @@ fn table_end(text: &str, start: usize) -> usize {
 fn mutate_guided(rng: &mut impl rand::Rng, f: &Shipped) -> Option<(String, String, Expect)> {
     // The guided keys are the vehicle's and the scenario's; a campaign file has neither (its
     // own keys are reached by the span mutations).
-    if f.rel == CAMPAIGN {
+    if f.rel == CAMPAIGN || is_campaign_file(f) {
         return None;
     }
     let t = &f.text;
@@ -856,8 +915,16 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
         ("faultgrid", CAMPAIGN.to_string())
     } else if f.rel.starts_with("campaigns/") {
         // A robustness campaign is read and checked, with its scenarios, by
-        // `campaign --check` (it flies nothing).
-        ("campaign", f.rel.clone())
+        // `campaign --check` (it flies nothing); a scenario of one through its campaign.
+        let c = if is_campaign_file(f) {
+            Some(f.rel.clone())
+        } else {
+            campaign_of(files, &f.rel)
+        };
+        match c {
+            Some(c) => ("campaign", c),
+            None => ("faultgrid", CAMPAIGN.to_string()),
+        }
     } else if is_vehicle {
         match r {
             // `manoeuvre` flies about 1,500 s open loop (7 s in the debug build): long mode
@@ -893,6 +960,25 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
     if input.starts_with("scenarios/") {
         let s = files.iter().find(|x| x.rel == input).unwrap();
         reads.push(vehicle_of(files, s));
+    }
+    if command == "campaign" {
+        // Its scenarios (named relative to it), and their vehicles.
+        let camp = files.iter().find(|x| x.rel == input).unwrap();
+        for s in files.iter().filter(|x| {
+            x.rel != input
+                && !x.rel.starts_with("vehicles/")
+                && Path::new(&x.rel)
+                    .file_name()
+                    .is_some_and(|n| camp.text.contains(&*n.to_string_lossy()))
+        }) {
+            reads.push(s.rel.clone());
+            if s.text.contains("vehicle =") {
+                let v = vehicle_of(files, s);
+                if !reads.contains(&v) {
+                    reads.push(v);
+                }
+            }
+        }
     }
     if command == "faultgrid" {
         // Its scenarios, and their vehicles.
@@ -1019,7 +1105,7 @@ struct Outcome {
 
 fn sandbox(files: &[Shipped], case: &Case, root: &Path) {
     let _ = std::fs::remove_dir_all(root);
-    for dir in ["vehicles", "scenarios", "campaigns/fault-grid"] {
+    for dir in shipped_dirs() {
         std::fs::create_dir_all(root.join(dir)).expect("sandbox dir");
     }
     for f in files {

@@ -205,6 +205,24 @@ fn dotted_key(text: &str, pos: usize, message: &str) -> Option<String> {
             .or(Some(p)),
         other => other.map(|(p, _)| p),
     };
+    // A key given twice in an inline table is not in the recovered table: the path found is
+    // the table's, and the key is the word at the error.
+    let found = match found {
+        Some(p) if message.starts_with("duplicate key") => {
+            let word: String = text
+                .get(pos..)
+                .unwrap_or("")
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-'))
+                .collect();
+            if word.is_empty() || p == word || p.ends_with(&format!(".{word}")) {
+                Some(p)
+            } else {
+                Some(format!("{p}.{word}"))
+            }
+        }
+        other => other,
+    };
     found
         .filter(|p| is_key_path(p))
         .or_else(|| key_from_lines(text, pos))

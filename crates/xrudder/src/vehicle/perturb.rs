@@ -83,12 +83,16 @@ macro_rules! hydro {
 
 macro_rules! added {
     ($($name:literal => ($r:literal, $c:literal)),+ $(,)?) => {
-        // The file gives −M_A's entries (the SNAME derivatives): M_A = −X_u̇ …
+        // The file gives −M_A's entries (the SNAME derivatives): M_A = −X_u̇ … A cross term
+        // sets its symmetric twin too (Y_ṙ = N_v̇, Z_q̇ = M_ẇ), as the vehicle file requires.
         [$(Quantity {
             name: concat!("added_mass.", $name),
             group: Group::AddedMass,
             get: |v| -v.m_a[($r, $c)],
-            set: |v, x| v.m_a[($r, $c)] = -x,
+            set: |v, x| {
+                v.m_a[($r, $c)] = -x;
+                v.m_a[($c, $r)] = -x;
+            },
             mass: true,
         }),+]
     };
@@ -100,7 +104,7 @@ const HYDRO: [Quantity; 33] = hydro!(
     m_theta, n_vabsv, n_rabsr, n_uv, n_ur, n_wp, n_pq,
 );
 
-const ADDED: [Quantity; 10] = added!(
+const ADDED: [Quantity; 8] = added!(
     "x_udot_kg" => (0, 0),
     "y_vdot_kg" => (1, 1),
     "z_wdot_kg" => (2, 2),
@@ -108,9 +112,7 @@ const ADDED: [Quantity; 10] = added!(
     "m_qdot_kgm2" => (4, 4),
     "n_rdot_kgm2" => (5, 5),
     "y_rdot_kgm" => (1, 5),
-    "n_vdot_kgm" => (5, 1),
     "z_qdot_kgm" => (2, 4),
-    "m_wdot_kgm" => (4, 2),
 );
 
 /// The rigid-body inertias (I_x, I_y, I_z about the centre of gravity) of `v`'s mass matrix.
@@ -392,6 +394,9 @@ pub fn finish(v: &mut Vehicle) -> Result<()> {
         ));
     }
     let m = v.m_rb + v.m_a;
+    if (m - m.transpose()).amax() > 1e-12 * m.amax() {
+        return bad("the mass matrix M_RB + M_A is not symmetric".into());
+    }
     if m.cholesky().is_none() {
         return bad("the mass matrix M_RB + M_A is not positive definite".into());
     }

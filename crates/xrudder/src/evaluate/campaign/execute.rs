@@ -24,6 +24,9 @@ use crate::sim::log::LogSink;
 use crate::sim::record::Record;
 use crate::sim::scenario::Scenario;
 
+/// Most shards a campaign may be cut into (`--shard K/N`, N ≤ this).
+pub const MAX_SHARDS: u64 = 1_000_000;
+
 /// The partial directory's name inside the output directory.
 pub const PARTIAL_DIR: &str = ".campaign-partial";
 
@@ -342,7 +345,12 @@ impl Partial {
 
     /// The units done and the rows' length after them (the last complete `done.txt` line).
     fn progress(&self) -> Result<(usize, u64)> {
-        let f = std::fs::File::open(&self.done).map_err(io_err(&self.done))?;
+        let f = std::fs::File::open(&self.done).map_err(|e| {
+            Error::Numerical(format!(
+                "{}: the partial run's progress file cannot be read ({e}): start over with --force",
+                self.done.display()
+            ))
+        })?;
         let mut last = None;
         let mut text = String::new();
         let mut r = std::io::BufReader::new(f);
@@ -425,9 +433,9 @@ fn run_units(
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<Outcome> {
     if let Some((k, n)) = opts.shard {
-        if !(1..=n).contains(&k) {
+        if !(1..=n).contains(&k) || n > MAX_SHARDS {
             return Err(Error::Numerical(format!(
-                "--shard {k}/{n}: K must be within 1 to N"
+                "--shard {k}/{n}: K must be within 1 to N, N at most {MAX_SHARDS}"
             )));
         }
     }
@@ -459,6 +467,15 @@ fn run_units(
             )));
         }
         let (done, len) = part.progress()?;
+        let have = std::fs::metadata(&part.rows)
+            .map_err(io_err(&part.rows))?
+            .len();
+        if have < len {
+            return Err(Error::Numerical(format!(
+                "{}: the partial rows are shorter ({have} bytes) than its progress file says ({len} bytes), as after a crash of the machine: start over with --force",
+                part.rows.display()
+            )));
+        }
         let f = std::fs::OpenOptions::new()
             .write(true)
             .open(&part.rows)
@@ -690,6 +707,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Manifest, PathBuf)> {
             )));
         }
         let m = Manifest::read(&d.join("manifest.json"))?;
+        if let Some([k, n]) = m.shard {
+            if !(1..=n).contains(&k) || n > MAX_SHARDS {
+                return Err(Error::Numerical(format!(
+                    "campaign merge: {}: shard {k}/{n} is not a slice (1 <= K <= N <= {MAX_SHARDS})",
+                    d.display()
+                )));
+            }
+        }
         ms.push(m);
     }
     let first = &ms[0];

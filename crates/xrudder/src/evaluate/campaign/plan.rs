@@ -708,7 +708,15 @@ impl Campaign {
         let fail_on_tracking_degraded = f.success.tracking_degraded;
         let mut criteria = Vec::new();
         for (k, cf) in f.criteria.iter().enumerate() {
-            criteria.push(criterion(path, k, cf, &bases, &factors, &f.allocators)?);
+            criteria.push(criterion(
+                path,
+                k,
+                cf,
+                &bases,
+                &factors,
+                &f.allocators,
+                &f.controllers,
+            )?);
         }
         let search = match &f.search {
             None => None,
@@ -726,6 +734,15 @@ impl Campaign {
                             ),
                         )
                     })?;
+                if let Some(i) = criteria
+                    .iter()
+                    .position(|c| matches!(c.bound, Bound::Paired { .. }))
+                {
+                    return Err(bad(
+                        format!("criteria[{i}].relative_to"),
+                        "a paired criterion compares runs of one cell; an envelope search flies each allocator on its own, so it cannot take one".into(),
+                    ));
+                }
                 if factors.len() != 1 || !correlated.is_empty() {
                     return Err(bad(
                         "search.factor".into(),
@@ -754,7 +771,7 @@ impl Campaign {
                 if !(s.low <= nominal && nominal <= s.high && s.low < s.high) {
                     return Err(bad(
                         "search.low".into(),
-                        format!("the search range [{}, {}] must hold the nominal value {} (one end may be the nominal: a one-sided search)", short(s.low), short(s.high), short(nominal)),
+                        format!("the search range [`search.low`, `search.high`] = [{}, {}] must hold the nominal value {} (one end may be the nominal: a one-sided search)", short(s.low), short(s.high), short(nominal)),
                     ));
                 }
                 let steps = s.steps.unwrap_or(6);
@@ -1272,7 +1289,7 @@ fn factor(
         (None, None) => {
             return Err(bad(
                 "quantity",
-                "missing: a factor needs `quantity`, `group` or `levels`".into(),
+                format!("missing: a factor needs `factors[{k}].quantity`, `factors[{k}].group` or `factors[{k}].levels`"),
             ));
         }
     };
@@ -1353,7 +1370,7 @@ fn factor(
                         return Err(bad(
                             "high",
                             format!(
-                                "must be above low = {} (an empty range), got {}",
+                                "must be above factors[{k}].low = {} (an empty range), got {}",
                                 short(low),
                                 short(high)
                             ),
@@ -1380,7 +1397,7 @@ fn factor(
                         return Err(bad(
                             "high",
                             format!(
-                                "must be above low = {} (an empty range), got {}",
+                                "must be above factors[{k}].low = {} (an empty range), got {}",
                                 short(low),
                                 short(high)
                             ),
@@ -1536,6 +1553,12 @@ fn fault_levels(
     }
     let mut out = Vec::new();
     for (i, fin) in l.fins.iter().enumerate() {
+        if l.fins[..i].contains(fin) {
+            return Err(bad(
+                &format!("fins[{i}]"),
+                format!("fin {fin} is listed twice"),
+            ));
+        }
         if !(1..=4).contains(fin) {
             return Err(bad(
                 &format!("fins[{i}]"),
@@ -1586,10 +1609,31 @@ fn criterion(
     bases: &[Base],
     factors: &[Factor],
     allocators: &[Method],
+    controllers: &[ControllerKind],
 ) -> Result<Criterion> {
     let key = |n: &str| format!("criteria[{k}].{n}");
     let bad =
         |n: &str, why: String| -> crate::Error { InputError::invalid(path, key(n), why).into() };
+    // A filter naming what the campaign does not fly would never apply: refused.
+    for (i, c) in f.controllers.iter().flatten().enumerate() {
+        if !controllers.contains(c) {
+            return Err(bad(
+                &format!("controllers[{i}]"),
+                format!("`{}` is not one of the campaign's controllers", c.name()),
+            ));
+        }
+    }
+    for (i, a) in f.allocators.iter().flatten().enumerate() {
+        if !allocators.contains(a) {
+            return Err(bad(
+                &format!("allocators[{i}]"),
+                format!(
+                    "`{}` is not one of the campaign's allocators (top-level `allocators`)",
+                    method_name(*a)
+                ),
+            ));
+        }
+    }
     let metric = metric_names().position(|m| m == f.metric).ok_or_else(|| {
         bad(
             "metric",
@@ -1704,6 +1748,14 @@ fn criterion(
         return Err(bad(
             "name",
             "must not hold a comma, semicolon, quote or line break".into(),
+        ));
+    }
+    if super::results::NOT_FLOWN.contains(&name.as_str())
+        || ["lost_control", "tracking_degraded"].contains(&name.as_str())
+    {
+        return Err(bad(
+            "name",
+            format!("`{name}` is the name of a built-in failure; choose another"),
         ));
     }
     Ok(Criterion {
