@@ -251,6 +251,42 @@ fn the_streamed_csv_is_the_in_memory_logs_bytes() {
 #[cfg(target_os = "linux")]
 #[allow(clippy::zombie_processes)] // reaped by wait4, which std cannot see
 fn peak_rss_kib(mut c: Command) -> (i32, i64) {
+    // Linux carries the parent's peak RSS into a child across fork and exec: a child of
+    // this test process (whose other tests may have grown it) would report that peak. GNU
+    // time forks the command from its own small process, so its figure is the command's.
+    let time = Path::new("/usr/bin/time");
+    if time.is_file() {
+        let out = std::env::temp_dir().join(format!(
+            "xrudder-rss-{}-{:?}",
+            std::process::id(),
+            std::thread::current().id()
+        ));
+        let mut t = Command::new(time);
+        t.arg("-f").arg("%M").arg("-o").arg(&out);
+        t.arg(c.get_program()).args(c.get_args());
+        if let Some(d) = c.get_current_dir() {
+            t.current_dir(d);
+        }
+        for (k, v) in c.get_envs() {
+            match v {
+                Some(v) => t.env(k, v),
+                None => t.env_remove(k),
+            };
+        }
+        let st = t
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .expect("run /usr/bin/time");
+        let kib: i64 = std::fs::read_to_string(&out)
+            .expect("time's output")
+            .lines()
+            .filter_map(|l| l.trim().parse().ok())
+            .last()
+            .expect("time's %M");
+        let _ = std::fs::remove_file(&out);
+        return (st.code().unwrap_or(-1), kib);
+    }
     c.stdout(Stdio::null()).stderr(Stdio::null());
     let child = c.spawn().expect("spawn xrudder");
     let pid = child.id() as libc::pid_t;
@@ -323,9 +359,16 @@ fn progress_lines_on_a_pipe_and_none_with_quiet() {
         lines[2].starts_with("simulate: 3001/3001 rows, 100 %, done in "),
         "{err}"
     );
-    assert!(lines
-        .iter()
-        .all(|l| l.ends_with(" s") || l.ends_with(" min") || l.ends_with(" h")));
+    // Each line ends with the rate: `…, ETA 12 s, 98.3 rows/s`.
+    assert!(lines.iter().all(|l| {
+        let (head, rate) = l.rsplit_once(", ").unwrap_or(("", ""));
+        (head.ends_with(" s") || head.ends_with(" min") || head.ends_with(" h"))
+            && rate.ends_with(" rows/s")
+            && rate
+                .trim_end_matches(" rows/s")
+                .parse::<f64>()
+                .is_ok_and(|r| r > 0.0)
+    }));
     let csv = read(&dir.join("lqr.csv"));
 
     let mut q = xrudder(&["simulate", s(&long), "--out", s(&dir), "--quiet"]);
