@@ -121,6 +121,20 @@ pub(crate) struct Flight {
     pub(crate) failure: Option<(&'static str, String)>,
 }
 
+impl Flight {
+    /// Put the flight's figures and any failure into `row`.
+    pub(crate) fn record(self, row: &mut Row) {
+        row.metrics = self.metrics;
+        row.lost_control = self.lost_control;
+        row.tracking_degraded = self.tracking_degraded;
+        row.first_violation = self.first_violation;
+        if let Some((cat, why)) = self.failure {
+            row.failed.push(cat.into());
+            row.reason = why;
+        }
+    }
+}
+
 fn nan_metrics() -> Vec<f64> {
     vec![f64::NAN; super::plan::metric_names().count()]
 }
@@ -278,15 +292,7 @@ pub fn run_cell(camp: &Campaign, designs: &[ControllerDesigns], cell: u64) -> Ve
                 if let Some(m) = camp.allocators[r.allocator] {
                     s.allocation.method = m;
                 }
-                let f = fly(&s, d, kind, camp.settle_s);
-                r.metrics = f.metrics;
-                r.lost_control = f.lost_control;
-                r.tracking_degraded = f.tracking_degraded;
-                r.first_violation = f.first_violation;
-                if let Some((cat, why)) = f.failure {
-                    r.failed.push(cat.into());
-                    r.reason = why;
-                }
+                fly(&s, d, kind, camp.settle_s).record(r);
             }
         }
     }

@@ -86,15 +86,7 @@ pub fn run_unit(camp: &Campaign, designs: &[ControllerDesigns], u: u64) -> Vec<R
                     } else {
                         &designs[base]
                     };
-                    let f = super::execute::fly(&scn, d, kind, camp.settle_s);
-                    row.metrics = f.metrics;
-                    row.lost_control = f.lost_control;
-                    row.tracking_degraded = f.tracking_degraded;
-                    row.first_violation = f.first_violation;
-                    if let Some((cat, why)) = f.failure {
-                        row.failed.push(cat.into());
-                        row.reason = why;
-                    }
+                    super::execute::fly(&scn, d, kind, camp.settle_s).record(&mut row);
                     super::execute::judge(camp, &mut row, &[], &[]);
                 }
             }
