@@ -282,7 +282,7 @@ fn peak_rss_kib(mut c: Command) -> (i32, i64) {
             .expect("time's output")
             .lines()
             .filter_map(|l| l.trim().parse().ok())
-            .last()
+            .next_back()
             .expect("time's %M");
         let _ = std::fs::remove_file(&out);
         return (st.code().unwrap_or(-1), kib);
