@@ -144,7 +144,7 @@ fn analyze_writes_and_lists_the_nyquist_figures() {
     let manifest = std::fs::read_to_string(out.join(MANIFEST)).unwrap();
     let mut n = 0;
     for plane in ["vertical", "horizontal"] {
-        for c in ["lqr", "l1ac", "mrac"] {
+        for c in ["lqr", "l1ac", "mrac", "pid", "smc"] {
             for ext in ["png", "svg"] {
                 let f = format!("nyquist-{plane}-{c}.{ext}");
                 let p = out.join(&f);
@@ -163,7 +163,7 @@ fn analyze_writes_and_lists_the_nyquist_figures() {
             }
         }
     }
-    assert_eq!(n, 12);
+    assert_eq!(n, 20);
     // No roll figure; the Bode figures are still there.
     assert!(!out.join("nyquist-roll-lqr.png").exists());
     assert!(out.join("bode-vertical.svg").is_file());

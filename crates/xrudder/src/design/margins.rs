@@ -841,7 +841,7 @@ impl LoopMargins {
 /// whose margins [`design_margins`] reports).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlaneLoop {
-    /// Controller: `lqr`, `l1ac` or `mrac`.
+    /// Controller: `lqr`, `l1ac`, `mrac`, `pid` or `smc`.
     pub controller: &'static str,
     /// Plane: `vertical`, `horizontal` or `roll`.
     pub plane: &'static str,
@@ -1117,11 +1117,13 @@ pub fn baseline_margins(
     out
 }
 
-fn baseline_margins_of(
+/// The PID's and SMC's plane loops as they run ([`pid_loop`], [`smc_loop`]; vertical and
+/// horizontal, roll is the LQR's), in the form of [`design_loops`].
+pub fn baseline_loops(
     lqr: &LqrDesign,
     pid: Option<&(PidPlaneDesign, PidPlaneDesign)>,
     smc: Option<&(SmcPlaneDesign, SmcPlaneDesign)>,
-) -> Vec<LoopMargins> {
+) -> Vec<PlaneLoop> {
     let mut out = Vec::new();
     for (name, p, d) in pid.into_iter().flat_map(|pid| {
         [
@@ -1129,14 +1131,14 @@ fn baseline_margins_of(
             ("horizontal", &lqr.horizontal, &pid.1),
         ]
     }) {
-        out.push(LoopMargins {
+        out.push(PlaneLoop {
             controller: "pid",
             plane: name,
             note: format!(
                 "cascaded PID with its integrator, unsaturated, ZOH at T = {} s, broken at the plane input",
                 d.dt
             ),
-            result: pid_loop(&p.model.a, &p.model.b, d).and_then(|l| margins(&l)),
+            result: pid_loop(&p.model.a, &p.model.b, d),
         });
     }
     for (name, p, d) in smc.into_iter().flat_map(|smc| {
@@ -1145,15 +1147,26 @@ fn baseline_margins_of(
             ("horizontal", &lqr.horizontal, &smc.1),
         ]
     }) {
-        out.push(LoopMargins {
+        out.push(PlaneLoop {
             controller: "smc",
             plane: name,
             note: format!(
                 "integral SMC inside its boundary layer (linear), unsaturated, ZOH at T = {} s, broken at the plane input",
                 d.dt
             ),
-            result: smc_loop(&p.model.a, &p.model.b, d).and_then(|l| margins(&l)),
+            result: smc_loop(&p.model.a, &p.model.b, d),
         });
     }
     out
+}
+
+fn baseline_margins_of(
+    lqr: &LqrDesign,
+    pid: Option<&(PidPlaneDesign, PidPlaneDesign)>,
+    smc: Option<&(SmcPlaneDesign, SmcPlaneDesign)>,
+) -> Vec<LoopMargins> {
+    baseline_loops(lqr, pid, smc)
+        .iter()
+        .map(PlaneLoop::margins)
+        .collect()
 }

@@ -56,10 +56,17 @@ fn column<'a>(t: &'a BodeTable, name: &str) -> Option<&'a Vec<f64>> {
 
 impl VehicleAnalysis {
     /// The analysis with the gain, phase, delay and disk margins of every plane and
-    /// controller of `d` ([`crate::design::margins::design_margins`]; LQR at the controller
-    /// period `control_dt_s`), and their loops for the Nyquist figures.
+    /// controller of `d` ([`crate::design::margins::design_margins`], and the PID's and SMC's
+    /// [`crate::design::margins::baseline_loops`]; LQR at the controller period
+    /// `control_dt_s`), and their loops for the Nyquist figures.
     pub fn with_margins(mut self, d: &Designs, control_dt_s: f64) -> Self {
         self.loops = design_loops(&d.lqr, &d.l1, &d.mrac, control_dt_s);
+        // The PID's and SMC's loops, when their designs were not refused.
+        self.loops.extend(crate::design::margins::baseline_loops(
+            &d.lqr,
+            d.pid.as_ref().ok(),
+            d.smc.as_ref().ok(),
+        ));
         self.margins = self.loops.iter().map(PlaneLoop::margins).collect();
         self
     }
