@@ -574,16 +574,12 @@ fn report_html(
         }
         h.push_str("</table>\n");
     }
-    h.push_str("<h2>Figures</h2>\n");
-    for (stem, title, png) in figs {
-        let _ = writeln!(
-            h,
-            "<figure><img alt=\"{stem}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
-            crate::report::plot::base64(png),
-            esc(title)
-        );
-    }
-    h.push_str("</body></html>\n");
+    crate::report::compare::figures_html(
+        &mut h,
+        figs.iter()
+            .map(|(s, t, p)| (s.as_ref(), t.as_ref(), p.as_ref())),
+        &esc,
+    );
     h
 }
 

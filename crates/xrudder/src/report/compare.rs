@@ -298,16 +298,32 @@ impl Comparison {
             }
             h.push_str("</ul>\n");
         }
-        h.push_str("<h2>Figures</h2>\n");
-        for (stem, title, png) in figs {
-            let _ = writeln!(
-                h,
-                "<figure><img alt=\"{stem}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
-                crate::report::plot::base64(png),
-                esc(title)
-            );
-        }
-        h.push_str("</body></html>\n");
+        figures_html(
+            &mut h,
+            figs.iter()
+                .map(|(s, t, p)| (s.as_ref(), t.as_ref(), p.as_ref())),
+            &esc,
+        );
         Ok(h)
     }
+}
+
+/// The end of a self-contained report: a "Figures" section with each `(stem, title, png)`
+/// embedded as a base64 PNG, its caption escaped by `esc`, and the closing tags (the compare
+/// and campaign reports).
+pub(crate) fn figures_html<'a>(
+    h: &mut String,
+    figs: impl IntoIterator<Item = (&'a str, &'a str, &'a [u8])>,
+    esc: &dyn Fn(&str) -> String,
+) {
+    h.push_str("<h2>Figures</h2>\n");
+    for (stem, title, png) in figs {
+        let _ = writeln!(
+            h,
+            "<figure><img alt=\"{stem}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
+            crate::report::plot::base64(png),
+            esc(title)
+        );
+    }
+    h.push_str("</body></html>\n");
 }

@@ -20,8 +20,7 @@ use crate::error::{Error, Result};
 use crate::evaluate::faultgrid::FigureSink;
 use crate::evaluate::metrics::MetricsSink;
 use crate::sim::controllers::{run_design_into, ControllerDesigns};
-use crate::sim::log::LogSink;
-use crate::sim::record::Record;
+use crate::sim::log::Tee;
 use crate::sim::scenario::Scenario;
 
 /// Most shards a campaign may be cut into (`--shard K/N`, N ≤ this).
@@ -93,24 +92,6 @@ pub fn slice_units(
         .collect()
 }
 
-/// A [`LogSink`] feeding two sinks.
-struct Tee<'a>(&'a mut MetricsSink, &'a mut FigureSink);
-
-impl LogSink for Tee<'_> {
-    fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
-        self.0.start(extra_names, rows)?;
-        self.1.start(extra_names, rows)
-    }
-    fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()> {
-        self.0.push(record, extra)?;
-        self.1.push(record, extra)
-    }
-    fn finish(&mut self) -> Result<()> {
-        self.0.finish()?;
-        self.1.finish()
-    }
-}
-
 /// What one flight gave.
 pub(crate) struct Flight {
     pub(crate) metrics: Vec<f64>,
@@ -160,12 +141,15 @@ pub(crate) fn fly(
         }
     };
     let fault = scn.faults.first().map(|f| f.time_s);
-    let mut ms = MetricsSink::new(fault);
     let from = fault.unwrap_or(0.0);
     let settle_from =
         fault.unwrap_or_else(|| scn.commands.last().map_or(0.0, |c| c.time_s)) + settle_s;
-    let mut fs = FigureSink::window(from, settle_from);
-    let r = run_design_into(scn, design, &mut Tee(&mut ms, &mut fs));
+    let mut sinks = Tee(
+        MetricsSink::new(fault),
+        FigureSink::window(from, settle_from),
+    );
+    let r = run_design_into(scn, design, &mut sinks);
+    let Tee(ms, fs) = sinks;
     match r {
         Err(e) => Flight {
             metrics: nan_metrics(),
