@@ -175,51 +175,70 @@ fn steps(quick: bool, t: &Timed) {
         "smc  step + allocation: median {:>6.1} ns over {batches} batches of {PER_BATCH} (target <= 1000 ns)",
         smc_autopilot(d, veh).map_or(f64::NAN, |mut a| step_ns(&mut a, batches))
     );
-    // The same steps with the scenario's reference shaping (both reference models) and the
-    // model feedforward, as the runner flies them by default.
-    if let Some(sh) = xrudder::sim::controllers::shaper(&t.scn, t.scn.timing.control_dt_s) {
-        use xrudder::sim::controllers::with_feedforward;
-        let scn = &t.scn;
+    // The same steps as the runner flies them by default (the scenario's allocation, reference
+    // shaping and model feedforward), built from the scenario's gain set after a round trip
+    // through its exported bytes; then the vehicle-side FlightController on those bytes
+    // (line of sight off, envelope monitor on).
+    for kind in KINDS {
+        let Ok(design) = d.get(kind) else {
+            continue;
+        };
+        let bytes = xrudder::sim::gains::to_bytes(&xrudder::sim::gains::of_design(&t.scn, design));
+        let Ok(g) = xrudder_core::gains::GainSet::from_bytes(&bytes) else {
+            println!(
+                "{:<4} gains: the exported bytes do not load back",
+                kind.name()
+            );
+            continue;
+        };
+        let shaped = match kind {
+            ControllerKind::Lqr => g.lqr_autopilot().map(|mut a| step_ns(&mut a, batches)),
+            ControllerKind::L1ac => g.l1_autopilot().map(|mut a| step_ns(&mut a, batches)),
+            ControllerKind::Mrac => g.mrac_autopilot().map(|mut a| step_ns(&mut a, batches)),
+            ControllerKind::Pid => g.pid_autopilot().map(|mut a| step_ns(&mut a, batches)),
+            ControllerKind::Smc => g.smc_autopilot().map(|mut a| step_ns(&mut a, batches)),
+        };
         println!(
-            "lqr  step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(
-                &mut with_feedforward(lqr_autopilot(d, veh).with_shaping(sh), scn, &d.lqr, true),
-                batches
-            )
+            "{:<4} step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
+            kind.name(),
+            shaped.unwrap_or(f64::NAN)
         );
+        let flight = xrudder_core::flight::FlightController::new(&g, kind)
+            .map_or(f64::NAN, |mut f| flight_step_ns(&mut f, batches));
         println!(
-            "l1ac step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(
-                &mut with_feedforward(l1_autopilot(d, veh).with_shaping(sh), scn, &d.lqr, false),
-                batches
-            )
-        );
-        println!(
-            "mrac step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            step_ns(
-                &mut with_feedforward(mrac_autopilot(d, veh).with_shaping(sh), scn, &d.lqr, true),
-                batches
-            )
-        );
-        println!(
-            "pid  step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            pid_autopilot(d, veh).map_or(f64::NAN, |a| {
-                step_ns(
-                    &mut with_feedforward(a.with_shaping(sh), scn, &d.lqr, true),
-                    batches,
-                )
-            })
-        );
-        println!(
-            "smc  step + shaping + feedforward + allocation: median {:>6.1} ns (target <= 1000 ns)",
-            smc_autopilot(d, veh).map_or(f64::NAN, |a| {
-                step_ns(
-                    &mut with_feedforward(a.with_shaping(sh), scn, &d.lqr, true),
-                    batches,
-                )
-            })
+            "{:<4} FlightController step (loaded gains, envelope monitor): median {:>6.1} ns (target <= 1000 ns)",
+            kind.name(),
+            flight
         );
     }
+}
+
+/// The median time of one [`xrudder_core::flight::FlightController::update`] over `batches`
+/// batches of [`PER_BATCH`], on the measurements and commands of [`step_ns`].
+fn flight_step_ns(f: &mut xrudder_core::flight::FlightController, batches: usize) -> f64 {
+    let mut ns = Vec::with_capacity(batches);
+    let mut input = xrudder_core::flight::FlightInput {
+        reference: Reference {
+            depth_m: 6.0,
+            heading_rad: 1.0,
+        },
+        speed_mps: 1.5,
+        ..Default::default()
+    };
+    for b in 0..batches {
+        let t0 = Instant::now();
+        for i in 0..PER_BATCH {
+            let s = (i as f64) * 1e-6 + b as f64 * 1e-3;
+            input.measurement = Measurement {
+                vertical: Vector4::new(0.01 * s, -0.02, 0.03 + s, 5.0 + s),
+                horizontal: Vector3::new(0.02, 0.01 * s, 0.5 - s),
+                roll: Vector2::new(0.001, s),
+            };
+            black_box(f.update(black_box(&input)));
+        }
+        ns.push(t0.elapsed().as_secs_f64() * 1e9 / PER_BATCH as f64);
+    }
+    median(ns)
 }
 
 const PER_BATCH: usize = 100_000;

@@ -7,6 +7,8 @@
 
 pub mod allocation;
 pub mod autopilot;
+pub mod flight;
+pub mod gains;
 pub mod guidance;
 pub mod l1;
 pub mod mrac;

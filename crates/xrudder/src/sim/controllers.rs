@@ -4,10 +4,8 @@
 //! and SMC (integral sliding mode), designed on the LQR's plane models. Roll is an LQR
 //! regulator in all of them.
 
-use xrudder_core::allocation::{Allocator, FaultDetector};
+use xrudder_core::allocation::Allocator;
 use xrudder_core::autopilot::Autopilot;
-use xrudder_core::guidance::reference::ReferenceConfig;
-use xrudder_core::guidance::shaping::{Shaper, ShapingConfig};
 use xrudder_core::l1::L1Plane;
 use xrudder_core::mrac::MracPlane;
 use xrudder_core::pid::PidPlane;
@@ -27,36 +25,8 @@ use crate::sim::runner::{run_into, Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
-/// Which controller; in files and on the command line `lqr`, `l1ac` (or `l1`), `mrac`,
-/// `pid`, `smc`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ControllerKind {
-    /// LQR state feedback (paper eqs. 11, 13).
-    Lqr,
-    /// L1 adaptive augmentation of the LQR (paper eqs. 14–21).
-    #[serde(alias = "l1")]
-    L1ac,
-    /// Model-reference adaptive control (math.md 5).
-    Mrac,
-    /// Cascaded PID by successive loop closure (docs/controllers.md).
-    Pid,
-    /// Integral sliding-mode control with a boundary layer (docs/controllers.md).
-    Smc,
-}
-
-impl ControllerKind {
-    /// Name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            ControllerKind::Lqr => "lqr",
-            ControllerKind::L1ac => "l1ac",
-            ControllerKind::Mrac => "mrac",
-            ControllerKind::Pid => "pid",
-            ControllerKind::Smc => "smc",
-        }
-    }
-}
+pub use xrudder_core::gains::ControllerKind;
+use xrudder_core::gains::GainSet;
 
 /// All designs of a vehicle.
 #[derive(Debug, Clone)]
@@ -385,100 +355,6 @@ pub fn allocator(scn: &Scenario) -> Allocator {
         .with_method(a.method)
 }
 
-/// Apply the scenario's allocation, rate-limit and fault-detection settings to an autopilot
-/// that the runner calls `calls` times per control period (the rate window and the
-/// detector's persistence are per call).
-pub fn configure<V, H, R>(
-    mut ap: Autopilot<V, H, R>,
-    scn: &Scenario,
-    calls: usize,
-) -> Autopilot<V, H, R>
-where
-    V: xrudder_core::plane::PlaneController<4>,
-    H: xrudder_core::plane::PlaneController<3>,
-    R: xrudder_core::plane::PlaneController<2>,
-{
-    let call_dt = scn.timing.control_dt_s / calls.max(1) as f64;
-    ap.allocator = allocator(scn);
-    if scn.allocation.rate_limited {
-        ap = ap.with_rate_limit(scn.vehicle.fins.rate_max_radps * call_dt);
-    }
-    if let Some(d) = &scn.detection {
-        let steps = (d.persistence_s / call_dt).round().max(1.0) as u32;
-        ap = ap.with_detector(FaultDetector::new(d.threshold_rad, d.still_rad, steps));
-    }
-    if let Some(shaper) = shaper(scn, call_dt) {
-        ap = ap.with_shaping(shaper);
-    }
-    ap
-}
-
-/// With shaping and `guidance.feedforward` (the default), the model feedforward of the plane
-/// models `lqr` was designed on ([`crate::design::lqr::feedforward`]); with `fitted` fitted
-/// through the vehicle's steady turn and dive of the shaping limits, the laws' internal
-/// linear models told the linear map's part (`PlaneFeedforward::model_input`). The LQR, MRAC,
-/// PID and SMC fly the fitted map; L1AC the linear one. Measured on the paper vehicle's and
-/// REMUS 100's 90° turns (the fault grid's, unfaulted): L1AC ∫|e_ψ| 34–35 deg·s with the
-/// linear map, 60–61 with the fitted one; MRAC 23–28 with the fitted one, 25–34 with the
-/// linear one, and with the linear one it overshot `paper-heading`'s 60° by 7.3° (0 fitted).
-/// Otherwise `ap` as it is.
-pub fn with_feedforward<V, H, R>(
-    ap: Autopilot<V, H, R>,
-    scn: &Scenario,
-    lqr: &LqrDesign,
-    fitted: bool,
-) -> Autopilot<V, H, R>
-where
-    V: xrudder_core::plane::PlaneController<4>,
-    H: xrudder_core::plane::PlaneController<3>,
-    R: xrudder_core::plane::PlaneController<2>,
-{
-    let Some(limits) = scn.guidance.limits.filter(|_| scn.guidance.feedforward) else {
-        return ap;
-    };
-    let Some(mut ff) = crate::design::lqr::feedforward(lqr) else {
-        return ap;
-    };
-    // Through the vehicle's own steady turn and dive (the shaping's open-loop runs).
-    if let Some(t) = limits.steady_turn.filter(|_| fitted) {
-        ff = ff.with_steady_turn(t.rate, t.velocity_mps, t.deflection_rad);
-    }
-    if let Some(d) = limits.steady_dive.filter(|_| fitted) {
-        ff = ff.with_steady_dive(d.rate, d.velocity_mps, d.pitch_rad, d.deflection_rad);
-    }
-    ap.with_feedforward(ff)
-}
-
-/// The scenario's reference shaper for an autopilot called every `call_dt` s: `None`
-/// without shaping (the limits [`crate::sim::scenario::guidance::resolve`] gives are finite
-/// and positive, so a shaper with shaping on always builds).
-pub fn shaper(scn: &Scenario, call_dt: f64) -> Option<Shaper> {
-    let l = scn.guidance.limits?;
-    let env = &scn.vehicle.envelope;
-    let model = |omega: f64, rate: f64, accel: f64| ReferenceConfig {
-        omega_radps: omega,
-        zeta: 1.0,
-        rate_max: rate,
-        accel_max: accel,
-        angle: false,
-    };
-    Shaper::new(ShapingConfig {
-        depth: model(
-            l.depth_omega_radps,
-            l.depth_rate_max_mps,
-            l.depth_accel_max_mps2,
-        ),
-        heading: model(
-            l.heading_omega_radps,
-            l.heading_rate_max_radps,
-            l.heading_accel_max_radps2,
-        ),
-        speed_mps: scn.vehicle.design_speed_mps,
-        depth_range_m: (env.depth_min_m, env.depth_max_m()),
-        dt_s: call_dt,
-    })
-}
-
 /// The LQR autopilot.
 pub fn lqr_autopilot(d: &Designs, veh: &Vehicle) -> Lqr3 {
     crate::design::lqr::lqr_autopilot(&d.lqr, veh)
@@ -692,37 +568,75 @@ pub fn simulate_into(
     run_design_into(scn, design, sink)
 }
 
-/// Run the controller of `design` on a scenario, the rows going to `sink`.
+/// Run the controller of `design` on a scenario, the rows going to `sink`: the autopilot is
+/// built from the design's [`GainSet`] (`sim::gains`), as a vehicle loading the exported
+/// file builds it.
 pub fn run_design_into(
     scn: &Scenario,
     design: Design<'_>,
     sink: &mut dyn LogSink,
 ) -> Result<Summary> {
-    match design {
-        Design::Lqr(lqr) => {
-            let ap = configure(crate::design::lqr::lqr_autopilot(lqr, &scn.vehicle), scn, 1);
-            run_into(scn, &mut with_feedforward(ap, scn, lqr, true), 1, sink)
-        }
-        Design::L1ac(lqr, l1) => {
-            let calls = l1.0.hold.max(1) as usize;
-            let ap = configure(l1_autopilot_of(lqr, l1, &scn.vehicle), scn, calls);
-            run_into(scn, &mut with_feedforward(ap, scn, lqr, false), calls, sink)
-        }
-        Design::Mrac(lqr, mrac) => {
-            let ap = configure(mrac_autopilot_of(lqr, mrac, &scn.vehicle), scn, 1);
-            run_into(scn, &mut with_feedforward(ap, scn, lqr, true), 1, sink)
-        }
-        // PID and SMC take the state reference only (their set-point weighting already gives
-        // the deflection of a steady inner set-point); like the LQR they have no adaptation
-        // to make up for the linear model, so they get the fitted map's states.
-        Design::Pid(lqr, pid) => {
-            let ap = configure(pid_autopilot_of(lqr, pid, &scn.vehicle), scn, 1);
-            run_into(scn, &mut with_feedforward(ap, scn, lqr, true), 1, sink)
-        }
-        Design::Smc(lqr, smc) => {
-            let ap = configure(smc_autopilot_of(lqr, smc, &scn.vehicle), scn, 1);
-            run_into(scn, &mut with_feedforward(ap, scn, lqr, true), 1, sink)
-        }
+    let kind = match design {
+        Design::Lqr(_) => ControllerKind::Lqr,
+        Design::L1ac(..) => ControllerKind::L1ac,
+        Design::Mrac(..) => ControllerKind::Mrac,
+        Design::Pid(..) => ControllerKind::Pid,
+        Design::Smc(..) => ControllerKind::Smc,
+    };
+    run_gains_into(scn, &crate::sim::gains::of_design(scn, design), kind, sink)
+}
+
+/// Run controller `kind` of a gain set (designed for `scn`, or loaded from an exported
+/// file) on a scenario, the rows going to `sink`. The L1AC is called its `hold` times per
+/// control period. The LQR, MRAC, PID and SMC fly the fitted feedforward map, L1AC the
+/// linear one ([`with_feedforward`] gives the reasons); PID and SMC take the state
+/// reference only (their set-point weighting already gives the deflection of a steady
+/// inner set-point).
+pub fn run_gains_into(
+    scn: &Scenario,
+    gains: &GainSet,
+    kind: ControllerKind,
+    sink: &mut dyn LogSink,
+) -> Result<Summary> {
+    let missing = || {
+        Error::Numerical(format!(
+            "{}: the gains have no {} controller, or its parts do not build",
+            scn.source.display(),
+            kind.name()
+        ))
+    };
+    let calls = gains.calls_per_period(kind) as usize;
+    match kind {
+        ControllerKind::Lqr => run_into(
+            scn,
+            &mut gains.lqr_autopilot().ok_or_else(missing)?,
+            calls,
+            sink,
+        ),
+        ControllerKind::L1ac => run_into(
+            scn,
+            &mut gains.l1_autopilot().ok_or_else(missing)?,
+            calls,
+            sink,
+        ),
+        ControllerKind::Mrac => run_into(
+            scn,
+            &mut gains.mrac_autopilot().ok_or_else(missing)?,
+            calls,
+            sink,
+        ),
+        ControllerKind::Pid => run_into(
+            scn,
+            &mut gains.pid_autopilot().ok_or_else(missing)?,
+            calls,
+            sink,
+        ),
+        ControllerKind::Smc => run_into(
+            scn,
+            &mut gains.smc_autopilot().ok_or_else(missing)?,
+            calls,
+            sink,
+        ),
     }
 }
 

@@ -2,6 +2,7 @@
 //! environment, sensors, autopilot), its typed records and the sinks they go to.
 
 pub mod controllers;
+pub mod gains;
 pub mod integrate;
 pub mod log;
 pub mod openloop;

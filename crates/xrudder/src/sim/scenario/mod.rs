@@ -305,6 +305,37 @@ impl Scenario {
     /// `preset` overrides the scenario's and the vehicle's.
     pub fn parse(path: &Path, preset: Option<&str>) -> Result<ParsedScenario> {
         let f: ScenarioFile = read_toml(path)?;
+        Scenario::parse_file(f, path, preset)
+    }
+
+    /// The scenario `design VEHICLE --export` designs for: the vehicle at its design speed
+    /// and 5 m depth with every section at its default (shaping, feedforward, allocation,
+    /// envelope as a scenario without them has) and controller period `control_dt_s` (the
+    /// plant step is the largest divisor of it not above 0.01 s). Errors name the vehicle
+    /// file, or `--control-dt`.
+    pub fn for_vehicle(
+        vehicle: &Path,
+        preset: Option<&str>,
+        control_dt_s: f64,
+    ) -> Result<ParsedScenario> {
+        let steps = (control_dt_s / 0.01 - 1e-9).ceil().max(1.0);
+        let name = vehicle
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let text = format!(
+            "name = \"design\"\nvehicle = {name:?}\nduration_s = {dur:?}\nplant_dt_s = {pdt:?}\ncontrol_dt_s = {control_dt_s:?}\n[initial]\ndepth_m = 5.0\nheading_deg = 0.0\n[[commands]]\ntime_s = 0.0\ndepth_m = 5.0\nheading_deg = 0.0\n",
+            dur = control_dt_s,
+            pdt = control_dt_s / steps,
+        );
+        let f: ScenarioFile = toml::from_str(&text)
+            .map_err(|e| InputError::invalid(vehicle, "--control-dt", e.message().to_string()))?;
+        // Relative paths resolve against the vehicle's directory; errors of the synthetic
+        // scenario's own keys name the flag.
+        let source = vehicle.with_file_name("--control-dt");
+        Scenario::parse_file(f, &source, preset)
+    }
+
+    fn parse_file(f: ScenarioFile, path: &Path, preset: Option<&str>) -> Result<ParsedScenario> {
         let c = Checker::new(path);
         let dir = path.parent().unwrap_or(Path::new("."));
         let vpath = dir.join(&f.vehicle);
