@@ -741,3 +741,32 @@ const _: () = {
     assert!(XR_MAX_WAYPOINTS == MAX_WAYPOINTS);
     assert!(N_FINS == 4);
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_becomes_a_code_and_poisons_the_handle() {
+        assert_eq!(guard(|| panic!("a test panic")), XR_ERR_PANIC);
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios/paper-heading.toml");
+        let scn = xrudder::sim::scenario::Scenario::from_file(&path, None).expect("loads");
+        let d = xrudder::sim::controllers::ControllerDesigns::new(&scn, &[ControllerKind::Lqr]);
+        let g = xrudder::sim::gains::of_design(&scn, d.get(ControllerKind::Lqr).expect("LQR"));
+        let bytes = xrudder::sim::gains::to_bytes(&g);
+        let mut h = core::ptr::null_mut();
+        unsafe {
+            assert_eq!(
+                xr_autopilot_create(bytes.as_ptr(), bytes.len(), 0, &mut h),
+                XR_OK
+            );
+            assert_eq!(with_handle(h, |_| panic!("a test panic")), XR_ERR_PANIC);
+            assert_eq!(xr_autopilot_reset(h), XR_ERR_POISONED);
+            let i = XrInput::default();
+            let mut o = XrOutput::default();
+            assert_eq!(xr_autopilot_update(h, &i, &mut o), XR_ERR_POISONED);
+            assert_eq!(xr_autopilot_free(h), XR_OK, "a poisoned handle is freed");
+        }
+    }
+}
