@@ -10,7 +10,7 @@ use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
 use xrudder::input::short;
 use xrudder::sim::controllers::{
-    design_all_with, run_design_into, ControllerDesigns, ControllerKind,
+    design_all_with, ControllerDesigns, ControllerKind,
 };
 use xrudder_core::allocation::Method;
 
@@ -139,9 +139,25 @@ impl Tuning {
 enum Command {
     /// Linearise a vehicle at trim and design its controllers; print A, B, K, eigenvalues
     /// and the L1 and MRAC design matrices.
+    ///
+    /// With `--export FILE` it writes every designed gain the core needs (all five
+    /// controllers, allocation, reference models, feedforward, line of sight, envelope) as a
+    /// checksummed binary that `xrudder-core` loads without std (and FILE.json, its readable
+    /// twin), or with `--emit rust` a `const` Rust source (docs/deploy.md).
     Design {
-        /// Vehicle file (TOML), e.g. vehicles/paper-xrudder.toml.
-        vehicle: PathBuf,
+        /// Vehicle file (TOML), e.g. vehicles/paper-xrudder.toml (or --scenario).
+        #[arg(required_unless_present = "scenario", conflicts_with = "scenario")]
+        vehicle: Option<PathBuf>,
+        /// Design for a scenario instead (its [l1], [mrac], [pid], [smc], [allocation],
+        /// [guidance] and envelope settings and its control period); needs --export.
+        #[arg(long, requires = "export")]
+        scenario: Option<PathBuf>,
+        /// Write the gains to FILE (binary, with FILE.json), or the Rust source with --emit rust.
+        #[arg(long, value_name = "FILE")]
+        export: Option<PathBuf>,
+        /// What --export writes: binary (and its JSON twin) or rust (a `const GAINS`).
+        #[arg(long, default_value = "binary", requires = "export", value_parser = ["binary", "rust"])]
+        emit: String,
         /// Linear-model preset (paper-literal or paper-corrected for the paper's vehicle).
         #[arg(long)]
         preset: Option<String>,
@@ -171,6 +187,13 @@ enum Command {
         /// the summary comes from every row.
         #[arg(long, default_value_t = 1, value_name = "N")]
         log_every: usize,
+        /// Fly the gains of an exported file (`design --export`) instead of designing.
+        #[arg(long, value_name = "FILE")]
+        gains: Option<PathBuf>,
+        /// Also write DIR/CONTROLLER.io.csv: every autopilot call's inputs and fin commands,
+        /// exactly (for a replay through the core or the C ABI).
+        #[arg(long)]
+        io_log: bool,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -394,17 +417,35 @@ fn run(cli: Cli) -> Result<usize> {
     match cli.command {
         Command::Design {
             vehicle,
+            scenario,
+            export,
+            emit,
             preset,
             control_dt,
             json,
             tuning,
-        } => design(&vehicle, preset.as_deref(), control_dt, json, &tuning).map(|()| 0),
+        } => match (export, vehicle) {
+            (Some(file), vehicle) => {
+                let source = match (&scenario, &vehicle) {
+                    (Some(s), _) => GainsSource::Scenario(s),
+                    (None, Some(v)) => GainsSource::Vehicle(v, control_dt),
+                    (None, None) => unreachable!("clap requires a vehicle or --scenario"),
+                };
+                export_gains(source, preset.as_deref(), &tuning, &file, &emit).map(|()| 0)
+            }
+            (None, Some(vehicle)) => {
+                design(&vehicle, preset.as_deref(), control_dt, json, &tuning).map(|()| 0)
+            }
+            (None, None) => unreachable!("--scenario requires --export"),
+        },
         Command::Simulate {
             scenario,
             controller,
             preset,
             out,
             log_every,
+            gains,
+            io_log,
             tuning,
         } => simulate(
             &scenario,
@@ -413,6 +454,10 @@ fn run(cli: Cli) -> Result<usize> {
             &out,
             &tuning,
             Long::new(log_every, quiet)?,
+            SimulateExtras {
+                gains: gains.as_deref(),
+                io_log,
+            },
         ),
         Command::Compare {
             scenario,
@@ -588,6 +633,14 @@ fn design(
     Ok(())
 }
 
+/// `simulate`'s options beyond the run itself.
+struct SimulateExtras<'a> {
+    /// An exported gains file to fly instead of designing.
+    gains: Option<&'a Path>,
+    /// Write the autopilot's I/O log too.
+    io_log: bool,
+}
+
 fn simulate(
     path: &Path,
     kind: ControllerKind,
@@ -595,26 +648,49 @@ fn simulate(
     out: &Path,
     tuning: &Tuning,
     long: Long,
+    extras: SimulateExtras<'_>,
 ) -> Result<usize> {
     let scn = load_scenario(path, preset, tuning)?;
     long_run::check_simulate(&scn, kind, out, long)?;
-    let mut st = outputs::begin(out)?;
-    // Only this controller's designs: another controller's refusal does not stop it.
-    let d = ControllerDesigns::new(&scn, &[kind]);
-    if let Some(m) = d.mrac() {
-        for m in [&m.0, &m.1] {
-            if let Some(r) = &m.risk {
-                eprintln!("warning: MRAC: {r}");
-            }
+    let gains = match extras.gains {
+        Some(file) => {
+            let g = xrudder::sim::gains::load(file)?;
+            check_loaded_gains(&g, file, &scn, kind)?;
+            g
         }
-    }
-    let design = d.get(kind).map_err(|why| {
-        anyhow::anyhow!(
-            "{}: the {} design was refused: {why}",
-            scn.source.display(),
-            kind.name()
-        )
-    })?;
+        None => {
+            // Only this controller's designs: another controller's refusal does not stop it.
+            let d = ControllerDesigns::new(&scn, &[kind]);
+            if let Some(m) = d.mrac() {
+                for m in [&m.0, &m.1] {
+                    if let Some(r) = &m.risk {
+                        eprintln!("warning: MRAC: {r}");
+                    }
+                }
+            }
+            let design = d.get(kind).map_err(|why| {
+                anyhow::anyhow!(
+                    "{}: the {} design was refused: {why}",
+                    scn.source.display(),
+                    kind.name()
+                )
+            })?;
+            xrudder::sim::gains::of_design(&scn, design)
+        }
+    };
+    let mut st = outputs::begin(out)?;
+    use std::io::Write as _;
+    let mut io = match extras.io_log {
+        true => {
+            let p = st.path(&format!("{}.io.csv", kind.name()))?;
+            let mut f = std::io::BufWriter::new(
+                std::fs::File::create(&p).with_context(|| format!("{}", p.display()))?,
+            );
+            writeln!(f, "{}", xrudder::sim::gains::IO_COLUMNS)?;
+            Some((f, None::<std::io::Error>))
+        }
+        false => None,
+    };
     // The rows stream to the CSV in the staging directory as the run goes (memory stays
     // flat); it replaces an earlier CSV when the command commits.
     let name = format!("{}.csv", kind.name());
@@ -629,16 +705,154 @@ fn simulate(
                 xrudder::sim::log::Decimate::new(file, long.log_every),
                 |k, n| bar.update(k, n),
             );
-            Ok(run_design_into(&scn, design, &mut sink)?)
+            let mut observe = |r: &xrudder::sim::runner::CallRecord| {
+                if let Some((f, err @ None)) = &mut io {
+                    if let Err(e) = writeln!(f, "{}", xrudder::sim::gains::io_row(r)) {
+                        *err = Some(e);
+                    }
+                }
+            };
+            Ok(xrudder::sim::controllers::run_gains_observed(
+                &scn,
+                &gains,
+                kind,
+                &mut sink,
+                &mut observe,
+            )?)
         });
     bar.finish();
     let summary = summary.with_context(|| in_file(&scn))?;
+    if let Some((mut f, err)) = io {
+        if let Some(e) = err {
+            return Err(anyhow::Error::from(e).context("writing the I/O log"));
+        }
+        f.flush().context("writing the I/O log")?;
+    }
     outputs::commit(st, &format!("simulate {}", kind.name()))?;
     print!(
         "{}",
         report::summary_text(&scn, kind.name(), &summary, &csv)
     );
     Ok(usize::from(summary.status.failed() || summary.lost_control))
+}
+
+/// Where `design --export` takes its settings from.
+enum GainsSource<'a> {
+    /// A scenario file.
+    Scenario(&'a Path),
+    /// A vehicle file and the controller period (every scenario section at its default).
+    Vehicle(&'a Path, f64),
+}
+
+/// `design --export FILE [--emit binary|rust]`.
+fn export_gains(
+    source: GainsSource<'_>,
+    preset: Option<&str>,
+    tuning: &Tuning,
+    file: &Path,
+    emit: &str,
+) -> Result<()> {
+    use xrudder::sim::gains;
+    let scn = match source {
+        GainsSource::Scenario(p) => load_scenario(p, preset, tuning)?,
+        GainsSource::Vehicle(v, dt) => {
+            use xrudder::timing::{CONTROL_DT_MAX_S as HI, PLANT_DT_RANGE_S};
+            let lo = PLANT_DT_RANGE_S.0;
+            usage((lo..=HI).contains(&dt), || {
+                format!(
+                    "--control-dt must be within [{}, {}] s, got {}",
+                    short(lo),
+                    short(HI),
+                    short(dt)
+                )
+            })?;
+            let parsed = xrudder::sim::scenario::Scenario::for_vehicle(v, preset, dt)
+                .map_err(|e| preset_flag(e, preset))?;
+            tune_scenario(parsed, preset, tuning)?
+        }
+    };
+    let designs = ControllerDesigns::new(&scn, &ControllerKind::ALL);
+    let (g, refused) = gains::of_designs(&scn, &designs).map_err(|why| {
+        anyhow::anyhow!(
+            "{}: the LQR design was refused, so no controller can be exported: {why}",
+            scn.source.display()
+        )
+    })?;
+    for (kind, why) in &refused {
+        eprintln!(
+            "warning: {}: the {} controller is not in the file: {why}",
+            scn.vehicle.source.display(),
+            kind.name()
+        );
+    }
+    let names: Vec<&str> = ControllerKind::ALL
+        .iter()
+        .filter(|k| g.has(**k))
+        .map(|k| k.name())
+        .collect();
+    match emit {
+        "rust" => {
+            let src = gains::to_rust(&g, &scn.source.display().to_string());
+            xrudder::output::write_file(file, src.as_bytes())?;
+            println!(
+                "wrote {} (Rust source, `pub const GAINS`, format v{}): {}",
+                file.display(),
+                xrudder_core::gains::FORMAT_VERSION,
+                names.join(", ")
+            );
+        }
+        _ => {
+            let bytes = gains::to_bytes(&g);
+            let json = serde_json::to_string_pretty(&gains::to_json(&g))?;
+            let mut twin = file.as_os_str().to_owned();
+            twin.push(".json");
+            let twin = PathBuf::from(twin);
+            xrudder::output::write_file(file, &bytes)?;
+            xrudder::output::write_file(&twin, format!("{json}\n").as_bytes())?;
+            let crc = u32::from_le_bytes(bytes[bytes.len() - 4..].try_into()?);
+            println!(
+                "wrote {} ({} bytes, format v{}, CRC-32 {crc:08x}) and {}: {}",
+                file.display(),
+                bytes.len(),
+                xrudder_core::gains::FORMAT_VERSION,
+                twin.display(),
+                names.join(", ")
+            );
+        }
+    }
+    Ok(())
+}
+
+/// A loaded gains file must fit the scenario it flies: its control period, and the
+/// controller asked for.
+fn check_loaded_gains(
+    g: &xrudder_core::gains::GainSet,
+    file: &Path,
+    scn: &xrudder::sim::scenario::Scenario,
+    kind: ControllerKind,
+) -> Result<()> {
+    if g.control_period_s != scn.timing.control_dt_s {
+        return Err(xrudder::InputError::invalid(
+            file,
+            "GainSet.control_period_s",
+            format!(
+                "{} s, but {} has control_dt_s = {} s (export the gains for this period)",
+                short(g.control_period_s),
+                scn.source.display(),
+                short(scn.timing.control_dt_s)
+            ),
+        )
+        .into());
+    }
+    if !g.has(kind) {
+        return Err(xrudder::InputError::invalid(
+            file,
+            kind.name(),
+            "this controller is not in the file (its design was refused when it was exported)",
+        )
+        .into());
+    }
+    Ok(())
 }
 
 fn load_scenario(
@@ -648,6 +862,15 @@ fn load_scenario(
 ) -> Result<xrudder::sim::scenario::Scenario> {
     let parsed = xrudder::sim::scenario::Scenario::parse(path, preset)
         .map_err(|e| preset_flag(e, preset))?;
+    tune_scenario(parsed, preset, tuning)
+}
+
+/// Build a parsed scenario with the command line's tuning flags.
+fn tune_scenario(
+    parsed: xrudder::sim::scenario::ParsedScenario,
+    preset: Option<&str>,
+    tuning: &Tuning,
+) -> Result<xrudder::sim::scenario::Scenario> {
     let parsed = match tuning.plant {
         Some(p) => parsed.with_profile(p),
         None => parsed,

@@ -5,6 +5,10 @@
 #![no_std]
 #![deny(missing_docs)]
 
+/// The linear-algebra crate of the core's types (for code that builds them, such as the
+/// `const` gains of `xrudder design --emit rust`).
+pub use nalgebra;
+
 pub mod allocation;
 pub mod autopilot;
 pub mod flight;

@@ -21,7 +21,7 @@ use crate::design::smc::{design_smc, SmcConfig, SmcPlaneDesign};
 use crate::error::{Error, Result};
 use crate::sim::log::{Log, LogSink};
 use crate::sim::record::{ControllerColumns, ExtraColumn};
-use crate::sim::runner::{run_into, Run, Summary};
+use crate::sim::runner::{Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
@@ -598,6 +598,19 @@ pub fn run_gains_into(
     kind: ControllerKind,
     sink: &mut dyn LogSink,
 ) -> Result<Summary> {
+    run_gains_observed(scn, gains, kind, sink, &mut |_| {})
+}
+
+/// [`run_gains_into`], handing every autopilot call's inputs and outputs to `observe`
+/// ([`crate::sim::runner::run_observed`]).
+pub fn run_gains_observed(
+    scn: &Scenario,
+    gains: &GainSet,
+    kind: ControllerKind,
+    sink: &mut dyn LogSink,
+    observe: &mut dyn FnMut(&crate::sim::runner::CallRecord),
+) -> Result<Summary> {
+    use crate::sim::runner::run_observed;
     let missing = || {
         Error::Numerical(format!(
             "{}: the gains have no {} controller, or its parts do not build",
@@ -607,35 +620,40 @@ pub fn run_gains_into(
     };
     let calls = gains.calls_per_period(kind) as usize;
     match kind {
-        ControllerKind::Lqr => run_into(
+        ControllerKind::Lqr => run_observed(
             scn,
             &mut gains.lqr_autopilot().ok_or_else(missing)?,
             calls,
             sink,
+            observe,
         ),
-        ControllerKind::L1ac => run_into(
+        ControllerKind::L1ac => run_observed(
             scn,
             &mut gains.l1_autopilot().ok_or_else(missing)?,
             calls,
             sink,
+            observe,
         ),
-        ControllerKind::Mrac => run_into(
+        ControllerKind::Mrac => run_observed(
             scn,
             &mut gains.mrac_autopilot().ok_or_else(missing)?,
             calls,
             sink,
+            observe,
         ),
-        ControllerKind::Pid => run_into(
+        ControllerKind::Pid => run_observed(
             scn,
             &mut gains.pid_autopilot().ok_or_else(missing)?,
             calls,
             sink,
+            observe,
         ),
-        ControllerKind::Smc => run_into(
+        ControllerKind::Smc => run_observed(
             scn,
             &mut gains.smc_autopilot().ok_or_else(missing)?,
             calls,
             sink,
+            observe,
         ),
     }
 }

@@ -419,6 +419,47 @@ where
     S: LogSink + ?Sized,
     Autopilot<V, H, R>: ControllerColumns,
 {
+    run_observed(scn, ap, calls, sink, &mut |_| {})
+}
+
+/// What the autopilot was given and gave at one call (the controller's inputs and outputs,
+/// exactly): what `simulate --io-log` writes, and what a replay through the core or the C
+/// ABI feeds in again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CallRecord {
+    /// Time of the call, s.
+    pub time_s: f64,
+    /// The call within its control period (0 to calls − 1).
+    pub call: usize,
+    /// The measurement it saw (after sensing, estimation and any delay).
+    pub measurement: xrudder_core::autopilot::Measurement,
+    /// The commands it was given.
+    pub reference: Reference,
+    /// The fin angles it observed (the plant's, for the fault detector), rad.
+    pub fins_measured_rad: [f64; N_FINS],
+    /// The fin health declared to it (set before the call when it changed).
+    pub health: [FinHealth; N_FINS],
+    /// The fin commands it returned, rad.
+    pub fins_rad: [f64; N_FINS],
+    /// It rejected the measurement (and held its last command).
+    pub measurement_rejected: bool,
+}
+
+/// [`run_into`], handing every autopilot call's inputs and outputs to `observe`.
+pub fn run_observed<V, H, R, S>(
+    scn: &Scenario,
+    ap: &mut Autopilot<V, H, R>,
+    calls: usize,
+    sink: &mut S,
+    observe: &mut dyn FnMut(&CallRecord),
+) -> Result<Summary>
+where
+    V: PlaneController<4>,
+    H: PlaneController<3>,
+    R: PlaneController<2>,
+    S: LogSink + ?Sized,
+    Autopilot<V, H, R>: ControllerColumns,
+{
     // The plant's own copy of the vehicle: fin faults change it, not the controller's model.
     // A campaign's perturbed plant starts from its own trim; the estimator keeps the
     // designed vehicle's.
@@ -547,9 +588,20 @@ where
         if changed {
             ap.set_fin_health(known);
         }
-        ap.observe_fins(&model::fin_angles(&x));
+        let fins_measured_rad = model::fin_angles(&x);
+        ap.observe_fins(&fins_measured_rad);
         let meas = delay.pass(sense(&mut sensing, t, &x, applied));
         let cmd = ap.update(&meas, &reference);
+        observe(&CallRecord {
+            time_s: t,
+            call: 0,
+            measurement: meas,
+            reference,
+            fins_measured_rad,
+            health: known,
+            fins_rad: cmd.allocation.fins,
+            measurement_rejected: ap.status().measurement_rejected,
+        });
         applied = virtual_array(&cmd.allocation.delivered);
         let mut fins = cmd.allocation.fins;
         let st = ap.status();
@@ -710,10 +762,21 @@ where
             if call > 0 {
                 // Intermediate controller calls (adaptation at Ts); the command they return is
                 // the held one except for the L1 law's own refresh logic.
-                ap.observe_fins(&model::fin_angles(&x));
+                let fins_measured_rad = model::fin_angles(&x);
+                ap.observe_fins(&fins_measured_rad);
                 let tc = t + (call * n_inner) as f64 * dt;
                 let meas = delay.pass(sense(&mut sensing, tc, &x, applied));
                 let c = ap.update(&meas, &reference);
+                observe(&CallRecord {
+                    time_s: tc,
+                    call,
+                    measurement: meas,
+                    reference,
+                    fins_measured_rad,
+                    health: known,
+                    fins_rad: c.allocation.fins,
+                    measurement_rejected: ap.status().measurement_rejected,
+                });
                 applied = virtual_array(&c.allocation.delivered);
                 fins = c.allocation.fins;
             }
