@@ -9,9 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
 use xrudder::input::short;
-use xrudder::sim::controllers::{
-    design_all_with, ControllerDesigns, ControllerKind,
-};
+use xrudder::sim::controllers::{design_all_with, ControllerDesigns, ControllerKind};
 use xrudder_core::allocation::Method;
 
 use long_run::Long;

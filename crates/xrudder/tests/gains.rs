@@ -56,7 +56,11 @@ fn replay(loaded: &GainSet, kind: ControllerKind, calls: &[CallRecord]) -> usize
 fn the_loaded_gains_fly_the_simulators_autopilot_bit_for_bit() {
     // paper-heading: perfect sensing; fin-failure: a stuck fin declared at 8 s and the fault
     // detector; lake-heading: sensors, Kalman filters and a current.
-    for file in ["paper-heading.toml", "fin-failure.toml", "lake-heading.toml"] {
+    for file in [
+        "paper-heading.toml",
+        "fin-failure.toml",
+        "lake-heading.toml",
+    ] {
         let (mut scn, g, bytes) = export(file);
         scn.timing.duration_s = 20.0;
         let loaded = GainSet::from_bytes(&bytes).expect("loads");
@@ -66,7 +70,12 @@ fn the_loaded_gains_fly_the_simulators_autopilot_bit_for_bit() {
             let mut log = Log::new();
             run_gains_observed(&scn, &loaded, kind, &mut log, &mut |c| calls.push(*c))
                 .expect("runs");
-            assert!(calls.len() >= 200, "{file} {}: {} calls", kind.name(), calls.len());
+            assert!(
+                calls.len() >= 200,
+                "{file} {}: {} calls",
+                kind.name(),
+                calls.len()
+            );
             assert_eq!(
                 replay(&loaded, kind, &calls),
                 0,
@@ -82,17 +91,17 @@ fn every_truncation_and_a_flipped_byte_of_a_real_export_are_refused() {
     let (_, _, bytes) = export("paper-heading.toml");
     for n in 0..bytes.len() {
         let e = GainSet::from_bytes(&bytes[..n]).expect_err("truncated");
-        assert!(
-            matches!(e, LoadError::Length),
-            "truncated to {n}: {e:?}"
-        );
+        assert!(matches!(e, LoadError::Length), "truncated to {n}: {e:?}");
     }
     for i in 0..bytes.len() {
         let mut b = bytes.clone();
         b[i] ^= 0x10;
         let e = GainSet::from_bytes(&b).expect_err("flipped");
         assert!(
-            matches!(e, LoadError::Magic | LoadError::Length | LoadError::Checksum),
+            matches!(
+                e,
+                LoadError::Magic | LoadError::Length | LoadError::Checksum
+            ),
             "byte {i}: {e:?}"
         );
     }

@@ -519,7 +519,12 @@ pub fn io_row(r: &crate::sim::runner::CallRecord) -> String {
     let mut s = String::with_capacity(480);
     let m = &r.measurement;
     let _ = write!(s, "{},{}", r.time_s, r.call);
-    for x in m.vertical.iter().chain(m.horizontal.iter()).chain(m.roll.iter()) {
+    for x in m
+        .vertical
+        .iter()
+        .chain(m.horizontal.iter())
+        .chain(m.roll.iter())
+    {
         let _ = write!(s, ",{x}");
     }
     let _ = write!(s, ",{},{}", r.reference.depth_m, r.reference.heading_rad);
