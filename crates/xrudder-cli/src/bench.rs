@@ -183,7 +183,8 @@ fn steps(quick: bool, t: &Timed) {
         let Ok(design) = d.get(kind) else {
             continue;
         };
-        let bytes = xrudder::sim::gains::to_bytes(&xrudder::sim::gains::of_design(&t.scn, design));
+        let bytes =
+            xrudder::sim::gains::to_bytes(&xrudder::sim::controllers::gain_set_of(&t.scn, design));
         let Ok(g) = xrudder_core::gains::GainSet::from_bytes(&bytes) else {
             println!(
                 "{:<4} gains: the exported bytes do not load back",

@@ -673,7 +673,7 @@ fn simulate(
                     kind.name()
                 )
             })?;
-            xrudder::sim::gains::of_design(&scn, design)
+            xrudder::sim::controllers::gain_set_of(&scn, design)
         }
     };
     let mut st = outputs::begin(out)?;
@@ -770,7 +770,7 @@ fn export_gains(
         }
     };
     let designs = ControllerDesigns::new(&scn, &ControllerKind::ALL);
-    let (g, refused) = gains::of_designs(&scn, &designs).map_err(|why| {
+    let (g, refused) = xrudder::sim::controllers::gain_set_all(&scn, &designs).map_err(|why| {
         anyhow::anyhow!(
             "{}: the LQR design was refused, so no controller can be exported: {why}",
             scn.source.display()

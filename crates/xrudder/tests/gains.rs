@@ -16,7 +16,8 @@ use xrudder_core::gains::{GainSet, LoadError};
 fn export(file: &str) -> (xrudder::sim::scenario::Scenario, GainSet, Vec<u8>) {
     let scn = common::scenario(file, None);
     let designs = ControllerDesigns::new(&scn, &ControllerKind::ALL);
-    let (g, refused) = gains::of_designs(&scn, &designs).expect("the LQR designs");
+    let (g, refused) =
+        xrudder::sim::controllers::gain_set_all(&scn, &designs).expect("the LQR designs");
     assert!(refused.is_empty(), "{file}: refused {refused:?}");
     let bytes = gains::to_bytes(&g);
     (scn, g, bytes)

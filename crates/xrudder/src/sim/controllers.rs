@@ -25,8 +25,13 @@ use crate::sim::runner::{Run, Summary};
 use crate::sim::scenario::Scenario;
 use crate::vehicle::params::{ControllerWeights, Vehicle};
 
+use crate::sim::runner::envelope_limits;
+use xrudder_core::autopilot::MeasurementLimits;
 pub use xrudder_core::gains::ControllerKind;
-use xrudder_core::gains::GainSet;
+use xrudder_core::gains::{
+    AllocationSettings, DetectorSettings, GainSet, PlanePair, ShapingSettings,
+};
+use xrudder_core::guidance::reference::ReferenceConfig;
 
 /// All designs of a vehicle.
 #[derive(Debug, Clone)]
@@ -548,6 +553,156 @@ impl ControllerColumns for MracAp {
     ];
 }
 
+/// The gain set of the LQR every controller builds on, with the scenario's allocation,
+/// shaping, feedforward, line of sight, envelope and the default measurement limits; the
+/// other controllers are added by [`add_design`].
+pub fn gain_set(scn: &Scenario, lqr: &LqrDesign) -> GainSet {
+    let alloc = scn.vehicle.allocator();
+    let a = &scn.allocation;
+    let env = &scn.vehicle.envelope;
+    let model = |omega: f64, rate: f64, accel: f64| ReferenceConfig {
+        omega_radps: omega,
+        zeta: 1.0,
+        rate_max: rate,
+        accel_max: accel,
+        angle: false,
+    };
+    let shaping = scn.guidance.limits.map(|l| ShapingSettings {
+        depth: model(
+            l.depth_omega_radps,
+            l.depth_rate_max_mps,
+            l.depth_accel_max_mps2,
+        ),
+        heading: model(
+            l.heading_omega_radps,
+            l.heading_rate_max_radps,
+            l.heading_accel_max_radps2,
+        ),
+        speed_mps: scn.vehicle.design_speed_mps,
+        depth_range_m: (env.depth_min_m, env.depth_max_m()),
+    });
+    // The model feedforward (with shaping and `guidance.feedforward`): the linear maps of
+    // the LQR's plane models, and those fitted through the vehicle's steady turn and dive
+    // (the shaping's open-loop runs), the laws' internal linear models told the linear
+    // map's part (`PlaneFeedforward::model_input`). The LQR, MRAC, PID and SMC fly the
+    // fitted map, L1AC the linear one (`GainSet`'s autopilot builders choose). Measured on the paper
+    // vehicle's and REMUS 100's 90° turns (the fault grid's, unfaulted): L1AC ∫|e_ψ| 34–35
+    // deg·s with the linear map, 60–61 with the fitted one; MRAC 23–28 with the fitted one,
+    // 25–34 with the linear one, and with the linear one it overshot `paper-heading`'s 60°
+    // by 7.3° (0 fitted).
+    let limits = scn.guidance.limits.filter(|_| scn.guidance.feedforward);
+    let linear = limits.and(crate::design::lqr::feedforward(lqr));
+    let fitted = match (limits, linear) {
+        (Some(l), Some(mut ff)) => {
+            if let Some(t) = l.steady_turn {
+                ff = ff.with_steady_turn(t.rate, t.velocity_mps, t.deflection_rad);
+            }
+            if let Some(d) = l.steady_dive {
+                ff = ff.with_steady_dive(d.rate, d.velocity_mps, d.pitch_rad, d.deflection_rad);
+            }
+            Some(ff)
+        }
+        _ => None,
+    };
+    GainSet {
+        control_period_s: scn.timing.control_dt_s,
+        lqr_vertical: lqr.vertical_gains(),
+        lqr_horizontal: lqr.horizontal_gains(),
+        lqr_roll: lqr.roll_gains(),
+        l1: None,
+        mrac: None,
+        pid: None,
+        smc: None,
+        allocation: AllocationSettings {
+            effectiveness: *alloc.effectiveness(),
+            fin_max_rad: alloc.fin_max(),
+            method: a.method,
+            saturation: a.saturation,
+            priority: a.priority,
+            weights: a.weights,
+            rate_max_radps: a.rate_limited.then_some(scn.vehicle.fins.rate_max_radps),
+            detector: scn.detection.as_ref().map(|d| DetectorSettings {
+                threshold_rad: d.threshold_rad,
+                still_rad: d.still_rad,
+                persistence_s: d.persistence_s,
+            }),
+        },
+        shaping,
+        feedforward_linear: linear,
+        feedforward_fitted: fitted,
+        los: scn.guidance.los,
+        envelope: envelope_limits(scn),
+        limits: MeasurementLimits::default(),
+    }
+}
+
+/// Add the plane gains of `design` (the LQR's are in [`gain_set`] already).
+pub fn add_design(g: &mut GainSet, design: Design<'_>) {
+    match design {
+        Design::Lqr(_) => {}
+        Design::L1ac(lqr, l1) => {
+            g.l1 = Some(PlanePair {
+                vertical: l1.0.gains::<4>(&lqr.vertical),
+                horizontal: l1.1.gains::<3>(&lqr.horizontal),
+            })
+        }
+        Design::Mrac(lqr, m) => {
+            g.mrac = Some(PlanePair {
+                vertical: m.0.gains::<4>(&lqr.vertical),
+                horizontal: m.1.gains::<3>(&lqr.horizontal),
+            })
+        }
+        Design::Pid(lqr, p) => {
+            g.pid = Some(PlanePair {
+                vertical: p.0.gains::<4>(&lqr.vertical),
+                horizontal: p.1.gains::<3>(&lqr.horizontal),
+            })
+        }
+        Design::Smc(lqr, s) => {
+            g.smc = Some(PlanePair {
+                vertical: s.0.gains::<4>(&lqr.vertical),
+                horizontal: s.1.gains::<3>(&lqr.horizontal),
+            })
+        }
+    }
+}
+
+/// The gain set of one controller's design.
+pub fn gain_set_of(scn: &Scenario, design: Design<'_>) -> GainSet {
+    let lqr = match design {
+        Design::Lqr(l)
+        | Design::L1ac(l, _)
+        | Design::Mrac(l, _)
+        | Design::Pid(l, _)
+        | Design::Smc(l, _) => l,
+    };
+    let mut g = gain_set(scn, lqr);
+    add_design(&mut g, design);
+    g
+}
+
+/// Every designed controller of `designs` in one set, with the reasons of the refused
+/// ones; `Err` with the reason if the LQR (which all build on) was refused.
+pub fn gain_set_all(
+    scn: &Scenario,
+    designs: &ControllerDesigns,
+) -> std::result::Result<(GainSet, Vec<(ControllerKind, String)>), String> {
+    let lqr = match designs.get(ControllerKind::Lqr) {
+        Ok(Design::Lqr(l)) => l,
+        Ok(_) => unreachable!("the LQR's design is Design::Lqr"),
+        Err(why) => return Err(why.to_string()),
+    };
+    let mut g = gain_set(scn, lqr);
+    let mut refused = Vec::new();
+    for kind in ControllerKind::ALL {
+        match designs.get(kind) {
+            Ok(d) => add_design(&mut g, d),
+            Err(why) => refused.push((kind, why.to_string())),
+        }
+    }
+    Ok((g, refused))
+}
+
 /// Run one controller on a scenario with its designs, into an in-memory log.
 pub fn simulate_with(scn: &Scenario, d: &Designs, kind: ControllerKind) -> Result<Run> {
     let mut log = Log::new();
@@ -583,7 +738,7 @@ pub fn run_design_into(
         Design::Pid(..) => ControllerKind::Pid,
         Design::Smc(..) => ControllerKind::Smc,
     };
-    run_gains_into(scn, &crate::sim::gains::of_design(scn, design), kind, sink)
+    run_gains_into(scn, &gain_set_of(scn, design), kind, sink)
 }
 
 /// Run controller `kind` of a gain set (designed for `scn`, or loaded from an exported
