@@ -34,7 +34,9 @@
 //! that each case is bounded; failing cases are written to `target/fuzz/` (the files and the
 //! command line) and summarised.
 //!
-//! A new input format (missions, campaigns, geometry, gains files, logs) joins the fuzzer by
+//! Binary gains files (`design --export`) have their own mutation stream in `gains_files.rs`
+//! (truncations, flipped, inserted and resealed bytes through `simulate --gains`), with the
+//! same oracles. A new TOML input format (missions, campaigns, geometry, logs) joins this fuzzer by
 //! adding its shipped directory to [`shipped`] and the commands that read it to [`generate`];
 //! the mutations work on any TOML file through its parsed spans. The fault-grid campaign
 //! (`campaigns/fault-grid.toml` and its manoeuvre scenarios) is read by `faultgrid --check`,
