@@ -753,7 +753,8 @@ mod tests {
             .join("../../scenarios/paper-heading.toml");
         let scn = xrudder::sim::scenario::Scenario::from_file(&path, None).expect("loads");
         let d = xrudder::sim::controllers::ControllerDesigns::new(&scn, &[ControllerKind::Lqr]);
-        let g = xrudder::sim::gains::of_design(&scn, d.get(ControllerKind::Lqr).expect("LQR"));
+        let g =
+            xrudder::sim::controllers::gain_set_of(&scn, d.get(ControllerKind::Lqr).expect("LQR"));
         let bytes = xrudder::sim::gains::to_bytes(&g);
         let mut h = core::ptr::null_mut();
         unsafe {

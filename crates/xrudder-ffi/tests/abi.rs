@@ -23,7 +23,7 @@ fn paper() -> &'static (Scenario, Vec<u8>) {
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-heading.toml");
         let scn = Scenario::from_file(&path, None).expect("paper-heading loads");
         let d = ControllerDesigns::new(&scn, &ControllerKind::ALL);
-        let (g, refused) = xrudder::sim::gains::of_designs(&scn, &d).expect("LQR designs");
+        let (g, refused) = xrudder::sim::controllers::gain_set_all(&scn, &d).expect("LQR designs");
         assert!(refused.is_empty(), "refused designs: {refused:?}");
         (scn.clone(), xrudder::sim::gains::to_bytes(&g))
     })
@@ -138,7 +138,7 @@ fn a_bad_controller_code_or_one_not_in_the_file_is_refused() {
     // A set with the LQR only (what `design --export` writes when the others were refused).
     let scn = &paper().0;
     let d = ControllerDesigns::new(scn, &[ControllerKind::Lqr]);
-    let g = xrudder::sim::gains::of_design(scn, d.get(ControllerKind::Lqr).expect("LQR"));
+    let g = xrudder::sim::controllers::gain_set_of(scn, d.get(ControllerKind::Lqr).expect("LQR"));
     let bytes = xrudder::sim::gains::to_bytes(&g);
     assert_eq!(create(&bytes, 0).0, XR_OK);
     for c in 1..5 {

@@ -99,12 +99,12 @@ fn the_simulators_fin_commands_come_back_bit_for_bit_through_the_c_abi() {
         let mut scn = Scenario::from_file(&path, None).expect("loads");
         scn.timing.duration_s = 20.0;
         let d = ControllerDesigns::new(&scn, &ControllerKind::ALL);
-        let (g, refused) = xrudder::sim::gains::of_designs(&scn, &d).expect("LQR designs");
+        let (g, refused) = xrudder::sim::controllers::gain_set_all(&scn, &d).expect("LQR designs");
         assert!(refused.is_empty(), "{file}: {refused:?}");
         let bytes = xrudder::sim::gains::to_bytes(&g);
         for (code, kind) in ControllerKind::ALL.into_iter().enumerate() {
             // The simulator flies its own design (not the loaded bytes), as `simulate` does.
-            let own = xrudder::sim::gains::of_design(&scn, d.get(kind).expect("designed"));
+            let own = xrudder::sim::controllers::gain_set_of(&scn, d.get(kind).expect("designed"));
             let mut calls = Vec::new();
             run_gains_observed(&scn, &own, kind, &mut Log::new(), &mut |c| calls.push(*c))
                 .expect("runs");
