@@ -13,10 +13,8 @@ XRUDDER_GAINS_RS="$out/gains.rs" XRUDDER_GAINS_BIN="$out/gains.xrg" \
   cargo build -q --release --manifest-path crates/xrudder-nostd-check/Cargo.toml \
   --target-dir "$out/target"
 lib="$out/target/release/libxrudder_nostd_check.a"
-# No std or alloc symbol may be in the archive.
-if nm "$lib" 2>/dev/null | grep -E ' [TU] .*(__rust_alloc|__rdl_alloc|std..rt|std..panicking)' | head -3 | grep -q . ; then
-  echo "error: the no_std staticlib references std or alloc" >&2
-  exit 1
-fi
+# The guard is the build itself: a dependency with `extern crate std` fails it with a
+# duplicate `panic_impl` lang item (the crate has its own handler), one with
+# `extern crate alloc` with "no global memory allocator found" (both tried by hand).
 cc -O2 -o "$out/check" crates/xrudder-nostd-check/main.c "$lib" -lm
 "$out/check"

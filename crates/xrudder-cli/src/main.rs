@@ -805,8 +805,14 @@ fn export_gains(
             let mut twin = file.as_os_str().to_owned();
             twin.push(".json");
             let twin = PathBuf::from(twin);
-            xrudder::output::write_file(file, &bytes)?;
-            xrudder::output::write_file(&twin, format!("{json}\n").as_bytes())?;
+            // Both written before either is renamed into place: a failure of either write
+            // leaves both old files as they were.
+            let mut bin = xrudder::output::AtomicFile::create(file)?;
+            let mut txt = xrudder::output::AtomicFile::create(&twin)?;
+            bin.write_all(&bytes)?;
+            txt.write_all(format!("{json}\n").as_bytes())?;
+            txt.commit()?;
+            bin.commit()?;
             let crc = u32::from_le_bytes(bytes[bytes.len() - 4..].try_into()?);
             println!(
                 "wrote {} ({} bytes, format v{}, CRC-32 {crc:08x}) and {}: {}",

@@ -201,7 +201,8 @@ impl FlightController {
         }
         self.waypoint = 0;
         self.mission_complete = false;
-        self.call = 0;
+        // The call counter keeps its phase: the L1AC's refresh counter runs on (only
+        // `reset` restarts both).
     }
 
     /// Fly the commands of [`FlightInput::reference`] again (no mission).
@@ -223,6 +224,7 @@ impl FlightController {
     /// Start again: every law, the shaper, the mission's progress and the monitor.
     pub fn reset(&mut self) {
         each!(&mut self.law, ap => ap.reset());
+        self.call = 0;
         self.monitor.reset();
         self.envelope = Violations::default();
         self.restart_mission();

@@ -102,12 +102,41 @@ impl Visit for Encoder<'_> {
     fn option_end(&mut self, _present: bool) {}
 }
 
+/// Deepest nesting of structs the decoder names (the set nests four deep).
+const MAX_DEPTH: usize = 8;
+
 /// Reads the payload into a template, checking each value as it goes.
 pub(super) struct Decoder<'a> {
     pub(super) bytes: &'a [u8],
     pub(super) at: usize,
     pub(super) error: Option<LoadError>,
-    pub(super) context: &'static str,
+    /// The open compound values' struct names (short), innermost last; a tuple or array
+    /// keeps its struct's name.
+    stack: [&'static str; MAX_DEPTH],
+    depth: usize,
+    /// The matrix being read, which names its elements.
+    matrix: &'static str,
+}
+
+impl<'a> Decoder<'a> {
+    /// A decoder of `bytes` (the payload).
+    pub(super) fn new(bytes: &'a [u8]) -> Self {
+        Decoder {
+            bytes,
+            at: 0,
+            error: None,
+            stack: ["GainSet"; MAX_DEPTH],
+            depth: 0,
+            matrix: "",
+        }
+    }
+
+    fn context(&self) -> &'static str {
+        match self.depth {
+            0 => "GainSet",
+            d => self.stack[(d - 1).min(MAX_DEPTH - 1)],
+        }
+    }
 }
 
 impl Decoder<'_> {
@@ -131,18 +160,39 @@ impl Decoder<'_> {
 
     fn fail(&mut self, field: &'static str, make: fn(&'static str, &'static str) -> LoadError) {
         if self.error.is_none() {
-            self.error = Some(make(self.context, field));
+            // An element of a matrix, a tuple or an array is named by its field.
+            let field = if field.is_empty() { self.matrix } else { field };
+            self.error = Some(make(self.context(), field));
         }
     }
 }
 
 impl Visit for Decoder<'_> {
-    fn begin(&mut self, _field: &'static str, shape: Shape) {
-        if let Shape::Struct(name) = shape {
-            self.context = name;
+    fn begin(&mut self, field: &'static str, shape: Shape) {
+        let name = match shape {
+            Shape::Struct(path) => path.rsplit("::").next().unwrap_or(path),
+            Shape::Tuple | Shape::Array => {
+                // A tuple or an array (not a matrix) names its elements by its field.
+                if !field.is_empty() {
+                    self.matrix = field;
+                }
+                self.context()
+            }
+        };
+        if self.depth < MAX_DEPTH {
+            self.stack[self.depth] = name;
+        }
+        self.depth += 1;
+    }
+    fn end(&mut self) {
+        self.depth = self.depth.saturating_sub(1);
+    }
+    fn matrix(&mut self, field: &'static str, rows: usize, cols: usize, data: &mut [f64]) {
+        self.matrix = field;
+        for x in data.iter_mut().take(rows * cols) {
+            self.real(field, x, Real::Finite);
         }
     }
-    fn end(&mut self) {}
     fn real(&mut self, field: &'static str, x: &mut f64, range: Real) {
         if let Some(b) = self.take::<8>() {
             let v = f64::from_bits(u64::from_le_bytes(b));
@@ -193,6 +243,10 @@ impl Visit for Decoder<'_> {
         self.index(field, x, variants.len());
     }
     fn option(&mut self, field: &'static str, present: &mut bool) {
+        // A plain value inside is named by the option's field.
+        if !field.is_empty() {
+            self.matrix = field;
+        }
         self.flag(field, present);
         if self.error.is_some() {
             // Stop walking into an option that was not read.

@@ -299,12 +299,7 @@ impl GainSet {
         let range = codec::check_frame(bytes)?;
         let payload = &bytes[range];
         let mut g = GainSet::template();
-        let mut d = codec::Decoder {
-            bytes: payload,
-            at: 0,
-            error: None,
-            context: "GainSet",
-        };
+        let mut d = codec::Decoder::new(payload);
         g.walk("", &mut d);
         if let Some(e) = d.error {
             return Err(e);
@@ -331,16 +326,143 @@ impl GainSet {
                 return Err(invalid("LqrGains", s));
             }
         }
+        // The plants of the simulator run at steps of 10 µs and more, and the L1 law adapts
+        // at most 10,000 times per period.
+        if self.control_period_s < 1e-5 {
+            return Err(invalid("GainSet", "control_period_s"));
+        }
         if let Some(l1) = &self.l1 {
-            if l1.vertical.hold == 0 || l1.horizontal.hold != l1.vertical.hold {
+            let h = l1.vertical.hold;
+            if h == 0 || h > 10_000 || l1.horizontal.hold != h {
                 return Err(invalid("L1Gains", "hold"));
+            }
+            for (u, s) in [
+                (l1.vertical.u_max, "u_max"),
+                (l1.horizontal.u_max, "u_max"),
+                (l1.vertical.sigma_max, "sigma_max"),
+                (l1.horizontal.sigma_max, "sigma_max"),
+            ] {
+                if !(u > 0.0) {
+                    return Err(invalid("L1Gains", s));
+                }
+            }
+        }
+        if let Some(m) = &self.mrac {
+            for (g, plane) in [
+                (
+                    (m.vertical.u_max, m.vertical.theta_max, m.vertical.epsilon),
+                    (m.vertical.gamma, m.vertical.dt),
+                ),
+                (
+                    (
+                        m.horizontal.u_max,
+                        m.horizontal.theta_max,
+                        m.horizontal.epsilon,
+                    ),
+                    (m.horizontal.gamma, m.horizontal.dt),
+                ),
+            ] {
+                let ((u, tm, eps), (gamma, dt)) = (g, plane);
+                for (ok, field) in [
+                    (pos(u), "u_max"),
+                    (pos(tm), "theta_max"),
+                    (pos(eps), "epsilon"),
+                    (gamma >= 0.0, "gamma"),
+                    (pos(dt), "dt"),
+                ] {
+                    if !ok {
+                        return Err(invalid("MracGains", field));
+                    }
+                }
+            }
+        }
+        if let Some(p) = &self.pid {
+            for (u, kr, tt, dt) in [
+                (
+                    p.vertical.u_max,
+                    p.vertical.k_reference,
+                    p.vertical.tracking_s,
+                    p.vertical.dt,
+                ),
+                (
+                    p.horizontal.u_max,
+                    p.horizontal.k_reference,
+                    p.horizontal.tracking_s,
+                    p.horizontal.dt,
+                ),
+            ] {
+                for (ok, field) in [
+                    (pos(u), "u_max"),
+                    (kr != 0.0, "k_reference"),
+                    (pos(tt), "tracking_s"),
+                    (pos(dt), "dt"),
+                ] {
+                    if !ok {
+                        return Err(invalid("PidGains", field));
+                    }
+                }
+            }
+        }
+        if let Some(s) = &self.smc {
+            for (u, beta, phi, dt) in [
+                (
+                    s.vertical.u_max,
+                    s.vertical.beta,
+                    s.vertical.phi,
+                    s.vertical.dt,
+                ),
+                (
+                    s.horizontal.u_max,
+                    s.horizontal.beta,
+                    s.horizontal.phi,
+                    s.horizontal.dt,
+                ),
+            ] {
+                for (ok, field) in [
+                    (pos(u), "u_max"),
+                    (beta.is_normal(), "beta"),
+                    (pos(phi), "phi"),
+                    (pos(dt), "dt"),
+                ] {
+                    if !ok {
+                        return Err(invalid("SmcGains", field));
+                    }
+                }
+            }
+        }
+        let p = self.allocation.priority;
+        if p[0] == p[1] || p[1] == p[2] || p[0] == p[2] {
+            return Err(invalid("AllocationSettings", "priority"));
+        }
+        let l = &self.limits;
+        if !(l.velocity_mps > 0.0 && l.rate_radps > 0.0 && l.angle_rad > 0.0) {
+            return Err(invalid("MeasurementLimits", "velocity_mps"));
+        }
+        if !(l.depth_m.0 < l.depth_m.1) {
+            return Err(invalid("MeasurementLimits", "depth_m"));
+        }
+        let e = &self.envelope;
+        for (ok, field) in [
+            (e.pitch_max_rad > 0.0, "pitch_max_rad"),
+            (e.roll_max_rad > 0.0, "roll_max_rad"),
+            (e.depth_min_m < e.depth_max_m, "depth_max_m"),
+            (e.growth_time_s > 0.0, "growth_time_s"),
+            (e.hold_time_s > 0.0, "hold_time_s"),
+            (e.speed_min_mps >= 0.0, "speed_min_mps"),
+        ] {
+            if !ok {
+                return Err(invalid("EnvelopeLimits", field));
             }
         }
         if self.allocator().is_none() {
             return Err(invalid("AllocationSettings", "effectiveness"));
         }
         if let Some(r) = self.allocation.rate_max_radps {
-            if !pos(r) {
+            // Per call it must stay a normal number, or the limit would silently vanish.
+            let per_call = ControllerKind::ALL
+                .iter()
+                .all(|k| (r * self.call_period_s(*k)).is_normal());
+            if !(pos(r) && per_call) {
                 return Err(invalid("AllocationSettings", "rate_max_radps"));
             }
         }

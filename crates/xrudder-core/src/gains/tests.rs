@@ -25,6 +25,7 @@ fn sample() -> GainSet {
     smc.vertical.angle = 2;
     smc.vertical.rate = 1;
     smc.vertical.beta = 1.0;
+    smc.vertical.phi = 0.05;
     smc.vertical.dt = 0.1;
     smc.vertical.outer = Some(crate::smc::SmcOuter {
         output: 3,
@@ -35,6 +36,7 @@ fn sample() -> GainSet {
     smc.horizontal.angle = 2;
     smc.horizontal.rate = 1;
     smc.horizontal.beta = 1.0;
+    smc.horizontal.phi = 0.05;
     smc.horizontal.dt = 0.1;
     smc.horizontal.angle_max = f64::INFINITY;
     g.smc = Some(smc);
@@ -140,14 +142,14 @@ fn version_fin_count_and_values_are_checked_behind_a_valid_checksum() {
         (
             f64::NAN.to_bits(),
             LoadError::NonFinite {
-                structure: "xrudder_core::gains::GainSet",
+                structure: "GainSet",
                 field: "control_period_s",
             },
         ),
         (
             f64::INFINITY.to_bits(),
             LoadError::NonFinite {
-                structure: "xrudder_core::gains::GainSet",
+                structure: "GainSet",
                 field: "control_period_s",
             },
         ),
@@ -179,7 +181,10 @@ fn version_fin_count_and_values_are_checked_behind_a_valid_checksum() {
     reseal(&mut b[..n0]);
     assert!(matches!(
         GainSet::from_bytes(&b[..n0]),
-        Err(LoadError::Invalid { field: "", .. })
+        Err(LoadError::Invalid {
+            structure: "LqrGains",
+            field: "output"
+        })
     ));
 }
 
@@ -279,4 +284,81 @@ fn a_mission_replaces_the_commands_and_is_checked() {
     f.clear_waypoints();
     let out = f.update(&input);
     assert_eq!(out.reference, input.reference);
+}
+
+/// Re-encode a set with an edit, bypassing the checks (the encoder writes any value).
+fn edited(edit: impl FnOnce(&mut GainSet)) -> Result<GainSet, LoadError> {
+    let mut g = sample();
+    edit(&mut g);
+    let (buf, n) = encode(&g);
+    GainSet::from_bytes(&buf[..n])
+}
+
+#[test]
+fn values_the_laws_cannot_fly_are_refused_naming_struct_and_field() {
+    use crate::allocation::Axis;
+    let inv = |structure, field| Err(LoadError::Invalid { structure, field });
+    // The horizontal SMC's outer loop may not name a state the plane has not got (a panic
+    // of the law before the check was per plane).
+    assert_eq!(
+        edited(|g| {
+            g.smc.as_mut().unwrap().horizontal.outer = Some(crate::smc::SmcOuter {
+                output: 3,
+                k_outer: 0.1,
+                k_integral: 0.0,
+            })
+        }),
+        inv("SmcOuter", "output")
+    );
+    assert_eq!(
+        edited(|g| g.smc.as_mut().unwrap().vertical.beta = 0.0),
+        inv("SmcGains", "beta")
+    );
+    assert_eq!(
+        edited(|g| g.smc.as_mut().unwrap().horizontal.u_max = -0.1),
+        inv("SmcGains", "u_max")
+    );
+    assert_eq!(
+        edited(|g| g.allocation.priority = [Axis::Rudder; 3]),
+        inv("AllocationSettings", "priority")
+    );
+    assert_eq!(
+        edited(|g| g.allocation.rate_max_radps = Some(1e-320)),
+        inv("AllocationSettings", "rate_max_radps")
+    );
+    assert_eq!(
+        edited(|g| g.control_period_s = 5e-324),
+        inv("GainSet", "control_period_s")
+    );
+    assert_eq!(
+        edited(|g| g.limits.rate_radps = -1.0),
+        inv("MeasurementLimits", "velocity_mps")
+    );
+    assert_eq!(
+        edited(|g| g.envelope.growth_time_s = 0.0),
+        inv("EnvelopeLimits", "growth_time_s")
+    );
+    // A NaN after a nested struct is named by its own struct, and a matrix element by its
+    // matrix.
+    assert_eq!(
+        edited(|g| g.smc.as_mut().unwrap().vertical.angle_max = f64::NAN),
+        Err(LoadError::NonFinite {
+            structure: "SmcGains",
+            field: "angle_max"
+        })
+    );
+    assert_eq!(
+        edited(|g| g.lqr_horizontal.k[1] = f64::INFINITY),
+        Err(LoadError::NonFinite {
+            structure: "LqrGains",
+            field: "k"
+        })
+    );
+    assert_eq!(
+        edited(|g| g.allocation.weights[2] = f64::NAN),
+        Err(LoadError::NonFinite {
+            structure: "AllocationSettings",
+            field: "weights"
+        })
+    );
 }

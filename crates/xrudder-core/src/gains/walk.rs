@@ -345,14 +345,22 @@ impl<const N: usize> Walk for PidGains<N> {
     }
 }
 
-impl Walk for SmcOuter {
-    fn walk<V: Visit>(&mut self, field: &'static str, v: &mut V) {
+impl SmcOuter {
+    /// The walk of an outer loop on a plane of `n` states (its output is one of them).
+    fn walk_within<V: Visit>(&mut self, field: &'static str, v: &mut V, n: usize) {
         v.begin(field, Shape::Struct("xrudder_core::smc::SmcOuter"));
-        // The outer loop tracks a component of a 4-state plane (ζ); bounded by the largest.
-        v.index("output", &mut self.output, 4);
+        v.index("output", &mut self.output, n);
         v.real("k_outer", &mut self.k_outer, Real::Finite);
         v.real("k_integral", &mut self.k_integral, Real::Finite);
         v.end();
+    }
+}
+
+impl Walk for SmcOuter {
+    /// On its own, bounded by the largest plane (4 states); [`SmcGains`] walks it with its
+    /// own plane's size.
+    fn walk<V: Visit>(&mut self, field: &'static str, v: &mut V) {
+        self.walk_within(field, v, 4);
     }
     fn template() -> Self {
         SmcOuter {
@@ -371,7 +379,17 @@ impl<const N: usize> Walk for SmcGains<N> {
         v.real("u_max", &mut self.u_max, Real::Finite);
         v.index("angle", &mut self.angle, N);
         v.index("rate", &mut self.rate, N);
-        option(v, "outer", &mut self.outer);
+        // The outer loop's output is a component of this plane's state.
+        let mut present = self.outer.is_some();
+        v.option("outer", &mut present);
+        if present {
+            self.outer
+                .get_or_insert_with(SmcOuter::template)
+                .walk_within("", v, N);
+        } else {
+            self.outer = None;
+        }
+        v.option_end(present);
         v.real("alpha_rate", &mut self.alpha_rate, Real::Finite);
         v.real("alpha_angle", &mut self.alpha_angle, Real::Finite);
         v.real("beta", &mut self.beta, Real::Finite);
