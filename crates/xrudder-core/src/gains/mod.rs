@@ -342,7 +342,7 @@ impl GainSet {
                 (l1.vertical.sigma_max, "sigma_max"),
                 (l1.horizontal.sigma_max, "sigma_max"),
             ] {
-                if !(u > 0.0) {
+                if u.is_nan() || u <= 0.0 {
                     return Err(invalid("L1Gains", s));
                 }
             }
@@ -438,7 +438,7 @@ impl GainSet {
         if !(l.velocity_mps > 0.0 && l.rate_radps > 0.0 && l.angle_rad > 0.0) {
             return Err(invalid("MeasurementLimits", "velocity_mps"));
         }
-        if !(l.depth_m.0 < l.depth_m.1) {
+        if l.depth_m.0.is_nan() || l.depth_m.1.is_nan() || l.depth_m.0 >= l.depth_m.1 {
             return Err(invalid("MeasurementLimits", "depth_m"));
         }
         let e = &self.envelope;

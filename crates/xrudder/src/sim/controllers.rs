@@ -744,7 +744,7 @@ pub fn run_design_into(
 /// Run controller `kind` of a gain set (designed for `scn`, or loaded from an exported
 /// file) on a scenario, the rows going to `sink`. The L1AC is called its `hold` times per
 /// control period. The LQR, MRAC, PID and SMC fly the fitted feedforward map, L1AC the
-/// linear one ([`with_feedforward`] gives the reasons); PID and SMC take the state
+/// linear one ([`gain_set`] gives the reasons); PID and SMC take the state
 /// reference only (their set-point weighting already gives the deflection of a steady
 /// inner set-point).
 pub fn run_gains_into(
