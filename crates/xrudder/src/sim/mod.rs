@@ -5,6 +5,7 @@ pub mod controllers;
 pub mod integrate;
 pub mod log;
 pub mod openloop;
+pub mod plant;
 pub mod record;
 pub mod runner;
 pub mod scenario;

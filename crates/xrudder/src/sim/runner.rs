@@ -223,7 +223,11 @@ pub fn measure(x: &State) -> Measurement {
 }
 
 /// Put a fault into the plant (and, for a stuck fin, the fin at its stuck angle).
-fn apply_fault(plant: &mut crate::vehicle::params::Vehicle, x: &mut State, f: &FaultEvent) {
+pub(crate) fn apply_fault(
+    plant: &mut crate::vehicle::params::Vehicle,
+    x: &mut State,
+    f: &FaultEvent,
+) {
     let i = f.fin;
     let faults = &mut plant.fins.faults;
     match f.mode {
@@ -303,14 +307,14 @@ fn virtual_array(v: &xrudder_core::allocation::Virtual) -> [f64; 3] {
 }
 
 /// Water velocity at the vehicle, NED: current at its depth plus the wave orbital velocity.
-fn water_at(current: &Current, waves: &WaveField, x: &State, t: f64) -> Vector3<f64> {
+pub(crate) fn water_at(current: &Current, waves: &WaveField, x: &State, t: f64) -> Vector3<f64> {
     let c = current.velocity_ned(x[IZ]);
     let w = waves.orbital_velocity_ned(x[IX], x[IY], x[IZ], t);
     Vector3::new(c[0] + w[0], c[1] + w[1], c[2] + w[2])
 }
 
 /// The wave kinematics along the hull of `plant` in state `x` at time `t`.
-fn hull_at(
+pub(crate) fn hull_at(
     plant: &crate::vehicle::params::Vehicle,
     waves: &WaveField,
     cursor: &mut HullWaveCursor,
@@ -361,6 +365,38 @@ fn sea_at(
     )
 }
 
+/// One RK4 plant step of `dt` from `x` at time `tp` with the fins commanded to `fins`:
+/// the sea path (the wave loads of `hull`, the wave kinematics along the hull, when the
+/// vehicle has them, or the free surface near it), or the plain model in the water of
+/// [`water_at`]. The runner and [`crate::sim::plant::PlantSim`] both step the plant with it.
+#[allow(clippy::too_many_arguments)] // the plant, its water and the step
+pub(crate) fn plant_step(
+    plant: &crate::vehicle::params::Vehicle,
+    current: &Current,
+    waves: &WaveField,
+    hull: Option<&HullWaveKinematics>,
+    x: &State,
+    tp: f64,
+    fins: &[f64; N_FINS],
+    dt: f64,
+) -> State {
+    // Without hull wave forces the sea path matters only near the surface: with the hull's
+    // top at least D/2 below it, no RK4 stage of a 0.01 s step can reach it, and the plain
+    // model is the same arithmetic (submerged fraction 1).
+    let near_surface = plant.physics.free_surface && x[IZ] <= plant.hull.diameter_m;
+    if hull.is_some() || near_surface {
+        let (water, sea) = sea_at(plant, current, waves, x, tp, hull);
+        rk4_step(
+            |s| model::derivative_sea(plant, s, fins, plant.shaft_rps, &water, Some(&sea)),
+            x,
+            dt,
+        )
+    } else {
+        let water = water_at(current, waves, x, tp);
+        rk4_step(|s| model::derivative(plant, s, fins, &water), x, dt)
+    }
+}
+
 /// What the controller is told when a fault is declared known.
 pub fn known_health(mode: &FaultMode) -> FinHealth {
     match *mode {
@@ -377,7 +413,7 @@ pub fn initial_state(scn: &Scenario) -> Result<State> {
 }
 
 /// [`initial_state`] for an already solved trim point.
-fn initial_state_at(scn: &Scenario, t: &crate::vehicle::trim::Trim) -> State {
+pub(crate) fn initial_state_at(scn: &Scenario, t: &crate::vehicle::trim::Trim) -> State {
     // The trim's state (its fins, and the shaft that the runner holds at the trim speed,
     // `model::derivative`), placed and pointed as the scenario says.
     let mut x = t.state();
@@ -719,37 +755,14 @@ where
             }
             for j in 0..n_inner {
                 let tp = t + (call * n_inner + j) as f64 * dt;
-                // Without hull wave forces the sea path matters only near the surface: with
-                // the hull's top at least D/2 below it, no RK4 stage of a 0.01 s step can reach
-                // it, and the plain model is the same arithmetic (submerged fraction 1).
-                let near_surface = plant.physics.free_surface && x[IZ] <= plant.hull.diameter_m;
-                if hull_waves || near_surface {
-                    let hull = if !hull_waves {
-                        None
-                    } else if call == 0 && j == 0 {
-                        hull0
-                    } else {
-                        Some(hull_at(&plant, &waves, &mut hull_cursor, &x, tp))
-                    };
-                    let (water, sea) = sea_at(&plant, &current, &waves, &x, tp, hull.as_ref());
-                    x = rk4_step(
-                        |s| {
-                            model::derivative_sea(
-                                &plant,
-                                s,
-                                &fins,
-                                plant.shaft_rps,
-                                &water,
-                                Some(&sea),
-                            )
-                        },
-                        &x,
-                        dt,
-                    );
+                let hull = if !hull_waves {
+                    None
+                } else if call == 0 && j == 0 {
+                    hull0
                 } else {
-                    let water = water_at(&current, &waves, &x, tp);
-                    x = rk4_step(|s| model::derivative(&plant, s, &fins, &water), &x, dt);
-                }
+                    Some(hull_at(&plant, &waves, &mut hull_cursor, &x, tp))
+                };
+                x = plant_step(&plant, &current, &waves, hull.as_ref(), &x, tp, &fins, dt);
                 // NaN compares false: a diverged state is caught below, not here.
                 if x[IZ] < period_min_depth {
                     period_min_depth = x[IZ];
@@ -877,7 +890,7 @@ pub fn envelope_limits(scn: &Scenario) -> EnvelopeLimits {
 pub const STILL_FRACTION: f64 = 0.25;
 
 /// The speed through the water: |ν − Rᵀ v_c| with the current `cur` (NED).
-fn speed_through_water(x: &State, cur: &[f64; 3]) -> f64 {
+pub(crate) fn speed_through_water(x: &State, cur: &[f64; 3]) -> f64 {
     let r = model::ned_from_body(x[IPHI], x[ITHETA], x[IPSI]);
     let c = r.transpose() * Vector3::new(cur[0], cur[1], cur[2]);
     let (u, v, w) = (x[IU] - c[0], x[IV] - c[1], x[IW] - c[2]);
