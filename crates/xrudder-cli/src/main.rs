@@ -21,6 +21,8 @@ mod campaign;
 mod disk;
 mod long_run;
 mod manoeuvre;
+#[cfg(feature = "mavlink")]
+mod mavlink;
 mod memory;
 mod outputs;
 mod progress;
@@ -311,6 +313,14 @@ enum Command {
         )]
         scenario: Vec<PathBuf>,
     },
+    /// Be the vehicle simulator of an external autopilot over MAVLink, in lockstep
+    /// (docs/deploy.md § MAVLink); writes DIR/sil.csv and DIR/sil-metrics.json.
+    #[cfg(feature = "mavlink")]
+    Sil(mavlink::SilArgs),
+    /// Fly a MAVLink vehicle with a controller of an exported gains file
+    /// (docs/deploy.md § MAVLink).
+    #[cfg(feature = "mavlink")]
+    Autopilot(mavlink::AutopilotArgs),
 }
 
 /// Parse a command-line value by the name it has in the files (serde's kebab-case names), so
@@ -560,6 +570,10 @@ fn run(cli: Cli) -> Result<usize> {
             bench::run(quick, &scenario)
         }
         .map(|()| 0),
+        #[cfg(feature = "mavlink")]
+        Command::Sil(a) => mavlink::sil(&a),
+        #[cfg(feature = "mavlink")]
+        Command::Autopilot(a) => mavlink::autopilot(&a),
     }
 }
 
