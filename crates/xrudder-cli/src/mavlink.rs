@@ -165,6 +165,7 @@ pub fn autopilot(a: &AutopilotArgs) -> Result<usize> {
     let opt = AutopilotOptions {
         link_timeout_s: a.link_timeout_s,
         duration_s: a.duration_s,
+        max_calls: None,
     };
     let summary = xrudder_mavlink::autopilot::run(ctrl, &mut link, &opt)?;
     print!("{summary}");

@@ -121,6 +121,8 @@ pub struct AutopilotOptions {
     pub link_timeout_s: f64,
     /// Stop after this long (wall clock), s; `None`: run until killed.
     pub duration_s: Option<f64>,
+    /// Stop after this many controller calls; `None`: no limit.
+    pub max_calls: Option<u64>,
 }
 
 impl Default for AutopilotOptions {
@@ -128,6 +130,7 @@ impl Default for AutopilotOptions {
         AutopilotOptions {
             link_timeout_s: 1.0,
             duration_s: None,
+            max_calls: None,
         }
     }
 }
@@ -323,7 +326,7 @@ pub fn run(
     let mut next_hold = start;
     loop {
         let now = Instant::now();
-        if end.is_some_and(|e| now >= e) {
+        if end.is_some_and(|e| now >= e) || opt.max_calls.is_some_and(|n| summary.calls >= n) {
             break;
         }
         if let Some(ls) = last_state {

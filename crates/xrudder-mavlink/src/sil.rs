@@ -1,8 +1,8 @@
 //! `xrudder sil`: xrudder is the vehicle simulator of an external autopilot, in lockstep.
 //!
-//! Per control period T (simulated time t = k·T): one datagram with HIL_SENSOR,
-//! HIL_STATE_QUATERNION, ATTITUDE, LOCAL_POSITION_NED and SET_POSITION_TARGET_LOCAL_NED (the
-//! scenario's depth and heading commands), all stamped with t; then the simulator waits for
+//! Per control period T (simulated time t = k·T): one datagram with
+//! SET_POSITION_TARGET_LOCAL_NED (the scenario's depth and heading commands), HIL_SENSOR,
+//! HIL_STATE_QUATERNION, ATTITUDE and LOCAL_POSITION_NED, all stamped with t; then the simulator waits for
 //! one HIL_ACTUATOR_CONTROLS stamped with the same t, maps its controls[0..4] (±1) to the
 //! four fin angles (× the vehicle's fin limit) and advances the plant by T. Simulated time
 //! moves only when that reply arrives: the run is as fast as the peer and deterministic.
@@ -141,8 +141,8 @@ pub fn quaternion(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
     ]
 }
 
-/// The period's messages: the sensors, the state, the attitude, the local position and the
-/// setpoint, stamped with `t_us`. `fins` are the commands held over the last period (for
+/// The period's messages: the setpoint, the sensors, the state, the attitude and the local
+/// position, stamped with `t_us`. `fins` are the commands held over the last period (for
 /// the acceleration the accelerometer reads).
 pub fn state_messages(
     sim: &PlantSim,
@@ -229,7 +229,8 @@ pub fn state_messages(
         vz: v_ned[2] as f32,
     });
     let setpoint = setpoint_message(t_ms, depth_cmd_m, heading_cmd_rad);
-    [sensor, state, attitude, position, setpoint]
+    // The setpoint first: a peer that acts on the state pair has the period's command.
+    [setpoint, sensor, state, attitude, position]
 }
 
 /// The type mask of a depth-and-heading setpoint: only z and yaw are used.

@@ -63,12 +63,13 @@ def fly(conn, deadline, inject=None, proc=None):
         kind = m.get_type()
         if kind in ("HIL_SENSOR", "ATTITUDE", "LOCAL_POSITION_NED", "SET_POSITION_TARGET_LOCAL_NED"):
             msgs[kind] = m
-        if kind == "SET_POSITION_TARGET_LOCAL_NED" and len(msgs) == 4:
+        if len(msgs) == 4:
             t_us = msgs["HIL_SENSOR"].time_usec
+            sp = msgs["SET_POSITION_TARGET_LOCAL_NED"]
             if not (msgs["ATTITUDE"].time_boot_ms == msgs["LOCAL_POSITION_NED"].time_boot_ms
-                    == m.time_boot_ms == t_us // 1000):
+                    == sp.time_boot_ms == t_us // 1000):
                 continue
-            c = pilot.command(t_us, msgs["ATTITUDE"], msgs["LOCAL_POSITION_NED"], m)
+            c = pilot.command(t_us, msgs["ATTITUDE"], msgs["LOCAL_POSITION_NED"], sp)
             if inject:
                 inject(conn, answers, t_us)
             conn.mav.hil_actuator_controls_send(t_us, c + [0.0] * 12, 32, 1)
