@@ -225,16 +225,13 @@ impl Decoder {
                 }
             };
             i += frame_len;
-            match self.last_seq.get(&(sys, comp)) {
-                Some(&last) => {
-                    let delta = seq.wrapping_sub(last);
-                    if delta == 0 || delta >= 128 {
-                        counts.out_of_order += 1;
-                        continue;
-                    }
-                    counts.sequence_gaps += u64::from(delta - 1);
+            if let Some(&last) = self.last_seq.get(&(sys, comp)) {
+                let delta = seq.wrapping_sub(last);
+                if delta == 0 || delta >= 128 {
+                    counts.out_of_order += 1;
+                    continue;
                 }
-                None => {}
+                counts.sequence_gaps += u64::from(delta - 1);
             }
             self.last_seq.insert((sys, comp), seq);
             counts.frames += 1;
