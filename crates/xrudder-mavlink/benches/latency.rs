@@ -29,7 +29,7 @@ fn main() {
     let scn = Scenario::from_file(&root.join("scenarios/paper-heading.toml"), None)
         .expect("paper-heading");
     let designs = ControllerDesigns::new(&scn, &[ControllerKind::Lqr]);
-    let (gains, _) = xrudder::sim::gains::of_designs(&scn, &designs).expect("gains");
+    let (gains, _) = xrudder::sim::controllers::gain_set_all(&scn, &designs).expect("gains");
     let flight = xrudder_core::flight::FlightController::new(&gains, ControllerKind::Lqr)
         .expect("controller");
     let ctrl = Controller {

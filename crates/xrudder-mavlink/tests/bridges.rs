@@ -173,7 +173,7 @@ fn the_quaternion_and_the_rotation_are_the_models() {
 
 fn controller(scn: &Scenario) -> Controller {
     let designs = ControllerDesigns::new(scn, &[ControllerKind::Lqr]);
-    let (gains, _) = xrudder::sim::gains::of_designs(scn, &designs).expect("gains");
+    let (gains, _) = xrudder::sim::controllers::gain_set_all(scn, &designs).expect("gains");
     Controller {
         flight: xrudder_core::flight::FlightController::new(&gains, ControllerKind::Lqr)
             .expect("controller"),

@@ -74,8 +74,8 @@ def main(fuzz=None):
     c = Check("autopilot_plant" if fuzz is None else "autopilot_fuzz")
     tmp = tempfile.mkdtemp()
     gains = os.path.join(tmp, "paper.gains")
-    exporter = os.environ.get("EXPORT_GAINS", os.path.join(ROOT, "target", "release", "examples", "export_gains"))
-    rc, so, se = finish(start([exporter, os.path.join(ROOT, "scenarios", "paper-heading.toml"), gains]), 120)
+    rc, so, se = finish(start([xrudder(), "design", "--scenario",
+                               os.path.join(ROOT, "scenarios", "paper-heading.toml"), "--export", gains]), 120)
     if rc != 0:
         sys.exit(f"FAIL: gains export: {se}")
     port = free_port()

@@ -1,169 +1,10 @@
-//! A scenario's designs as the core's [`GainSet`]: what `design --export` writes and what
-//! every simulated autopilot is built from (so a vehicle loading the file flies the
-//! autopilot the simulator flew), with its two text forms: a JSON twin for people and a
-//! `const` Rust source for firmware that bakes the gains in.
+//! The files of a [`GainSet`] (built from a scenario's designs by
+//! [`crate::sim::controllers::gain_set`]): the binary `design --export` writes and
+//! `simulate --gains` loads, its JSON twin for people, the `const` Rust source for firmware
+//! that bakes the gains in, and the rows of `simulate --io-log`.
 
-use xrudder_core::autopilot::MeasurementLimits;
 use xrudder_core::gains::walk::{Real, Shape, Visit, Walk};
-use xrudder_core::gains::{
-    AllocationSettings, ControllerKind, DetectorSettings, GainSet, PlanePair, ShapingSettings,
-};
-use xrudder_core::guidance::reference::ReferenceConfig;
-
-use crate::design::lqr::LqrDesign;
-use crate::sim::controllers::{ControllerDesigns, Design};
-use crate::sim::runner::envelope_limits;
-use crate::sim::scenario::Scenario;
-
-/// The gain set of the LQR every controller builds on, with the scenario's allocation,
-/// shaping, feedforward, line of sight, envelope and the default measurement limits; the
-/// other controllers are added by [`add_design`].
-pub fn base(scn: &Scenario, lqr: &LqrDesign) -> GainSet {
-    let alloc = scn.vehicle.allocator();
-    let a = &scn.allocation;
-    let env = &scn.vehicle.envelope;
-    let model = |omega: f64, rate: f64, accel: f64| ReferenceConfig {
-        omega_radps: omega,
-        zeta: 1.0,
-        rate_max: rate,
-        accel_max: accel,
-        angle: false,
-    };
-    let shaping = scn.guidance.limits.map(|l| ShapingSettings {
-        depth: model(
-            l.depth_omega_radps,
-            l.depth_rate_max_mps,
-            l.depth_accel_max_mps2,
-        ),
-        heading: model(
-            l.heading_omega_radps,
-            l.heading_rate_max_radps,
-            l.heading_accel_max_radps2,
-        ),
-        speed_mps: scn.vehicle.design_speed_mps,
-        depth_range_m: (env.depth_min_m, env.depth_max_m()),
-    });
-    // The model feedforward (with shaping and `guidance.feedforward`): the linear maps of
-    // the LQR's plane models, and those fitted through the vehicle's steady turn and dive
-    // (the shaping's open-loop runs), the laws' internal linear models told the linear
-    // map's part (`PlaneFeedforward::model_input`). The LQR, MRAC, PID and SMC fly the
-    // fitted map, L1AC the linear one (`GainSet`'s autopilot builders choose). Measured on the paper
-    // vehicle's and REMUS 100's 90° turns (the fault grid's, unfaulted): L1AC ∫|e_ψ| 34–35
-    // deg·s with the linear map, 60–61 with the fitted one; MRAC 23–28 with the fitted one,
-    // 25–34 with the linear one, and with the linear one it overshot `paper-heading`'s 60°
-    // by 7.3° (0 fitted).
-    let limits = scn.guidance.limits.filter(|_| scn.guidance.feedforward);
-    let linear = limits.and(crate::design::lqr::feedforward(lqr));
-    let fitted = match (limits, linear) {
-        (Some(l), Some(mut ff)) => {
-            if let Some(t) = l.steady_turn {
-                ff = ff.with_steady_turn(t.rate, t.velocity_mps, t.deflection_rad);
-            }
-            if let Some(d) = l.steady_dive {
-                ff = ff.with_steady_dive(d.rate, d.velocity_mps, d.pitch_rad, d.deflection_rad);
-            }
-            Some(ff)
-        }
-        _ => None,
-    };
-    GainSet {
-        control_period_s: scn.timing.control_dt_s,
-        lqr_vertical: lqr.vertical_gains(),
-        lqr_horizontal: lqr.horizontal_gains(),
-        lqr_roll: lqr.roll_gains(),
-        l1: None,
-        mrac: None,
-        pid: None,
-        smc: None,
-        allocation: AllocationSettings {
-            effectiveness: *alloc.effectiveness(),
-            fin_max_rad: alloc.fin_max(),
-            method: a.method,
-            saturation: a.saturation,
-            priority: a.priority,
-            weights: a.weights,
-            rate_max_radps: a.rate_limited.then_some(scn.vehicle.fins.rate_max_radps),
-            detector: scn.detection.as_ref().map(|d| DetectorSettings {
-                threshold_rad: d.threshold_rad,
-                still_rad: d.still_rad,
-                persistence_s: d.persistence_s,
-            }),
-        },
-        shaping,
-        feedforward_linear: linear,
-        feedforward_fitted: fitted,
-        los: scn.guidance.los,
-        envelope: envelope_limits(scn),
-        limits: MeasurementLimits::default(),
-    }
-}
-
-/// Add the plane gains of `design` (the LQR's are in [`base`] already).
-pub fn add_design(g: &mut GainSet, design: Design<'_>) {
-    match design {
-        Design::Lqr(_) => {}
-        Design::L1ac(lqr, l1) => {
-            g.l1 = Some(PlanePair {
-                vertical: l1.0.gains::<4>(&lqr.vertical),
-                horizontal: l1.1.gains::<3>(&lqr.horizontal),
-            })
-        }
-        Design::Mrac(lqr, m) => {
-            g.mrac = Some(PlanePair {
-                vertical: m.0.gains::<4>(&lqr.vertical),
-                horizontal: m.1.gains::<3>(&lqr.horizontal),
-            })
-        }
-        Design::Pid(lqr, p) => {
-            g.pid = Some(PlanePair {
-                vertical: p.0.gains::<4>(&lqr.vertical),
-                horizontal: p.1.gains::<3>(&lqr.horizontal),
-            })
-        }
-        Design::Smc(lqr, s) => {
-            g.smc = Some(PlanePair {
-                vertical: s.0.gains::<4>(&lqr.vertical),
-                horizontal: s.1.gains::<3>(&lqr.horizontal),
-            })
-        }
-    }
-}
-
-/// The gain set of one controller's design.
-pub fn of_design(scn: &Scenario, design: Design<'_>) -> GainSet {
-    let lqr = match design {
-        Design::Lqr(l)
-        | Design::L1ac(l, _)
-        | Design::Mrac(l, _)
-        | Design::Pid(l, _)
-        | Design::Smc(l, _) => l,
-    };
-    let mut g = base(scn, lqr);
-    add_design(&mut g, design);
-    g
-}
-
-/// Every designed controller of `designs` in one set, with the reasons of the refused
-/// ones; `Err` with the reason if the LQR (which all build on) was refused.
-pub fn of_designs(
-    scn: &Scenario,
-    designs: &ControllerDesigns,
-) -> std::result::Result<(GainSet, Vec<(ControllerKind, String)>), String> {
-    let lqr = match designs.get(ControllerKind::Lqr) {
-        Ok(Design::Lqr(l)) => l,
-        Ok(_) => unreachable!("the LQR's design is Design::Lqr"),
-        Err(why) => return Err(why.to_string()),
-    };
-    let mut g = base(scn, lqr);
-    let mut refused = Vec::new();
-    for kind in ControllerKind::ALL {
-        match designs.get(kind) {
-            Ok(d) => add_design(&mut g, d),
-            Err(why) => refused.push((kind, why.to_string())),
-        }
-    }
-    Ok((g, refused))
-}
+use xrudder_core::gains::{ControllerKind, GainSet};
 
 /// The binary form of `g` ([`xrudder_core::gains::codec`]).
 pub fn to_bytes(g: &GainSet) -> Vec<u8> {
@@ -320,7 +161,7 @@ impl Visit for JsonVisit {
 }
 
 /// A Rust source file defining `pub const GAINS: xrudder_core::gains::GainSet` as a literal
-/// (every value exactly, as `f64::from_bits` of its bits), for firmware that bakes the gains
+/// (every value exactly: the shortest decimal that reads back to the same double), for firmware that bakes the gains
 /// in: `include!` it, or add it as a module, in a crate that depends on `xrudder-core`.
 pub fn to_rust(g: &GainSet, source: &str) -> String {
     let mut v = RustVisit {
@@ -338,7 +179,7 @@ pub fn to_rust(g: &GainSet, source: &str) -> String {
     format!(
         "// Generated by `xrudder design --emit rust` from {source}; do not edit.\n\
          // Gains format version {}; controllers: {}.\n\
-         // Every value is `f64::from_bits` of the designed value's bits (exact).\n\
+         // Every value is the shortest decimal that reads back to the designed double (exact).\n\
          #[allow(clippy::all, clippy::unreadable_literal, clippy::excessive_precision)]\n\
          pub const GAINS: xrudder_core::gains::GainSet = {};\n",
         xrudder_core::gains::FORMAT_VERSION,
@@ -367,8 +208,16 @@ impl RustVisit {
             self.out.push_str(": ");
         }
     }
+    /// The shortest decimal that parses back to the same double (rustc rounds float
+    /// literals correctly), or the infinity constants.
     fn real_literal(x: f64) -> String {
-        format!("f64::from_bits(0x{:016x})", x.to_bits())
+        if x == f64::INFINITY {
+            "f64::INFINITY".into()
+        } else if x == f64::NEG_INFINITY {
+            "f64::NEG_INFINITY".into()
+        } else {
+            format!("{x:?}")
+        }
     }
 }
 
@@ -450,8 +299,94 @@ impl Visit for RustVisit {
             })
             .collect();
         self.out.push_str(&format!(
-            "nalgebra::SMatrix::<f64, {rows}, {cols}>::from_array_storage(nalgebra::ArrayStorage([{}])),\n",
+            "xrudder_core::nalgebra::SMatrix::<f64, {rows}, {cols}>::from_array_storage(xrudder_core::nalgebra::ArrayStorage([{}])),\n",
             columns.join(", ")
         ));
     }
+}
+
+/// The largest gains file read, bytes (a real one is a few kilobytes).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// Read and check a gains file; its errors name the file and what is wrong (`header` for
+/// the frame: magic, version, length, fin count, checksum; `Struct.field` for a value).
+pub fn load(path: &std::path::Path) -> crate::Result<GainSet> {
+    use crate::InputError;
+    use std::io::Read;
+    use xrudder_core::gains::LoadError;
+    let io = |error| InputError::Io {
+        file: path.to_path_buf(),
+        error,
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(InputError::invalid(
+            path,
+            "header",
+            format!("over {MAX_FILE_BYTES} bytes: not a gains file"),
+        )
+        .into());
+    }
+    GainSet::from_bytes(&bytes).map_err(|e| {
+        let key = match e {
+            LoadError::NonFinite { structure, field } | LoadError::Invalid { structure, field } => {
+                let s = structure.rsplit("::").next().unwrap_or(structure);
+                if field.is_empty() {
+                    s.to_string()
+                } else {
+                    format!("{s}.{field}")
+                }
+            }
+            _ => "header".to_string(),
+        };
+        InputError::invalid(path, key, format!("gains refused (code {}): {e}", e.code())).into()
+    })
+}
+
+/// The header of `simulate --io-log`'s CSV (one row per autopilot call; see
+/// [`io_row`]).
+pub const IO_COLUMNS: &str = "time_s,call,w_mps,q_radps,theta_rad,depth_m,v_mps,r_radps,psi_rad,p_radps,phi_rad,depth_cmd_m,heading_cmd_rad,fin1_meas_rad,fin2_meas_rad,fin3_meas_rad,fin4_meas_rad,health1,health2,health3,health4,health_value1,health_value2,health_value3,health_value4,fin1_cmd_rad,fin2_cmd_rad,fin3_cmd_rad,fin4_cmd_rad,measurement_rejected";
+
+/// One row of the I/O log: every number in the shortest form that reads back to the same
+/// double; health as a code (0 healthy, 1 stuck, 2 floating, 3 degraded) and its value
+/// (the stuck angle, rad, or the effectiveness factor; 0 otherwise).
+pub fn io_row(r: &crate::sim::runner::CallRecord) -> String {
+    use std::fmt::Write;
+    use xrudder_core::allocation::FinHealth;
+    let mut s = String::with_capacity(480);
+    let m = &r.measurement;
+    let _ = write!(s, "{},{}", r.time_s, r.call);
+    for x in m
+        .vertical
+        .iter()
+        .chain(m.horizontal.iter())
+        .chain(m.roll.iter())
+    {
+        let _ = write!(s, ",{x}");
+    }
+    let _ = write!(s, ",{},{}", r.reference.depth_m, r.reference.heading_rad);
+    for x in &r.fins_measured_rad {
+        let _ = write!(s, ",{x}");
+    }
+    let code = |h: &FinHealth| match h {
+        FinHealth::Healthy => (0, 0.0),
+        FinHealth::Stuck(a) => (1, *a),
+        FinHealth::Floating => (2, 0.0),
+        FinHealth::Degraded(f) => (3, *f),
+    };
+    for h in &r.health {
+        let _ = write!(s, ",{}", code(h).0);
+    }
+    for h in &r.health {
+        let _ = write!(s, ",{}", code(h).1);
+    }
+    for x in &r.fins_rad {
+        let _ = write!(s, ",{x}");
+    }
+    let _ = write!(s, ",{}", u8::from(r.measurement_rejected));
+    s
 }
