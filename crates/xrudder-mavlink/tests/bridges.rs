@@ -238,3 +238,107 @@ fn a_sil_without_a_peer_times_out() {
     let dt = t0.elapsed().as_secs_f64();
     assert!((0.3..5.0).contains(&dt), "{dt} s");
 }
+
+/// Rewrite the CRC of a MAVLink 2 frame after its payload was changed (so it passes the
+/// decoder and reaches the bridge's logic).
+fn reseal(f: &mut [u8]) {
+    let len = f[1] as usize;
+    let id = u32::from_le_bytes([f[7], f[8], f[9], 0]);
+    let end = 10 + len;
+    let crc = mavlink::calculate_crc(&f[1..end], <MavMessage as mavlink::Message>::extra_crc(id));
+    f[end..end + 2].copy_from_slice(&crc.to_le_bytes());
+}
+
+#[test]
+fn mutated_and_resealed_state_messages_never_break_the_autopilot_bridge() {
+    // The MAVLink input's mutation stream: valid state, position and setpoint frames whose
+    // payload bytes are overwritten at random (NaN, infinities, absurd values, wrong enums)
+    // and resealed, so that they reach the bridge and the core. Oracles: no panic, every
+    // answer's controls finite and within ±1, the core rejecting what it must.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let scn = Scenario::from_file(&root.join("scenarios/paper-heading.toml"), None).unwrap();
+    let mut bridge = xrudder_mavlink::autopilot::Bridge::new(controller(&scn));
+    let mut dec = Decoder::new();
+    let mut counts = Counts::default();
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s
+    };
+    let (mut calls, mut rejected) = (0u32, 0u32);
+    let mut seq = 0u8;
+    for k in 0..6000u32 {
+        let t_ms = 100 * (k + 1);
+        let msgs = [
+            sil::setpoint_message(t_ms, 5.0, 1.0),
+            MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: t_ms,
+                roll: 0.01,
+                pitch: 0.02,
+                yaw: 0.5,
+                rollspeed: 0.0,
+                pitchspeed: 0.0,
+                yawspeed: 0.01,
+            }),
+            MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                time_boot_ms: t_ms,
+                x: 1.0,
+                y: 2.0,
+                z: 5.0,
+                vx: 1.5,
+                vy: 0.0,
+                vz: 0.0,
+            }),
+        ];
+        let mut data = Vec::new();
+        for m in &msgs {
+            let mut f = Vec::new();
+            let h = MavHeader {
+                system_id: 2,
+                component_id: 1,
+                sequence: seq,
+            };
+            seq = seq.wrapping_add(1);
+            encode(&mut f, h, m);
+            // Mutate one in two frames: 1 to 4 payload bytes (the time stamps included).
+            if next() % 2 == 0 {
+                let len = f[1] as usize;
+                for _ in 0..1 + next() % 4 {
+                    let i = 10 + (next() as usize) % len;
+                    f[i] = match next() % 4 {
+                        0 => 0xFF, // with neighbours: NaN and huge values
+                        1 => 0x7F,
+                        2 => 0x80,
+                        _ => next() as u8,
+                    };
+                }
+                reseal(&mut f);
+            }
+            data.extend_from_slice(&f);
+        }
+        let mut out = Vec::new();
+        dec.decode(&data, &mut counts, &mut out);
+        for (_, m) in &out {
+            if let Some((_, _, o)) = bridge.take(m, &mut counts) {
+                calls += 1;
+                rejected += u32::from(o.status.measurement_rejected);
+                let c = xrudder_mavlink::autopilot::controls(&o.fins_rad, bridge.fin_limit_rad());
+                assert!(
+                    c.iter().all(|v| v.is_finite() && v.abs() <= 1.0),
+                    "step {k}: {c:?}"
+                );
+                assert!(o.fins_rad.iter().all(|f| f.is_finite()), "step {k}");
+            }
+        }
+    }
+    eprintln!("{calls} calls, {rejected} rejected; {counts}");
+    // Measured (this seed): 3,095 calls, 524 rejected by the core's limits, 296 setpoints
+    // refused, 126 payloads that do not parse, 2,888 stale (a mutated time stamp far ahead
+    // makes the pairs after it old until the stream passes it).
+    assert!(
+        calls > 1000 && rejected > 0,
+        "{calls} calls, {rejected} rejected"
+    );
+}
