@@ -6,6 +6,7 @@ pub mod gains;
 pub mod integrate;
 pub mod log;
 pub mod openloop;
+pub mod plant;
 pub mod record;
 pub mod runner;
 pub mod scenario;
