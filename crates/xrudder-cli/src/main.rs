@@ -342,6 +342,20 @@ enum Command {
     /// (docs/deploy.md § MAVLink).
     #[cfg(feature = "mavlink")]
     Autopilot(mavlink::AutopilotArgs),
+    /// (This build has no MAVLink: `cargo build --release -p xrudder-cli --features mavlink`.)
+    #[cfg(not(feature = "mavlink"))]
+    #[command(hide = true)]
+    Sil {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+    /// (This build has no MAVLink: `cargo build --release -p xrudder-cli --features mavlink`.)
+    #[cfg(not(feature = "mavlink"))]
+    #[command(hide = true)]
+    Autopilot {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
 }
 
 /// Parse a command-line value by the name it has in the files (serde's kebab-case names), so
@@ -617,6 +631,11 @@ fn run(cli: Cli) -> Result<usize> {
         Command::Sil(a) => mavlink::sil(&a),
         #[cfg(feature = "mavlink")]
         Command::Autopilot(a) => mavlink::autopilot(&a),
+        #[cfg(not(feature = "mavlink"))]
+        Command::Sil { .. } | Command::Autopilot { .. } => Err(Usage(
+            "this xrudder was built without MAVLink; build it with `cargo build --release -p xrudder-cli --features mavlink` (docs/deploy.md § MAVLink)".into(),
+        )
+        .into()),
     }
 }
 
