@@ -69,6 +69,10 @@ pub enum Error {
         /// The operating-system error.
         error: std::io::Error,
     },
+    /// The caller asked the work to stop before it finished (the Python module's Ctrl-C):
+    /// nothing of it is returned.
+    #[error("stopped before the end")]
+    Stopped,
     /// An output directory's list of outputs (`outputs.json`) cannot be used, or an output
     /// path is not a plain relative path: nothing is written or removed on a guess.
     #[error("{file}: {reason}")]

@@ -159,10 +159,16 @@ pub(crate) fn read_text(path: &Path) -> std::result::Result<String, InputError> 
 /// a regular file of at most [`MAX_INPUT_BYTES`] (see [`read_text`]).
 pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = read_text(path)?;
-    toml::from_str(&text).map_err(|e| {
+    parse_toml(&text, path)
+}
+
+/// Parse TOML `text` into a schema struct as if it had been read from `path` (errors name
+/// `path` and the dotted key, as [`read_toml`]'s do).
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    toml::from_str(text).map_err(|e| {
         let key = e
             .span()
-            .and_then(|sp| dotted_key(&text, sp.start, e.message()));
+            .and_then(|sp| dotted_key(text, sp.start, e.message()));
         let text = shorten_numbers(e.to_string().trim_end());
         let message = match key {
             Some(k) => format!("key `{k}`: {text}"),

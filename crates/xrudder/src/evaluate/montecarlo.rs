@@ -91,6 +91,26 @@ pub fn monte_carlo_with_progress(
     threads: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<MonteCarlo> {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    monte_carlo_until(scn, kinds, runs, base_seed, threads, progress, &never)
+}
+
+/// [`monte_carlo_with_progress`] that stops early once `stop` is set (by another thread: a
+/// Ctrl-C watcher): no new case starts, the cases in flight finish, and it returns
+/// [`Error::Stopped`].
+///
+/// # Errors
+///
+/// As [`monte_carlo`], and [`Error::Stopped`] when stopped.
+pub fn monte_carlo_until(
+    scn: &Scenario,
+    kinds: &[ControllerKind],
+    runs: usize,
+    base_seed: u64,
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<MonteCarlo> {
     if runs > MAX_RUNS {
         return Err(Error::Numerical(format!(
             "monte carlo: {runs} runs is more than the {MAX_RUNS} allowed"
@@ -111,6 +131,9 @@ pub fn monte_carlo_with_progress(
         worker_threads(threads, cells),
         &|c| run_cell(&camp, &designs, c as u64),
         &mut |c, rows: Vec<Row>| {
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(Error::Stopped);
+            }
             for r in rows {
                 if r.failed.iter().any(|f| f == "cannot-run") {
                     return Err(Error::Numerical(r.reason));

@@ -313,7 +313,6 @@ pub const MAX_FILE_BYTES: u64 = 1 << 20;
 pub fn load(path: &std::path::Path) -> crate::Result<GainSet> {
     use crate::InputError;
     use std::io::Read;
-    use xrudder_core::gains::LoadError;
     let io = |error| InputError::Io {
         file: path.to_path_buf(),
         error,
@@ -331,7 +330,15 @@ pub fn load(path: &std::path::Path) -> crate::Result<GainSet> {
         )
         .into());
     }
-    GainSet::from_bytes(&bytes).map_err(|e| {
+    from_bytes(&bytes, path)
+}
+
+/// Check the bytes of a gains file (as [`load`] does after reading it); errors name `path`
+/// (the file the bytes came from, or a label for bytes from elsewhere) and the key.
+pub fn from_bytes(bytes: &[u8], path: &std::path::Path) -> crate::Result<GainSet> {
+    use crate::InputError;
+    use xrudder_core::gains::LoadError;
+    GainSet::from_bytes(bytes).map_err(|e| {
         let key = match e {
             LoadError::NonFinite { structure, field } | LoadError::Invalid { structure, field } => {
                 let s = structure.rsplit("::").next().unwrap_or(structure);

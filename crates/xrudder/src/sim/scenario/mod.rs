@@ -308,6 +308,25 @@ impl Scenario {
         Scenario::parse_file(f, path, preset)
     }
 
+    /// [`Scenario::parse`] of scenario `text` given as if it were the file `path`: the
+    /// vehicle path resolves against `path`'s directory and errors name `path`. For a
+    /// scenario edited in memory (the Python module's overrides); `path` need not exist.
+    pub fn parse_str(text: &str, path: &Path, preset: Option<&str>) -> Result<ParsedScenario> {
+        if text.len() as u64 > crate::input::MAX_INPUT_BYTES {
+            return Err(InputError::invalid(
+                path,
+                "",
+                format!(
+                    "over {} bytes: not a scenario file",
+                    crate::input::MAX_INPUT_BYTES
+                ),
+            )
+            .into());
+        }
+        let f: ScenarioFile = crate::input::parse_toml(text, path)?;
+        Scenario::parse_file(f, path, preset)
+    }
+
     /// The scenario `design VEHICLE --export` designs for: the vehicle at its design speed
     /// and 5 m depth with every section at its default (shaping, feedforward, allocation,
     /// envelope as a scenario without them has) and controller period `control_dt_s` (the
