@@ -29,6 +29,9 @@ use xrudder_core::allocation::Method;
 // ---------------------------------------------------------------------------------------
 // Errors
 
+/// The arguments of `XrudderInputError`: message, file, key, reason.
+type ErrArgs = (String, Option<String>, Option<String>, Option<String>);
+
 /// A library error as the package's exception: an input error (bad file, key or value) is
 /// `XrudderInputError(message, file, key, reason)`, anything else `XrudderError(message)`.
 /// The classes live in `xrudder._errors` (plain Python, so they carry attributes).
@@ -36,37 +39,40 @@ fn py_err(e: xrudder::Error) -> PyErr {
     use xrudder::InputError;
     let msg = e.to_string();
     Python::attach(|py| {
-        let (class, args): (&str, (String, Option<String>, Option<String>, Option<String>)) =
-            match &e {
-                xrudder::Error::Input(InputError::Invalid { file, key, reason }) => (
-                    "XrudderInputError",
-                    (
-                        msg.clone(),
-                        Some(file.display().to_string()),
-                        Some(key.clone()),
-                        Some(reason.clone()),
-                    ),
+        let (class, args): (&str, ErrArgs) = match &e {
+            xrudder::Error::Input(InputError::Invalid { file, key, reason }) => (
+                "XrudderInputError",
+                (
+                    msg.clone(),
+                    Some(file.display().to_string()),
+                    Some(key.clone()),
+                    Some(reason.clone()),
                 ),
-                xrudder::Error::Input(InputError::Parse { file, message }) => (
-                    "XrudderInputError",
-                    (
-                        msg.clone(),
-                        Some(file.display().to_string()),
-                        None,
-                        Some(message.clone()),
-                    ),
+            ),
+            xrudder::Error::Input(InputError::Parse { file, message }) => (
+                "XrudderInputError",
+                (
+                    msg.clone(),
+                    Some(file.display().to_string()),
+                    // The parser's message starts with the dotted key when it has one.
+                    message
+                        .strip_prefix("key `")
+                        .and_then(|r| r.split('`').next())
+                        .map(str::to_string),
+                    Some(message.clone()),
                 ),
-                xrudder::Error::Input(InputError::Io { file, error }) => (
-                    "XrudderInputError",
-                    (
-                        msg.clone(),
-                        Some(file.display().to_string()),
-                        None,
-                        Some(error.to_string()),
-                    ),
+            ),
+            xrudder::Error::Input(InputError::Io { file, error }) => (
+                "XrudderInputError",
+                (
+                    msg.clone(),
+                    Some(file.display().to_string()),
+                    None,
+                    Some(error.to_string()),
                 ),
-                _ => ("XrudderError", (msg.clone(), None, None, None)),
-            };
+            ),
+            _ => ("XrudderError", (msg.clone(), None, None, None)),
+        };
         let made = py
             .import("xrudder._errors")
             .and_then(|m| m.getattr(class))
@@ -265,6 +271,15 @@ impl Vehicle {
         self.v.source.display().to_string()
     }
 
+    /// The effectiveness matrix (3 × 4, rows δr, δs, δp per fin): virtual = T · fins.
+    #[getter]
+    fn effectiveness_matrix(&self) -> Vec<Vec<f64>> {
+        let t = &self.v.effectiveness_matrix;
+        (0..3)
+            .map(|r| (0..4).map(|c| t[(r, c)]).collect())
+            .collect()
+    }
+
     /// The trim point as JSON text.
     fn trim_json(&self) -> PyResult<String> {
         let t = xrudder::vehicle::trim::trim(&self.v).map_err(py_err)?;
@@ -275,9 +290,7 @@ impl Vehicle {
     fn linearise_json(&self) -> PyResult<String> {
         let t = xrudder::vehicle::trim::trim(&self.v).map_err(py_err)?;
         let pm = xrudder::vehicle::linearise::plane_models(&self.v, &t);
-        let m = |p: &xrudder::vehicle::linearise::PlaneModel| {
-            json!({"states": p.states, "A": rows(&p.a), "B": rows(&p.b), "indices": p.indices})
-        };
+        let m = |p: &xrudder::vehicle::linearise::PlaneModel| json!({"states": p.states, "A": rows(&p.a), "B": rows(&p.b), "indices": p.indices});
         Ok(json!({
             "vertical": m(&pm.vertical),
             "horizontal": m(&pm.horizontal),
@@ -386,39 +399,52 @@ impl Scenario {
                 edits.push((k, v));
             }
         }
-        let s = py
-            .detach(|| -> PyResult<RsScenario> {
-                let parsed = if edits.is_empty() {
-                    RsScenario::parse(&path, preset.as_deref()).map_err(py_err)?
-                } else {
-                    let text = std::fs::read_to_string(&path).map_err(|error| {
-                        py_err(
-                            xrudder::InputError::Io {
-                                file: path.clone(),
-                                error,
-                            }
-                            .into(),
-                        )
-                    })?;
-                    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-                        py_err(
+        let s = py.detach(|| -> PyResult<RsScenario> {
+            let parsed = if edits.is_empty() {
+                RsScenario::parse(&path, preset.as_deref()).map_err(py_err)?
+            } else {
+                let text = std::fs::read_to_string(&path).map_err(|error| {
+                    py_err(
+                        xrudder::InputError::Io {
+                            file: path.clone(),
+                            error,
+                        }
+                        .into(),
+                    )
+                })?;
+                let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+                    py_err(
+                        xrudder::InputError::Parse {
+                            file: path.clone(),
+                            message: e.to_string(),
+                        }
+                        .into(),
+                    )
+                })?;
+                for (k, v) in edits {
+                    set_dotted(&mut table, &k, v)?;
+                }
+                let edited = toml::to_string(&table).map_err(|e| {
+                    arg_err("overrides", format!("cannot write the edited TOML: {e}"))
+                })?;
+                RsScenario::parse_str(&edited, &path, preset.as_deref()).map_err(|e| {
+                    // Line numbers of a parse error are those of the edited text.
+                    py_err(match e {
+                        xrudder::Error::Input(xrudder::InputError::Parse { file, message }) => {
                             xrudder::InputError::Parse {
-                                file: path.clone(),
-                                message: e.to_string(),
+                                file,
+                                message: format!(
+                                    "{message}\n(lines of the file's text with the overrides set)"
+                                ),
                             }
-                            .into(),
-                        )
-                    })?;
-                    for (k, v) in edits {
-                        set_dotted(&mut table, &k, v)?;
-                    }
-                    let edited = toml::to_string(&table).map_err(|e| {
-                        arg_err("overrides", format!("cannot write the edited TOML: {e}"))
-                    })?;
-                    RsScenario::parse_str(&edited, &path, preset.as_deref()).map_err(py_err)?
-                };
-                parsed.build().map_err(py_err)
-            })?;
+                            .into()
+                        }
+                        e => e,
+                    })
+                })?
+            };
+            parsed.build().map_err(py_err)
+        })?;
         Ok(Scenario { s })
     }
 
@@ -547,7 +573,9 @@ fn design_json(d: &Designs, margins: &[LoopMargins]) -> Value {
     };
     let baseline = |r: Result<(Value, Value), &String>, c: &str| match r {
         Err(why) => json!({ "error": why }),
-        Ok((v, h)) => json!({"vertical": with(v, c, "vertical"), "horizontal": with(h, c, "horizontal")}),
+        Ok((v, h)) => {
+            json!({"vertical": with(v, c, "vertical"), "horizontal": with(h, c, "horizontal")})
+        }
     };
     json!({
         "trim": d.lqr.trim,
@@ -570,8 +598,7 @@ fn design_json(d: &Designs, margins: &[LoopMargins]) -> Value {
 }
 
 fn margins_of(d: &Designs, control_dt: f64) -> Vec<LoopMargins> {
-    let mut margins =
-        xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
+    let mut margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
     margins.extend(xrudder::design::margins::baseline_margins(
         &d.lqr,
         d.pid.as_ref().map_err(String::as_str),
@@ -604,8 +631,10 @@ fn design_vehicle(
     let v = &vehicle.v;
     let preset = vehicle.preset.clone();
     py.detach(|| -> PyResult<Design> {
-        let mut l1 = xrudder::design::l1::L1Config::default();
-        l1.ts_s = control_dt;
+        let l1 = xrudder::design::l1::L1Config {
+            ts_s: control_dt,
+            ..Default::default()
+        };
         let mrac = xrudder::design::mrac::MracConfig::default();
         let d = xrudder::sim::controllers::design_all_with(
             v,
@@ -641,6 +670,9 @@ fn design_scenario(py: Python<'_>, scenario: &Scenario) -> PyResult<Design> {
     })
 }
 
+/// An export: the gains file's bytes, the controllers in it, the refused ones' reasons.
+type Exported<'py> = (Bound<'py, PyBytes>, Vec<String>, Vec<(String, String)>);
+
 #[pymethods]
 impl Design {
     /// The designs as JSON text.
@@ -650,10 +682,7 @@ impl Design {
 
     /// The gains file (`xrudder design --export`'s binary) and the names of the
     /// controllers in it, with the reasons of the refused ones.
-    fn export<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyBytes>, Vec<String>, Vec<(String, String)>)> {
+    fn export<'py>(&self, py: Python<'py>) -> PyResult<Exported<'py>> {
         let scn = &self.scenario;
         let designs = ControllerDesigns::new(scn, &ControllerKind::ALL);
         let (g, refused) =
@@ -774,8 +803,8 @@ fn simulate(
             offset: 0,
         };
         let mut sink = Tee(Tee(&mut log, &mut m), &mut stop);
-        let summary = xrudder::sim::controllers::run_gains_into(scn, &g, kind, &mut sink)
-            .map_err(py_err)?;
+        let summary =
+            xrudder::sim::controllers::run_gains_into(scn, &g, kind, &mut sink).map_err(py_err)?;
         Ok(run_out(&log, &summary, &m))
     })?;
     out
@@ -1007,6 +1036,12 @@ fn _xrudder(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
-    m.add("RECORD_COLUMNS", xrudder::sim::record::COLUMNS.iter().map(|c| c.name).collect::<Vec<_>>())?;
+    m.add(
+        "RECORD_COLUMNS",
+        xrudder::sim::record::COLUMNS
+            .iter()
+            .map(|c| c.name)
+            .collect::<Vec<_>>(),
+    )?;
     Ok(())
 }

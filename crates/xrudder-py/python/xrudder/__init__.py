@@ -49,6 +49,7 @@ __all__ = [
     "REFERENCE_NAMES",
     "XrudderError",
     "XrudderInputError",
+    "read_csv",
 ]
 
 __version__ = "0.1.0"
@@ -82,10 +83,32 @@ def _table(names: Sequence[str], cols: Sequence[bytes]):
     return _pd.DataFrame(data, columns=list(names))
 
 
+def _read_csv_exact(source: Any, **kwargs: Any):
+    """pandas.read_csv with round-trip float parsing (pandas 3 deprecates the argument, its
+    default parser being exact; older ones need it)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*float_precision.*")
+        return _pd.read_csv(source, float_precision="round_trip", **kwargs)
+
+
+def read_csv(path: PathLike, **kwargs: Any):
+    """A CSV the CLI wrote (``xrudder simulate``'s, ``montecarlo.csv``, ...) as a DataFrame
+    with every float exactly as written (``float_precision="round_trip"``); keyword
+    arguments go to ``pandas.read_csv``. Pass ``dtype="float64"`` for a simulation log:
+    a column of ``0`` and ``-0`` would otherwise be read as integers, losing the sign of
+    zero that the CSV keeps."""
+    if _pd is None:
+        with open(os.fspath(path)) as f:
+            return _csv_table(f.read())
+    return _read_csv_exact(os.fspath(path), **kwargs)
+
+
 def _csv_table(text: str):
     """CSV text as a DataFrame (exact floats), or a dict of numpy arrays without pandas."""
     if _pd is not None:
-        return _pd.read_csv(io.StringIO(text), float_precision="round_trip")
+        return _read_csv_exact(io.StringIO(text))
     import csv
 
     rows = list(csv.reader(io.StringIO(text)))
@@ -155,6 +178,12 @@ class Vehicle:
     def source(self) -> str:
         """The vehicle file."""
         return self._v.source
+
+    @property
+    def effectiveness_matrix(self) -> np.ndarray:
+        """T (3×4): the virtual deflections [δr, δs, δp] the four fin angles make (rad per
+        rad); the autopilot allocates with its pseudo-inverse."""
+        return np.array(self._v.effectiveness_matrix, dtype=np.float64)
 
     def trim(self) -> Dict[str, Any]:
         """The level-flight trim: ``eta`` [x, y, z, φ, θ, ψ] (m, rad), ``nu`` [u, v, w, p, q,
@@ -360,7 +389,8 @@ class Run:
     @property
     def failed(self) -> bool:
         """The run diverged (its log ends at the last finite row)."""
-        return self.summary.get("status") != "Completed"
+        status = self.summary.get("status")
+        return not (isinstance(status, dict) and status.get("status") == "completed")
 
     def __repr__(self) -> str:
         return f"Run({len(self.data[next(iter(self.data.keys()))]) if len(self.data) else 0} rows, status={self.summary.get('status')!r})"
