@@ -932,6 +932,74 @@ fn montecarlo(
     out.map_err(py_err)
 }
 
+/// Fly the robustness campaign file `path` in memory (as `xrudder campaign FILE` flies it,
+/// without its files): returns runs.csv's text and the wall time, s.
+#[pyfunction]
+#[pyo3(signature = (path, threads=None, progress=None))]
+fn campaign(
+    py: Python<'_>,
+    path: PathBuf,
+    threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(String, f64)> {
+    use xrudder::evaluate::campaign::execute::{nominal_designs, ordered, run_cell};
+    use xrudder::evaluate::campaign::results::Manifest;
+    use xrudder::evaluate::campaign::{search, Campaign};
+    use xrudder::evaluate::montecarlo::MAX_THREADS;
+    if let Some(t) = threads {
+        if !(1..=MAX_THREADS).contains(&t) {
+            return Err(arg_err(
+                "threads",
+                format!("must be within [1, {MAX_THREADS}], got {t}"),
+            ));
+        }
+    }
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let camp = py.detach(|| Campaign::from_file(&path)).map_err(py_err)?;
+    let out = detached(py, progress, |w| {
+        let t0 = std::time::Instant::now();
+        let designs = nominal_designs(&camp);
+        // As execute::run: a sampled campaign's units are its cells, a search's its units.
+        let (units, per) = match &camp.search {
+            None => (camp.cells(), camp.allocators.len() as u64),
+            Some(_) => (search::units(&camp), search::max_runs_per_unit(&camp)),
+        };
+        let m = Manifest::new(&camp, None, None, units);
+        let mut text = m.header();
+        w.total
+            .store((units.saturating_mul(per)) as usize, Ordering::Relaxed);
+        let n = usize::try_from(units).map_err(|_| {
+            xrudder::Error::Numerical(format!("{units} units is too many for this machine"))
+        })?;
+        ordered(
+            n,
+            0,
+            threads,
+            &|u| match &camp.search {
+                None => run_cell(&camp, &designs, u as u64),
+                Some(_) => search::run_unit(&camp, &designs, u as u64),
+            },
+            &mut |k, rows| {
+                if w.stop.load(Ordering::Relaxed) {
+                    return Err(xrudder::Error::Stopped);
+                }
+                for r in &rows {
+                    text.push_str(&r.csv(&m));
+                }
+                w.done
+                    .store(((k as u64 + 1) * per) as usize, Ordering::Relaxed);
+                Ok(())
+            },
+        )?;
+        Ok::<_, xrudder::Error>((text, t0.elapsed().as_secs_f64()))
+    })?;
+    out.map_err(py_err)
+}
+
 // ---------------------------------------------------------------------------------------
 // Autopilot
 
@@ -1036,6 +1104,7 @@ fn _xrudder(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
+    m.add_function(wrap_pyfunction!(campaign, m)?)?;
     m.add(
         "RECORD_COLUMNS",
         xrudder::sim::record::COLUMNS

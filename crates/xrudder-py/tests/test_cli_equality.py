@@ -71,3 +71,11 @@ def test_compare_runs_equal_simulate(root):
         assert run.metrics == pytest.approx(alone.metrics, nan_ok=True, rel=0, abs=0)
     assert list(cmp.metrics.index) == ["lqr", "l1ac"]
     assert "heading_overshoot_deg" in cmp.metrics.columns
+
+
+def test_campaign_equals_cli_runs_csv(root, cli, tmp_path):
+    cli("campaign", "campaigns/smoke.toml", "--out", str(tmp_path), "--force")
+    c = xrudder.campaign(root / "campaigns/smoke.toml", threads=2)
+    want = (tmp_path / "runs.csv").read_text()
+    assert c.runs_csv == want
+    assert len(c.runs) == want.count("\n") - 1 > 10

@@ -44,6 +44,8 @@ __all__ = [
     "compare",
     "MonteCarlo",
     "montecarlo",
+    "CampaignResult",
+    "campaign",
     "Autopilot",
     "MEASUREMENT_NAMES",
     "REFERENCE_NAMES",
@@ -523,6 +525,36 @@ def montecarlo(
         raise XrudderInputError("runs must be at least 1", None, "runs", f"got {runs}")
     a, b, w = _xrudder.montecarlo(s, list(controllers), int(runs), int(seed), threads, progress)
     return MonteCarlo(a, b, w)
+
+
+class CampaignResult:
+    """A robustness campaign flown in memory.
+
+    Attributes:
+        runs: one row per run, the columns of ``xrudder campaign``'s runs.csv (index,
+            scenario, sample, seed, controller, allocator, the factor columns, the metrics,
+            lost_control, ..., success, failed, reason).
+        runs_csv: the same as the text of runs.csv.
+        wall_s: wall-clock time of the runs, s.
+    """
+
+    def __init__(self, runs_csv: str, wall_s: float) -> None:
+        self.runs_csv = runs_csv
+        self.runs = _csv_table(runs_csv)
+        self.wall_s = wall_s
+
+
+def campaign(
+    path: PathLike,
+    threads: Optional[int] = None,
+    progress: Progress = None,
+) -> CampaignResult:
+    """Fly the robustness campaign file ``path`` (docs/campaigns.md) on ``threads`` threads
+    (default: all cores), as ``xrudder campaign FILE`` does but in memory (no shards, no
+    resume, no files). The GIL is released while it runs; ``progress(runs_done,
+    runs_total)`` is called about every 50 ms; Ctrl-C stops it (KeyboardInterrupt)."""
+    text, wall = _xrudder.campaign(os.fspath(path), threads, progress)
+    return CampaignResult(text, wall)
 
 
 # ---------------------------------------------------------------------------------------

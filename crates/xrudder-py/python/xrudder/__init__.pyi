@@ -115,6 +115,15 @@ def montecarlo(
     progress: Progress = ...,
 ) -> MonteCarlo: ...
 
+class CampaignResult:
+    runs: Table
+    runs_csv: str
+    wall_s: float
+
+def campaign(
+    path: PathLike, threads: Optional[int] = ..., progress: Progress = ...
+) -> CampaignResult: ...
+
 class Autopilot:
     def __init__(self, gains: Union[bytes, PathLike], controller: str = ...) -> None: ...
     @property
