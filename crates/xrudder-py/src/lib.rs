@@ -241,7 +241,6 @@ fn detached<T: Send>(
 #[pyclass(module = "xrudder._xrudder", frozen)]
 struct Vehicle {
     v: RsVehicle,
-    preset: Option<String>,
 }
 
 #[pymethods]
@@ -250,13 +249,12 @@ impl Vehicle {
     #[staticmethod]
     #[pyo3(signature = (path, preset=None))]
     fn from_file(py: Python<'_>, path: PathBuf, preset: Option<String>) -> PyResult<Self> {
-        let p = preset.clone();
         let v = py
             .detach(|| {
-                xrudder::vehicle::file::ParsedVehicle::from_file(&path, p.as_deref())?.build()
+                xrudder::vehicle::file::ParsedVehicle::from_file(&path, preset.as_deref())?.build()
             })
             .map_err(py_err)?;
-        Ok(Vehicle { v, preset })
+        Ok(Vehicle { v })
     }
 
     /// The vehicle's name.
@@ -269,6 +267,12 @@ impl Vehicle {
     #[getter]
     fn source(&self) -> String {
         self.v.source.display().to_string()
+    }
+
+    /// The linear-model preset applied, if any.
+    #[getter]
+    fn preset(&self) -> Option<String> {
+        self.v.preset.clone()
     }
 
     /// The effectiveness matrix (3 × 4, rows δr, δs, δp per fin): virtual = T · fins.
@@ -478,7 +482,6 @@ impl Scenario {
     fn vehicle(&self) -> Vehicle {
         Vehicle {
             v: self.s.vehicle.clone(),
-            preset: None,
         }
     }
 
@@ -629,7 +632,8 @@ fn design_vehicle(
     }
     let mode: xrudder::design::lqr::LqrMode = by_name("lqr_design", lqr_design)?;
     let v = &vehicle.v;
-    let preset = vehicle.preset.clone();
+    // The preset the vehicle was built with (the file's, or the one asked for).
+    let preset = v.preset.clone();
     py.detach(|| -> PyResult<Design> {
         let l1 = xrudder::design::l1::L1Config {
             ts_s: control_dt,

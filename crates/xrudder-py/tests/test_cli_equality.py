@@ -41,11 +41,21 @@ def test_simulate_with_exported_gains_equals_cli(root, cli, tmp_path):
         assert np.array_equal(bits(df[c]), bits(csv[c])), c
 
 
-def test_design_export_equals_cli_export(root, cli, tmp_path):
+@pytest.mark.parametrize("preset", [None, "paper-literal"])
+def test_design_export_equals_cli_export(root, cli, tmp_path, preset):
     f = tmp_path / "g.bin"
-    cli("design", "vehicles/paper-xrudder.toml", "--control-dt", "0.1", "--export", str(f))
-    v = xrudder.Vehicle.from_file(root / "vehicles/paper-xrudder.toml")
-    assert xrudder.design(v, control_dt=0.1).export() == f.read_bytes()
+    extra = [] if preset is None else ["--preset", preset]
+    cli("design", "vehicles/paper-xrudder.toml", "--control-dt", "0.05", *extra, "--export", str(f))
+    v = xrudder.Vehicle.from_file(root / "vehicles/paper-xrudder.toml", preset=preset)
+    assert xrudder.design(v, control_dt=0.05).export() == f.read_bytes()
+
+
+def test_design_scenario_export_equals_cli(root, cli, tmp_path):
+    f = tmp_path / "g.bin"
+    cli("design", "--scenario", "scenarios/lake-heading.toml", "--export", str(f))
+    s = xrudder.Scenario.from_file(root / "scenarios/lake-heading.toml")
+    assert xrudder.design(s).export() == f.read_bytes()
+    assert xrudder.design(s.vehicle, control_dt=s.control_dt_s).lqr["vertical"]["K"].shape == (1, 4)
 
 
 def test_montecarlo_equals_cli(root, cli, tmp_path):

@@ -182,6 +182,11 @@ class Vehicle:
         return self._v.source
 
     @property
+    def preset(self) -> Optional[str]:
+        """The linear-model preset applied (``paper-corrected``, ...), or None."""
+        return self._v.preset
+
+    @property
     def effectiveness_matrix(self) -> np.ndarray:
         """T (3×4): the virtual deflections [δr, δs, δp] the four fin angles make (rad per
         rad); the autopilot allocates with its pseudo-inverse."""
