@@ -802,11 +802,15 @@ fn export_gains(
             tune_scenario(parsed, preset, tuning)?
         }
     };
+    // The file the design came from: the scenario, or the vehicle (its scenario is made up).
+    let label = match source {
+        GainsSource::Scenario(p) => p.display().to_string(),
+        GainsSource::Vehicle(v, dt) => format!("{} (--control-dt {})", v.display(), short(dt)),
+    };
     let designs = ControllerDesigns::new(&scn, &ControllerKind::ALL);
     let (g, refused) = xrudder::sim::controllers::gain_set_all(&scn, &designs).map_err(|why| {
         anyhow::anyhow!(
-            "{}: the LQR design was refused, so no controller can be exported: {why}",
-            scn.source.display()
+            "{label}: the LQR design was refused, so no controller can be exported: {why}"
         )
     })?;
     for (kind, why) in &refused {
@@ -823,7 +827,7 @@ fn export_gains(
         .collect();
     match emit {
         "rust" => {
-            let src = gains::to_rust(&g, &scn.source.display().to_string());
+            let src = gains::to_rust(&g, &label);
             xrudder::output::write_file(file, src.as_bytes())?;
             println!(
                 "wrote {} (Rust source, `pub const GAINS`, format v{}): {}",

@@ -91,6 +91,29 @@ fn py_err(e: xrudder::Error) -> PyErr {
 }
 
 /// An input error about an argument (no file): `XrudderInputError(message, None, key, reason)`.
+/// Most memory the logs of one call may take, bytes: the run's rows are kept in memory and
+/// copied once into numpy (the CLI streams them to disk instead).
+const MAX_LOG_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
+
+/// Refuse a call whose `runs` in-memory logs would exceed [`MAX_LOG_BYTES`] (an allocation
+/// failure would abort the interpreter, not raise `MemoryError`).
+fn check_memory(scn: &xrudder::sim::scenario::Scenario, runs: usize) -> PyResult<()> {
+    // The record's columns, the largest controller's extra columns (L1AC's 11), and the
+    // copy handed to Python.
+    let cols = (xrudder::sim::record::COLUMNS.len() + 11) as f64;
+    let rows = scn.timing.periods() as f64 + 1.0;
+    let bytes = rows * cols * 8.0 * 2.0 * runs as f64;
+    if bytes > MAX_LOG_BYTES {
+        return Err(pyo3::exceptions::PyMemoryError::new_err(format!(
+            "{}: the logs of this call would take about {:.1} GiB in memory (over {:.0} GiB): shorten duration_s, or use `xrudder simulate`, which streams its log to disk",
+            scn.source.display(),
+            bytes / (1u64 << 30) as f64,
+            MAX_LOG_BYTES / (1u64 << 30) as f64
+        )));
+    }
+    Ok(())
+}
+
 fn arg_err(key: &str, reason: impl Into<String>) -> PyErr {
     let reason = reason.into();
     Python::attach(|py| {
@@ -319,9 +342,42 @@ struct Scenario {
 
 /// A Python value as a TOML value (bool, int, float, str, or a list of them).
 fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    toml_value_at(key, v, 0)
+}
+
+/// Deepest nesting of lists an override may have (a scenario's deepest key is an array of
+/// numbers; this only stops a self-referencing or absurdly nested list from overflowing the
+/// stack).
+const MAX_OVERRIDE_DEPTH: usize = 8;
+
+fn toml_value_at(key: &str, v: &Bound<'_, PyAny>, depth: usize) -> PyResult<toml::Value> {
     use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString, PyTuple};
+    if depth > MAX_OVERRIDE_DEPTH {
+        return Err(arg_err(
+            key,
+            format!(
+                "lists nested more than {MAX_OVERRIDE_DEPTH} deep (or a list that contains itself)"
+            ),
+        ));
+    }
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    // numpy's scalars are not Python ints, floats or bools: by their dtype kind.
+    if let Ok(dtype) = v.getattr("dtype") {
+        if let Ok(kind) = dtype.getattr("kind").and_then(|k| k.extract::<String>()) {
+            match kind.as_str() {
+                "b" => return Ok(toml::Value::Boolean(v.call_method0("__bool__")?.extract()?)),
+                "i" | "u" => {
+                    let i: i64 = v
+                        .call_method0("__index__")?
+                        .extract()
+                        .map_err(|_| arg_err(key, "an integer out of the 64-bit range"))?;
+                    return Ok(toml::Value::Integer(i));
+                }
+                _ => {}
+            }
+        }
     }
     if v.is_instance_of::<PyInt>() {
         return Ok(toml::Value::Integer(v.extract().map_err(|_| {
@@ -337,7 +393,7 @@ fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let mut out = Vec::new();
         for (i, x) in v.try_iter()?.enumerate() {
-            out.push(toml_value(&format!("{key}[{i}]"), &x?)?);
+            out.push(toml_value_at(&format!("{key}[{i}]"), &x?, depth + 1)?);
         }
         return Ok(toml::Value::Array(out));
     }
@@ -796,6 +852,7 @@ fn simulate(
 ) -> PyResult<RunOut> {
     let kind: ControllerKind = by_name("controller", controller)?;
     let scn = &scenario.s;
+    check_memory(scn, 1)?;
     let out = detached(py, progress, |w| -> PyResult<RunOut> {
         w.total
             .store(scn.timing.periods().saturating_add(1), Ordering::Relaxed);
@@ -837,6 +894,7 @@ fn compare(
     }
     let specs = xrudder::evaluate::compare::specs(&kinds, &methods);
     let scn = &scenario.s;
+    check_memory(scn, specs.len())?;
     let out = detached(py, progress, |w| {
         let per_run = scn.timing.periods().saturating_add(1);
         w.total

@@ -51,12 +51,12 @@ def test_continuous_lqr_equals_control_lqr(vehicle, plane):
     pm = vehicle.linearise()[plane]
     k, s, e = control.lqr(pm.A, pm.B, d["Q"], np.array([[d["R"]]]))
     # Measured (relative to max(1, |entry|max)): K 6.1e-15, S 4.9e-15, E 1.3e-15 at most
-    # over the three planes; bound 2e-13 (~30x), far inside the 1e-9.
-    assert rel(d["K"], k) < 2e-13
-    assert rel(d["S"], s) < 2e-13
+    # over the three planes; bound 1e-13 (16x the largest), far inside the 1e-9.
+    assert rel(d["K"], k) < 1e-13
+    assert rel(d["S"], s) < 1e-13
     ours = np.sort_complex(d["closed_loop_eigenvalues"])
     theirs = np.sort_complex(np.asarray(e, dtype=complex))
-    assert rel(ours, theirs) < 2e-13
+    assert rel(ours, theirs) < 2e-14
 
 
 @pytest.mark.parametrize("plane", PLANES)
@@ -68,15 +68,17 @@ def test_sampled_lqr_equals_control_dlqr_on_zoh(root, plane):
     assert d["lqr_design"] == "sampled" and d["period_s"] == t
     ad, bd = zoh(d["A"], d["B"], t)
     k, s, e = control.dlqr(ad, bd, d["Q"], np.array([[d["R"]]]))
-    # Measured: K 7.5e-15, S 8.8e-15 at most over the three planes; bound 2e-13.
-    assert rel(d["K"], k) < 2e-13
-    assert rel(d["S"], s) < 2e-13
+    # Measured: K 7.5e-15, S 8.8e-15 at most over the three planes; bound 1e-13 (11x).
+    assert rel(d["K"], k) < 1e-13
+    assert rel(d["S"], s) < 1e-13
     # The design reports the continuous A − B K of the sampled gain; its sampled loop's
     # spectral radius is dlqr's closed loop's.
     # Measured: 4.4e-16 apart.
     assert d["sampled_spectral_radius"] == pytest.approx(np.max(np.abs(e)), abs=1e-14)
+    # The eigenvalues of the A − B K it reports, against numpy's of the same matrix
+    # (measured 7.1e-16 apart).
     cont = np.sort_complex(np.linalg.eigvals(d["A"] - d["B"] @ d["K"]))
-    assert rel(np.sort_complex(d["closed_loop_eigenvalues"]), cont) < 1e-12
+    assert rel(np.sort_complex(d["closed_loop_eigenvalues"]), cont) < 1e-14
 
 
 def test_design_has_l1_mrac_and_margins(vehicle):

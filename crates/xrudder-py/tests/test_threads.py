@@ -26,7 +26,11 @@ def test_gil_released_during_simulate(long_scenario):
 
     t = threading.Thread(target=spin)
     t.start()
+    # The spinner's free-running rate, while this thread sleeps (its GIL released).
     time.sleep(0.05)
+    c0, t0 = count, time.perf_counter()
+    time.sleep(0.3)
+    rate = (count - c0) / (time.perf_counter() - t0)
     before = count
     t0 = time.perf_counter()
     run = xrudder.simulate(long_scenario, "lqr")
@@ -35,10 +39,12 @@ def test_gil_released_during_simulate(long_scenario):
     running = False
     t.join()
     assert len(run.data) == 18001
-    # A thread that holds the GIL for the whole call would leave the counter where it was;
-    # measured: millions of increments in the ~1 s call.
+    # A call that held the GIL would leave the spinner a few switch intervals (5 ms each)
+    # of the call; released, it runs at its free rate apart from the progress wake-ups and
+    # the final copy into numpy. Measured: 0.69–0.87 of the free rate (a call that holds the
+    # GIL: about 0.01).
     assert wall > 0.2
-    assert during > 10_000, during
+    assert during > 0.4 * rate * wall, (during, rate, wall)
 
 
 def test_progress_callback(long_scenario):

@@ -118,6 +118,13 @@ def _csv_table(text: str):
     out: Dict[str, Any] = {}
     for j, name in enumerate(header):
         values = [r[j] for r in body]
+        # Whole-number columns (seeds, counts) keep every digit: uint64 (a seed may be up to
+        # 2**64 - 1, which a float64 cannot hold).
+        if values and all(v.isdigit() for v in values):
+            ints = [int(v) for v in values]
+            if max(ints) < 2**64:
+                out[name] = np.array(ints, dtype=np.uint64)
+                continue
         try:
             out[name] = np.array([float(v) if v != "" else math.nan for v in values])
         except ValueError:

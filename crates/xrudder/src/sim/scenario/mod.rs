@@ -343,7 +343,8 @@ impl Scenario {
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         let text = format!(
             "name = \"design\"\nvehicle = {name:?}\nduration_s = {dur:?}\nplant_dt_s = {pdt:?}\ncontrol_dt_s = {control_dt_s:?}\n[initial]\ndepth_m = 5.0\nheading_deg = 0.0\n[[commands]]\ntime_s = 0.0\ndepth_m = 5.0\nheading_deg = 0.0\n",
-            dur = control_dt_s,
+            // At least a second (the duration's range starts at 1 ms), whole periods.
+            dur = control_dt_s * (1.0 / control_dt_s).ceil().max(1.0),
             pdt = control_dt_s / steps,
         );
         let f: ScenarioFile = toml::from_str(&text)
