@@ -41,8 +41,9 @@ def test_gil_released_during_simulate(long_scenario):
     assert len(run.data) == 18001
     # A call that held the GIL would leave the spinner a few switch intervals (5 ms each)
     # of the call; released, it runs at its free rate apart from the progress wake-ups and
-    # the final copy into numpy. Measured: 0.69–0.87 of the free rate (a call that holds the
-    # GIL: about 0.01).
+    # the final copy into numpy. Measured: 0.69–0.87 of the free rate; a stand-in call that
+    # held the GIL for 0.1–0.5 s left the spinner 80–155 thousand increments, against the
+    # millions of a released one.
     assert wall > 0.2
     assert during > 0.4 * rate * wall, (during, rate, wall)
 
