@@ -10,6 +10,7 @@ use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
 use xrudder::input::short;
 use xrudder::sim::controllers::{design_all_with, ControllerDesigns, ControllerKind};
+use xrudder::sim::log::LogFormat;
 use xrudder_core::allocation::Method;
 
 use long_run::Long;
@@ -194,6 +195,10 @@ enum Command {
         /// exactly (for a replay through the core or the C ABI).
         #[arg(long)]
         io_log: bool,
+        /// The log's format: csv (DIR/CONTROLLER.csv) or mcap (DIR/CONTROLLER.mcap, ROS 2
+        /// profile; needs a build with the `mcap` feature). docs/logs.md.
+        #[arg(long, default_value = "csv", value_name = "FORMAT", value_parser = log_format)]
+        log_format: LogFormat,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -222,6 +227,10 @@ enum Command {
         /// 1,000,000); the metrics come from every row.
         #[arg(long, default_value_t = 1, value_name = "N")]
         log_every: usize,
+        /// The runs' log format: csv or mcap (ROS 2 profile; needs a build with the `mcap`
+        /// feature); the metrics and figures are the same. docs/logs.md.
+        #[arg(long, default_value = "csv", value_name = "FORMAT", value_parser = log_format)]
+        log_format: LogFormat,
         #[command(flatten)]
         tuning: Tuning,
     },
@@ -468,6 +477,7 @@ fn run(cli: Cli) -> Result<usize> {
             log_every,
             gains,
             io_log,
+            log_format,
             tuning,
         } => simulate(
             &scenario,
@@ -479,6 +489,7 @@ fn run(cli: Cli) -> Result<usize> {
             SimulateExtras {
                 gains: gains.as_deref(),
                 io_log,
+                log_format,
             },
         ),
         Command::Compare {
@@ -489,6 +500,7 @@ fn run(cli: Cli) -> Result<usize> {
             out,
             report,
             log_every,
+            log_format,
             tuning,
         } => compare(
             &scenario,
@@ -496,7 +508,7 @@ fn run(cli: Cli) -> Result<usize> {
             &allocations,
             preset.as_deref(),
             &out,
-            report,
+            (report, log_format),
             &tuning,
             Long::new(log_every, quiet)?,
         ),
@@ -664,12 +676,28 @@ fn design(
     Ok(())
 }
 
+/// `--log-format csv|mcap`.
+fn log_format(name: &str) -> std::result::Result<LogFormat, String> {
+    LogFormat::parse(name).ok_or_else(|| format!("expected csv or mcap, got {name:?}"))
+}
+
+/// A log format this build cannot write is a usage error (exit 2).
+fn check_log_format(format: LogFormat) -> Result<()> {
+    usage(format.available(), || {
+        "--log-format mcap: this xrudder was built without MCAP support; build it with \
+         `cargo build --release -p xrudder-cli --features mcap`"
+            .to_string()
+    })
+}
+
 /// `simulate`'s options beyond the run itself.
 struct SimulateExtras<'a> {
     /// An exported gains file to fly instead of designing.
     gains: Option<&'a Path>,
     /// Write the autopilot's I/O log too.
     io_log: bool,
+    /// The log's format.
+    log_format: LogFormat,
 }
 
 fn simulate(
@@ -681,6 +709,7 @@ fn simulate(
     long: Long,
     extras: SimulateExtras<'_>,
 ) -> Result<usize> {
+    check_log_format(extras.log_format)?;
     let scn = load_scenario(path, preset, tuning)?;
     long_run::check_simulate(&scn, kind, out, long)?;
     let gains = match extras.gains {
@@ -722,14 +751,16 @@ fn simulate(
         }
         false => None,
     };
-    // The rows stream to the CSV in the staging directory as the run goes (memory stays
-    // flat); it replaces an earlier CSV when the command commits.
-    let name = format!("{}.csv", kind.name());
+    // The rows stream to the log (CSV or MCAP) in the staging directory as the run goes
+    // (memory stays flat); it replaces an earlier log when the command commits.
+    let name = format!("{}.{}", kind.name(), extras.log_format.extension());
     let staged = st.path(&name)?;
     let csv = out.join(&name);
     let steps = long_run::plant_steps(&scn, 1);
     let bar = progress::Reporter::new("simulate", "rows", long.quiet, steps);
-    let summary = xrudder::sim::log::CsvSink::create(&staged)
+    let summary = extras
+        .log_format
+        .create_sink(&staged)
         .map_err(anyhow::Error::from)
         .and_then(|file| {
             let mut sink = xrudder::sim::log::Progress::new(
@@ -937,10 +968,11 @@ fn compare(
     allocations: &[Method],
     preset: Option<&str>,
     out: &Path,
-    report: bool,
+    (report, log_format): (bool, LogFormat),
     tuning: &Tuning,
     long: Long,
 ) -> Result<usize> {
+    check_log_format(log_format)?;
     let scn = load_scenario(path, preset, tuning)?;
     let kinds = check_kinds(controllers)?;
     for (i, m) in allocations.iter().enumerate() {
@@ -961,7 +993,7 @@ fn compare(
         });
     bar.finish();
     let cmp = cmp.with_context(|| in_file(&scn))?;
-    cmp.write(&scn, &mut st, "", report)?;
+    cmp.write_as(&scn, &mut st, "", report, log_format)?;
     let files = outputs::commit(st, "compare")?;
     println!(
         "scenario: {} ({}), vehicle {}{}, {} runs in {:.2} s",

@@ -185,6 +185,34 @@ impl AtomicFile {
     }
 }
 
+/// Appends to the temporary file (for writers that take a [`std::io::Write`]).
+impl std::io::Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match &mut self.file {
+            Some(f) => f.write(buf),
+            None => Err(std::io::Error::other("already committed")),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match &mut self.file {
+            Some(f) => f.flush(),
+            None => Err(std::io::Error::other("already committed")),
+        }
+    }
+}
+
+/// Moves within the temporary file (for writers that go back to fill in a length, as an
+/// MCAP writer does for its chunks).
+impl std::io::Seek for AtomicFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        match &mut self.file {
+            Some(f) => f.seek(pos),
+            None => Err(std::io::Error::other("already committed")),
+        }
+    }
+}
+
 impl AtomicFile {
     /// Flush and sync the temporary file, keeping it open and unrenamed (a commit of a
     /// [`Staging`] renames it with the command's other files, under the writers' lock).

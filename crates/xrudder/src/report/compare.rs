@@ -11,6 +11,7 @@ use crate::evaluate::metrics::{METRIC_DOCS, METRIC_NAMES};
 use crate::output::Staging;
 use crate::report::plot::{Figure, Panel, Series, PALETTE};
 use crate::sim::controllers::{ControllerKind, L1_SIGMA_H, L1_SIGMA_V};
+use crate::sim::log::LogFormat;
 use crate::sim::record::Series as LogSeries;
 use crate::sim::scenario::Scenario;
 
@@ -197,6 +198,19 @@ impl Comparison {
         dir: &str,
         report: bool,
     ) -> Result<Vec<PathBuf>> {
+        self.write_as(scn, st, dir, report, LogFormat::Csv)
+    }
+
+    /// [`Comparison::write`] with each run's log in `format` (`NAME.csv` or `NAME.mcap`);
+    /// the other files do not depend on it.
+    pub fn write_as(
+        &self,
+        scn: &Scenario,
+        st: &mut Staging,
+        dir: &str,
+        report: bool,
+        format: LogFormat,
+    ) -> Result<Vec<PathBuf>> {
         let rel = |name: &str| {
             if dir.is_empty() {
                 name.to_string()
@@ -206,8 +220,9 @@ impl Comparison {
         };
         let mut files = Vec::new();
         for (s, run, _) in &self.runs {
-            let csv = run.log.to_csv();
-            files.push(st.write(&rel(&format!("{}.csv", s.name)), csv.as_bytes())?);
+            let bytes = format.log_bytes(&run.log)?;
+            let name = format!("{}.{}", s.name, format.extension());
+            files.push(st.write(&rel(&name), &bytes)?);
         }
         let json = serde_json::to_string_pretty(&self.metrics_json())
             .map_err(|e| Error::Numerical(e.to_string()))?;

@@ -5,6 +5,8 @@ pub mod controllers;
 pub mod gains;
 pub mod integrate;
 pub mod log;
+#[cfg(feature = "mcap")]
+pub mod mcap_log;
 pub mod openloop;
 pub mod plant;
 pub mod record;
