@@ -171,7 +171,7 @@ enum Command {
         #[command(flatten)]
         tuning: Tuning,
     },
-    /// Run a scenario; write DIR/CONTROLLER.csv and print a summary.
+    /// Run a scenario; write DIR/CONTROLLER.csv (or .mcap) and print a summary.
     Simulate {
         /// Scenario file (TOML), e.g. scenarios/paper-heading.toml.
         scenario: PathBuf,

@@ -15,7 +15,7 @@
 //! uncompressed (its compression features are off); the CDR of a row is written here: a
 //! message of only `float64` fields is the 4-byte encapsulation header (`00 01 00 00`, CDR
 //! little-endian) followed by the values, each already at an 8-byte offset from the end of
-//! the header, so no padding rule ever applies (OMG DDS-XTypes 1.3, section 7.4.3.5 on XCDR1
+//! the header, so no padding rule ever applies (OMG DDS-XTypes 1.3, section 7.4, XCDR version 1
 //! alignment).
 
 use std::collections::BTreeMap;
