@@ -10,7 +10,7 @@ use xrudder::design::l1::{BumChoice, L1Config, NmpPolicy, Predictor};
 use xrudder::design::mrac::MracConfig;
 use xrudder::input::short;
 use xrudder::sim::controllers::{design_all_with, ControllerDesigns, ControllerKind};
-use xrudder::sim::log::LogFormat;
+use xrudder::sim::log_format::LogFormat;
 use xrudder_core::allocation::Method;
 
 use long_run::Long;

@@ -5,7 +5,8 @@
 mod common;
 
 use xrudder::sim::controllers::{design_scenario, simulate_into, simulate_with, ControllerKind};
-use xrudder::sim::log::{Decimate, LogFormat, LogSink};
+use xrudder::sim::log::{Decimate, LogSink};
+use xrudder::sim::log_format::LogFormat;
 use xrudder::sim::mcap_log::{
     log_bytes, log_time_ns, row_definition, McapSink, LIBRARY, PROFILE, SCHEMA_NAME, TOPIC,
 };

@@ -11,7 +11,7 @@ use crate::evaluate::metrics::{METRIC_DOCS, METRIC_NAMES};
 use crate::output::Staging;
 use crate::report::plot::{Figure, Panel, Series, PALETTE};
 use crate::sim::controllers::{ControllerKind, L1_SIGMA_H, L1_SIGMA_V};
-use crate::sim::log::LogFormat;
+use crate::sim::log_format::LogFormat;
 use crate::sim::record::Series as LogSeries;
 use crate::sim::scenario::Scenario;
 

@@ -5,6 +5,7 @@ pub mod controllers;
 pub mod gains;
 pub mod integrate;
 pub mod log;
+pub mod log_format;
 #[cfg(feature = "mcap")]
 pub mod mcap_log;
 pub mod openloop;
