@@ -16,6 +16,7 @@ if cargo tree -p xrudder-cli -e normal --prefix none | grep -Eq '^mcap '; then
 fi
 cargo clippy -q -p xrudder -p xrudder-cli --features xrudder/mcap,xrudder-cli/mcap --all-targets -- -D warnings
 cargo test -q -p xrudder --features mcap --test mcap_log
+cargo test -q -p xrudder-cli --features mcap --test log_format
 cargo build -q --release -p xrudder-cli --features mcap
 
 venv=target/venv-mcap
