@@ -515,6 +515,21 @@ impl LogSink for CsvSink {
     }
 }
 
+/// A boxed sink (as `crate::sim::log_format::LogFormat::create_sink` gives) is a sink.
+impl LogSink for Box<dyn LogSink> {
+    fn start(&mut self, extra_names: &[&'static str], rows: usize) -> Result<()> {
+        (**self).start(extra_names, rows)
+    }
+
+    fn push(&mut self, record: &Record, extra: &[f64]) -> Result<()> {
+        (**self).push(record, extra)
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        (**self).finish()
+    }
+}
+
 /// The rows [`Decimate`] keeps of `rows`, one in `every`: rows 0, N, 2N, … and the last.
 pub fn decimated_rows(rows: usize, every: usize) -> usize {
     let every = every.max(1);
