@@ -659,16 +659,13 @@ fn design(
     tuning: &Tuning,
 ) -> Result<()> {
     let (veh, d) = design_vehicle(path, preset, control_dt, tuning)?;
-    let mut margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
-    margins.extend(xrudder::design::margins::baseline_margins(
-        &d.lqr,
-        d.pid.as_ref().map_err(String::as_str),
-        d.smc.as_ref().map_err(String::as_str),
-    ));
+    let margins = xrudder::report::design::all_margins(&d, control_dt);
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&report::design_json(&veh, &d, &margins))?
+            serde_json::to_string_pretty(&xrudder::report::design::design_json(
+                &veh, &d, &margins
+            ))?
         );
     } else {
         print!("{}", report::design_text(&veh, &d, &margins));

@@ -15,11 +15,10 @@ use std::time::Duration;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
-use serde_json::{json, Value};
+use serde_json::json;
 
-use xrudder::design::margins::LoopMargins;
 use xrudder::evaluate::metrics::{MetricsSink, METRIC_NAMES};
-use xrudder::sim::controllers::{ControllerDesigns, ControllerKind, Designs};
+use xrudder::sim::controllers::{ControllerDesigns, ControllerKind};
 use xrudder::sim::log::{Log, LogSink, Tee};
 use xrudder::sim::record::Record;
 use xrudder::sim::scenario::Scenario as RsScenario;
@@ -563,109 +562,6 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
-// The design's JSON, as `xrudder design --json` writes it (crates/xrudder-cli/src/report.rs
-// has the same shape; kept in step by hand).
-fn plane_json(p: &xrudder::design::lqr::PlaneDesign) -> Value {
-    json!({
-        "states": p.model.states,
-        "A": rows(&p.model.a),
-        "B": rows(&p.model.b),
-        "Q": rows(&p.q),
-        "R": p.r,
-        "K": rows(&p.lqr.k),
-        "S": rows(&p.lqr.s),
-        "closed_loop_eigenvalues": p.lqr.closed_loop_eigenvalues.iter().map(|e| [e.re, e.im]).collect::<Vec<_>>(),
-        "lqr_design": if p.period_s.is_some() { "sampled" } else { "continuous" },
-        "period_s": p.period_s,
-        "sampled_spectral_radius": p.sampled_radius,
-        "riccati_residual": p.lqr.residual,
-        "x_trim": p.x_trim,
-        "u_trim_rad": p.u_trim,
-        "u_max_rad": p.u_max,
-    })
-}
-
-fn l1_json(l: &xrudder::design::l1::L1PlaneDesign) -> Value {
-    json!({
-        "A_m": rows(&l.a_m),
-        "B_m": rows(&l.b_m),
-        "B_um": rows(&l.b_um),
-        "exp_Am_Ts": rows(&l.exp_am),
-        "Phi_Ts": rows(&l.phi),
-        "adaptation_gain": rows(&l.adapt),
-        "K_g": l.k_g,
-        "minimum_phase": l.minimum_phase,
-        "static_gains_F0": l.f0,
-        "u2_filter": {"A": rows(&l.filter_a), "B": rows(&l.filter_b), "C": rows(&l.filter_c), "D": rows(&l.filter_d),
-                      "Ad": rows(&l.filter_ad), "Bd": rows(&l.filter_bd)},
-        "hold": l.hold,
-    })
-}
-
-fn mrac_json(m: &xrudder::design::mrac::MracPlaneDesign) -> Value {
-    json!({
-        "A_m": rows(&m.a_m),
-        "P": rows(&m.p),
-        "PB": rows(&m.pb),
-        "K_g": m.k_g,
-        "reference_model_Ad": rows(&m.ref_a),
-        "reference_model_Bd": rows(&m.ref_b),
-        "activity_ratio_vs_lqr": m.activity_ratio,
-        "probe_step": m.probe_step,
-        "risk": m.risk,
-    })
-}
-
-fn design_json(d: &Designs, margins: &[LoopMargins]) -> Value {
-    let m = |c: &str, p: &str| {
-        margins
-            .iter()
-            .find(|x| x.controller == c && x.plane == p)
-            .map(LoopMargins::json)
-            .unwrap_or(Value::Null)
-    };
-    let with = |mut o: Value, c: &str, p: &str| {
-        if let Some(x) = o.as_object_mut() {
-            x.insert("margins".into(), m(c, p));
-        }
-        o
-    };
-    let baseline = |r: Result<(Value, Value), &String>, c: &str| match r {
-        Err(why) => json!({ "error": why }),
-        Ok((v, h)) => {
-            json!({"vertical": with(v, c, "vertical"), "horizontal": with(h, c, "horizontal")})
-        }
-    };
-    json!({
-        "trim": d.lqr.trim,
-        "lqr": {
-            "vertical": with(plane_json(&d.lqr.vertical), "lqr", "vertical"),
-            "horizontal": with(plane_json(&d.lqr.horizontal), "lqr", "horizontal"),
-            "roll": with(plane_json(&d.lqr.roll), "lqr", "roll"),
-        },
-        "l1ac": {
-            "vertical": with(l1_json(&d.l1.0), "l1ac", "vertical"),
-            "horizontal": with(l1_json(&d.l1.1), "l1ac", "horizontal"),
-        },
-        "mrac": {
-            "vertical": with(mrac_json(&d.mrac.0), "mrac", "vertical"),
-            "horizontal": with(mrac_json(&d.mrac.1), "mrac", "horizontal"),
-        },
-        "pid": baseline(d.pid.as_ref().map(|(v, h)| (json!(v), json!(h))), "pid"),
-        "smc": baseline(d.smc.as_ref().map(|(v, h)| (json!(v), json!(h))), "smc"),
-    })
-}
-
-fn margins_of(d: &Designs, control_dt: f64) -> Vec<LoopMargins> {
-    let mut margins = xrudder::design::margins::design_margins(&d.lqr, &d.l1, &d.mrac, control_dt);
-    margins.extend(xrudder::design::margins::baseline_margins(
-        &d.lqr,
-        d.pid.as_ref().map_err(String::as_str),
-        d.smc.as_ref().map_err(String::as_str),
-    ));
-    margins
-}
-
 /// Design every controller of `vehicle` at controller period `control_dt` s (as `xrudder
 /// design VEHICLE --control-dt T` does) with the LQR of `lqr_design` (sampled or
 /// continuous); the export designs for the vehicle's default scenario at that period (as
@@ -705,8 +601,10 @@ fn design_vehicle(
             mode,
         )
         .map_err(py_err)?;
-        let margins = margins_of(&d, control_dt);
-        let json = design_json(&d, &margins).to_string();
+        // The report of `xrudder design --json` (it also names the vehicle).
+        use xrudder::report::design::{all_margins, design_json};
+        let margins = all_margins(&d, control_dt);
+        let json = design_json(v, &d, &margins).to_string();
         let mut scenario = RsScenario::for_vehicle(&v.source, preset.as_deref(), control_dt)
             .and_then(|p| p.build())
             .map_err(py_err)?;
@@ -722,9 +620,10 @@ fn design_scenario(py: Python<'_>, scenario: &Scenario) -> PyResult<Design> {
     let scn = &scenario.s;
     py.detach(|| -> PyResult<Design> {
         let d = xrudder::sim::controllers::design_scenario(scn).map_err(py_err)?;
-        let margins = margins_of(&d, scn.timing.control_dt_s);
+        use xrudder::report::design::{all_margins, design_json};
+        let margins = all_margins(&d, scn.timing.control_dt_s);
         Ok(Design {
-            json: design_json(&d, &margins).to_string(),
+            json: design_json(&scn.vehicle, &d, &margins).to_string(),
             scenario: scn.clone(),
         })
     })

@@ -4,6 +4,7 @@
 pub mod analyze;
 pub mod campaign;
 pub mod compare;
+pub mod design;
 pub mod manoeuvre;
 pub mod plot;
 pub mod reproduce;
