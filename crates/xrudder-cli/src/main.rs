@@ -815,16 +815,7 @@ fn export_gains(
     let scn = match source {
         GainsSource::Scenario(p) => load_scenario(p, preset, tuning)?,
         GainsSource::Vehicle(v, dt) => {
-            use xrudder::timing::{CONTROL_DT_MAX_S as HI, PLANT_DT_RANGE_S};
-            let lo = PLANT_DT_RANGE_S.0;
-            usage((lo..=HI).contains(&dt), || {
-                format!(
-                    "--control-dt must be within [{}, {}] s, got {}",
-                    short(lo),
-                    short(HI),
-                    short(dt)
-                )
-            })?;
+            check_control_dt(dt)?;
             let parsed = xrudder::sim::scenario::Scenario::for_vehicle(v, preset, dt)
                 .map_err(|e| preset_flag(e, preset))?;
             tune_scenario(parsed, preset, tuning)?
@@ -1034,6 +1025,21 @@ fn analyze(
     Ok(())
 }
 
+/// `--control-dt` within the range of a scenario's control_dt_s (its lower bound is the
+/// smallest plant step).
+fn check_control_dt(dt: f64) -> Result<()> {
+    use xrudder::timing::{CONTROL_DT_MAX_S as HI, PLANT_DT_RANGE_S};
+    let lo = PLANT_DT_RANGE_S.0;
+    usage((lo..=HI).contains(&dt), || {
+        format!(
+            "--control-dt must be within [{}, {}] s, got {}",
+            short(lo),
+            short(HI),
+            short(dt)
+        )
+    })
+}
+
 /// Load a vehicle and design all its controllers with the command line's tuning.
 fn design_vehicle(
     path: &Path,
@@ -1044,17 +1050,7 @@ fn design_vehicle(
     xrudder::vehicle::params::Vehicle,
     xrudder::sim::controllers::Designs,
 )> {
-    // The range of a scenario's control_dt_s (its lower bound is the smallest plant step).
-    use xrudder::timing::{CONTROL_DT_MAX_S as HI, PLANT_DT_RANGE_S};
-    let lo = PLANT_DT_RANGE_S.0;
-    usage((lo..=HI).contains(&control_dt), || {
-        format!(
-            "--control-dt must be within [{}, {}] s, got {}",
-            short(lo),
-            short(HI),
-            short(control_dt)
-        )
-    })?;
+    check_control_dt(control_dt)?;
     let mut parsed = xrudder::vehicle::file::ParsedVehicle::from_file(path, preset)
         .map_err(|e| preset_flag(e, preset))?;
     if let Some(p) = tuning.plant {
