@@ -18,6 +18,7 @@ use long_run::Long;
 mod bench;
 mod campaign;
 mod disk;
+mod identify;
 mod long_run;
 mod manoeuvre;
 #[cfg(feature = "mavlink")]
@@ -195,6 +196,11 @@ enum Command {
         /// exactly (for a replay through the core or the C ABI).
         #[arg(long)]
         io_log: bool,
+        /// Also write DIR/CONTROLLER.sensors.csv: the sensors' raw readings at every
+        /// autopilot call (blank where a channel did not sample) and the fin commands, what a
+        /// vehicle logs and `xrudder identify` reads; needs [sensors] in the scenario.
+        #[arg(long)]
+        sensor_log: bool,
         /// The log's format: csv (DIR/CONTROLLER.csv) or mcap (DIR/CONTROLLER.mcap, ROS 2
         /// profile; needs a build with the `mcap` feature). docs/logs.md.
         #[arg(long, default_value = "csv", value_name = "FORMAT", value_parser = log_format)]
@@ -299,6 +305,10 @@ enum Command {
     /// fins at trim, turning circles, zig-zags 10/10 and 20/20, stern-plane dives; print the
     /// figures (or JSON), write manoeuvre.json and track figures to DIR.
     Manoeuvre(manoeuvre::Args),
+    /// Fit a vehicle file's coefficients to logged runs (output error of the nonlinear
+    /// model, Levenberg–Marquardt): the fitted file, standard errors, correlations, flags
+    /// (docs/identification.md).
+    Identify(identify::Args),
     /// Fly a fault grid (a campaign file such as campaigns/fault-grid.toml: fins × fault
     /// modes × manoeuvres × controllers, baseline and candidate allocators), write
     /// faultgrid.csv (one row per run) and print the worst cases; exit 1 when a case breaks
@@ -477,6 +487,7 @@ fn run(cli: Cli) -> Result<usize> {
             log_every,
             gains,
             io_log,
+            sensor_log,
             log_format,
             tuning,
         } => simulate(
@@ -489,6 +500,7 @@ fn run(cli: Cli) -> Result<usize> {
             SimulateExtras {
                 gains: gains.as_deref(),
                 io_log,
+                sensor_log,
                 log_format,
             },
         ),
@@ -628,6 +640,7 @@ fn run(cli: Cli) -> Result<usize> {
             Ok(0)
         }
         Command::Manoeuvre(args) => manoeuvre::run(&args),
+        Command::Identify(args) => identify::run(&args, quiet),
         Command::Bench {
             quick,
             scenario,
@@ -693,6 +706,8 @@ struct SimulateExtras<'a> {
     gains: Option<&'a Path>,
     /// Write the autopilot's I/O log too.
     io_log: bool,
+    /// Write the sensor log too.
+    sensor_log: bool,
     /// The log's format.
     log_format: LogFormat,
 }
@@ -735,8 +750,27 @@ fn simulate(
             xrudder::sim::controllers::gain_set_of(&scn, design)
         }
     };
+    if extras.sensor_log && scn.sensors.is_none() {
+        return Err(Usage(format!(
+            "{}: --sensor-log needs sensors in the loop ([sensors] with enabled = true): \
+             with perfect sensing there are no readings to log",
+            scn.source.display()
+        ))
+        .into());
+    }
     let mut st = outputs::begin(out)?;
     use std::io::Write as _;
+    let mut sensors = match extras.sensor_log {
+        true => {
+            let p = st.path(&format!("{}.sensors.csv", kind.name()))?;
+            let mut f = std::io::BufWriter::new(
+                std::fs::File::create(&p).with_context(|| format!("{}", p.display()))?,
+            );
+            writeln!(f, "{}", xrudder::sim::sensor_log::SENSOR_COLUMNS)?;
+            Some((f, None::<std::io::Error>))
+        }
+        false => None,
+    };
     let mut io = match extras.io_log {
         true => {
             let p = st.path(&format!("{}.io.csv", kind.name()))?;
@@ -770,6 +804,11 @@ fn simulate(
                         *err = Some(e);
                     }
                 }
+                if let Some((f, err @ None)) = &mut sensors {
+                    if let Err(e) = writeln!(f, "{}", xrudder::sim::sensor_log::sensor_row(r)) {
+                        *err = Some(e);
+                    }
+                }
             };
             Ok(xrudder::sim::controllers::run_gains_observed(
                 &scn,
@@ -786,6 +825,12 @@ fn simulate(
             return Err(anyhow::Error::from(e).context("writing the I/O log"));
         }
         f.flush().context("writing the I/O log")?;
+    }
+    if let Some((mut f, err)) = sensors {
+        if let Some(e) = err {
+            return Err(anyhow::Error::from(e).context("writing the sensor log"));
+        }
+        f.flush().context("writing the sensor log")?;
     }
     outputs::commit(st, &format!("simulate {}", kind.name()))?;
     print!(

@@ -13,3 +13,4 @@ pub mod plant;
 pub mod record;
 pub mod runner;
 pub mod scenario;
+pub mod sensor_log;

@@ -13,7 +13,7 @@ use crate::environment::current::Current;
 use crate::environment::waves::{HullWaveCursor, HullWaveKinematics, WaveField};
 use crate::error::{Error, Result};
 use crate::navigation::estimation::Estimator;
-use crate::navigation::sensors::Sensors;
+use crate::navigation::sensors::{Readings, Sensors};
 use crate::sim::integrate::rk4_step;
 use crate::sim::log::{Log, LogSink};
 use crate::sim::record::{ControllerColumns, Record};
@@ -251,18 +251,19 @@ pub(crate) fn apply_fault(
 }
 
 /// The controllers' plane states: the truth, or the Kalman estimate from the sensors'
-/// readings at time `t` (predicting with last step's delivered virtual deflections).
+/// readings at time `t` (predicting with last step's delivered virtual deflections); with
+/// sensors, the raw readings too.
 fn sense(
     sensing: &mut Option<(Sensors, Estimator)>,
     t: f64,
     x: &State,
     applied: [f64; 3],
-) -> Measurement {
+) -> (Measurement, Option<Readings>) {
     match sensing {
-        None => measure(x),
+        None => (measure(x), None),
         Some((sensors, est)) => {
             let r = sensors.sample(t, x);
-            est.step(applied, &r)
+            (est.step(applied, &r), Some(r))
         }
     }
 }
@@ -479,6 +480,9 @@ pub struct CallRecord {
     pub fins_rad: [f64; N_FINS],
     /// It rejected the measurement (and held its last command).
     pub measurement_rejected: bool,
+    /// The sensors' raw readings at the call (each channel only when it sampled then;
+    /// `None` with perfect sensing): what `simulate --sensor-log` writes.
+    pub readings: Option<Readings>,
 }
 
 /// [`run_into`], handing every autopilot call's inputs and outputs to `observe`.
@@ -626,7 +630,8 @@ where
         }
         let fins_measured_rad = model::fin_angles(&x);
         ap.observe_fins(&fins_measured_rad);
-        let meas = delay.pass(sense(&mut sensing, t, &x, applied));
+        let (sensed, readings) = sense(&mut sensing, t, &x, applied);
+        let meas = delay.pass(sensed);
         let cmd = ap.update(&meas, &reference);
         observe(&CallRecord {
             time_s: t,
@@ -637,6 +642,7 @@ where
             health: known,
             fins_rad: cmd.allocation.fins,
             measurement_rejected: ap.status().measurement_rejected,
+            readings,
         });
         applied = virtual_array(&cmd.allocation.delivered);
         let mut fins = cmd.allocation.fins;
@@ -801,7 +807,8 @@ where
                 let fins_measured_rad = model::fin_angles(&x);
                 ap.observe_fins(&fins_measured_rad);
                 let tc = t + (call * n_inner) as f64 * dt;
-                let meas = delay.pass(sense(&mut sensing, tc, &x, applied));
+                let (sensed, readings) = sense(&mut sensing, tc, &x, applied);
+                let meas = delay.pass(sensed);
                 let c = ap.update(&meas, &reference);
                 observe(&CallRecord {
                     time_s: tc,
@@ -812,6 +819,7 @@ where
                     health: known,
                     fins_rad: c.allocation.fins,
                     measurement_rejected: ap.status().measurement_rejected,
+                    readings,
                 });
                 applied = virtual_array(&c.allocation.delivered);
                 fins = c.allocation.fins;

@@ -309,6 +309,15 @@ impl ParsedVehicle {
         })
     }
 
+    /// Check a vehicle file's text (as if read from `path`, which errors name): what
+    /// `identify` and `estimate` check their written file with.
+    pub fn parse_str(text: &str, path: &Path, preset: Option<&str>) -> Result<ParsedVehicle> {
+        let file: VehicleFile = crate::input::parse_toml(text, path)?;
+        Ok(ParsedVehicle {
+            vehicle: Vehicle::from_schema(file, path, preset)?,
+        })
+    }
+
     /// Put the plant under `profile` before it is built (the trim depends on it).
     pub fn set_profile(&mut self, profile: PlantProfile) {
         self.vehicle.set_profile(profile);

@@ -30,6 +30,9 @@ pub enum Group {
     Actuator,
     /// The speed the propulsion holds.
     Speed,
+    /// The per-fin lift model's pressure-centre position (`fins.x_m`): what `identify` fits
+    /// with the lift slope for the moment of the fins' lift. Not a campaign group.
+    FinGeometry,
 }
 
 impl Group {
@@ -43,6 +46,7 @@ impl Group {
             Group::FinEffectiveness => "fin-effectiveness",
             Group::Actuator => "actuator",
             Group::Speed => "speed",
+            Group::FinGeometry => "fin-geometry",
         }
     }
 }
@@ -227,7 +231,22 @@ macro_rules! fin_eff {
     };
 }
 
-const OTHER: [Quantity; 14] = {
+/// The per-fin lift model's pressure-centre x (NaN for the virtual fin model, which has
+/// no fin position: [`finish`] refuses it being set there).
+fn fin_x(v: &Vehicle) -> f64 {
+    match v.fins.model {
+        FinModel::Lift { x, .. } => x,
+        FinModel::Virtual { .. } => f64::NAN,
+    }
+}
+
+fn set_fin_x(v: &mut Vehicle, x_new: f64) {
+    if let FinModel::Lift { x, .. } = &mut v.fins.model {
+        *x = x_new;
+    }
+}
+
+const OTHER: [Quantity; 15] = {
     let [e1, e2, e3, e4] = fin_eff!(1, 2, 3, 4);
     [
         Quantity {
@@ -281,6 +300,13 @@ const OTHER: [Quantity; 14] = {
             group: Group::FinEffectiveness,
             get: fin_lift,
             set: set_fin_lift,
+            mass: false,
+        },
+        Quantity {
+            name: "fins.x_m",
+            group: Group::FinGeometry,
+            get: fin_x,
+            set: set_fin_x,
             mass: false,
         },
         Quantity {
@@ -362,6 +388,10 @@ pub fn finish(v: &mut Vehicle) -> Result<()> {
     let bad = |m: String| Err(Error::Numerical(format!("invalid perturbed vehicle: {m}")));
     for q in quantities() {
         let x = q.get(v);
+        // The virtual fin model has no fin position (its getter says NaN, its setter ignores).
+        if q.name == "fins.x_m" && matches!(v.fins.model, FinModel::Virtual { .. }) {
+            continue;
+        }
         if !x.is_finite() {
             return bad(format!("{} = {x} is not finite", q.name));
         }

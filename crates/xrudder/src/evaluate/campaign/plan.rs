@@ -1147,6 +1147,22 @@ fn target(path: &Path, key: &str, q: &str, bases: &[Base]) -> Result<Target> {
         )
         .into());
     };
+    if let Target::Vehicle(v) = t {
+        // A quantity the vehicle's model does not have (`fins.x_m` of virtual fins).
+        for b in bases {
+            if v.get(&b.scenario.vehicle).is_nan() {
+                return Err(InputError::invalid(
+                    path,
+                    key,
+                    format!(
+                        "`{q}`: the vehicle of scenario {} has no such quantity (its fin model is not the per-fin lift model)",
+                        b.path.display()
+                    ),
+                )
+                .into());
+            }
+        }
+    }
     if let Target::Scenario(s) = t {
         for b in bases {
             if let Some(why) = s.missing(&b.scenario) {
