@@ -3,6 +3,7 @@
 
 pub mod build;
 pub mod calibrate;
+pub mod estimate;
 pub mod file;
 pub mod hull_waves;
 pub mod linearise;
