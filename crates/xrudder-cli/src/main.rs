@@ -299,6 +299,16 @@ enum Command {
     /// fins at trim, turning circles, zig-zags 10/10 and 20/20, stern-plane dives; print the
     /// figures (or JSON), write manoeuvre.json and track figures to DIR.
     Manoeuvre(manoeuvre::Args),
+    /// Estimate a first vehicle file from a geometry file (docs/geometry.md): added mass by
+    /// strip theory, cross-flow drag, body and fin lift (Prestero 2001 ch. 4), every
+    /// coefficient's method in a comment; print a short table.
+    Estimate {
+        /// Geometry file (TOML), e.g. vehicles/geometry/remus100.toml.
+        geometry: PathBuf,
+        /// The vehicle file to write.
+        #[arg(long, value_name = "VEHICLE.toml")]
+        out: PathBuf,
+    },
     /// Fly a fault grid (a campaign file such as campaigns/fault-grid.toml: fins × fault
     /// modes × manoeuvres × controllers, baseline and candidate allocators), write
     /// faultgrid.csv (one row per run) and print the worst cases; exit 1 when a case breaks
@@ -403,6 +413,36 @@ fn main() -> ExitCode {
             ExitCode::from(if input { 2 } else { 1 })
         }
     }
+}
+
+/// `xrudder estimate`: the geometry's estimate written as a vehicle file, and a short table.
+fn estimate(geometry: &Path, out: &Path, quiet: bool) -> Result<usize> {
+    use xrudder::vehicle::estimate as est;
+    let geo = est::Geometry::from_file(geometry)?;
+    let e = est::estimate(&geo);
+    let text = e.to_vehicle_toml();
+    let written = xrudder::output::write_file(out, text.as_bytes())
+        .with_context(|| format!("writing {}", out.display()))?;
+    println!("{:<20} {:>14}  method", "coefficient", "estimate");
+    for c in &e.coefficients {
+        if c.table == "physical" && c.method == "given" {
+            continue;
+        }
+        let method: String = c.method.chars().take(60).collect();
+        println!("{:<20} {:>14}  {method}", c.key, short_sig(c.value));
+    }
+    if !quiet {
+        eprintln!("wrote {}", written.display());
+    }
+    Ok(0)
+}
+
+/// Four significant digits.
+fn short_sig(v: f64) -> String {
+    format!("{v:.4e}")
+        .parse::<f64>()
+        .map(|x| format!("{x}"))
+        .unwrap_or_else(|_| format!("{v}"))
 }
 
 /// Restore the default disposition of SIGPIPE, which the Rust runtime sets to "ignore"
@@ -628,6 +668,7 @@ fn run(cli: Cli) -> Result<usize> {
             Ok(0)
         }
         Command::Manoeuvre(args) => manoeuvre::run(&args),
+        Command::Estimate { geometry, out } => estimate(&geometry, &out, quiet),
         Command::Bench {
             quick,
             scenario,
