@@ -421,6 +421,14 @@ fn estimate(geometry: &Path, out: &Path, quiet: bool) -> Result<usize> {
     let geo = est::Geometry::from_file(geometry)?;
     let e = est::estimate(&geo);
     let text = e.to_vehicle_toml();
+    // The written file must read back; an estimate outside the vehicle file's ranges (a hull
+    // far beyond any AUV) is refused with the geometry named, and nothing is written.
+    xrudder::vehicle::file::ParsedVehicle::from_toml_str(&text, out).map_err(|err| {
+        anyhow::anyhow!(
+            "the estimate of {} is not a valid vehicle file: {err}",
+            geometry.display()
+        )
+    })?;
     let written = xrudder::output::write_file(out, text.as_bytes())
         .with_context(|| format!("writing {}", out.display()))?;
     println!("{:<20} {:>14}  method", "coefficient", "estimate");

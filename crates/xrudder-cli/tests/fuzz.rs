@@ -36,7 +36,7 @@
 //!
 //! Binary gains files (`design --export`) have their own mutation stream in `gains_files.rs`
 //! (truncations, flipped, inserted and resealed bytes through `simulate --gains`), with the
-//! same oracles. A new TOML input format (missions, campaigns, geometry, logs) joins this fuzzer by
+//! same oracles. A new TOML input format (missions, campaigns, logs; geometry files are in) joins this fuzzer by
 //! adding its shipped directory to [`shipped`] and the commands that read it to [`generate`];
 //! the mutations work on any TOML file through its parsed spans. The fault-grid campaign
 //! (`campaigns/fault-grid.toml` and its manoeuvre scenarios) is read by `faultgrid --check`,
@@ -210,6 +210,7 @@ fn shipped_dirs() -> Vec<String> {
         "vehicles".to_string(),
         "scenarios".into(),
         "campaigns".into(),
+        "vehicles/geometry".into(),
     ];
     let mut subs: Vec<String> = std::fs::read_dir(root.join("campaigns"))
         .expect("read campaigns")
@@ -366,6 +367,7 @@ fn vehicle_of(files: &[Shipped], scenario: &Shipped) -> String {
         .iter()
         .find(|f| {
             f.rel.starts_with("vehicles/")
+                && !f.rel.starts_with("vehicles/geometry/")
                 && scenario
                     .text
                     .contains(&*Path::new(&f.rel).file_name().unwrap().to_string_lossy())
@@ -687,6 +689,10 @@ fn mutate_guided(rng: &mut impl rand::Rng, f: &Shipped) -> Option<(String, Strin
     if f.rel == CAMPAIGN || is_campaign_file(f) {
         return None;
     }
+    // Nor a geometry file (`estimate`'s input).
+    if f.rel.starts_with("vehicles/geometry/") {
+        return None;
+    }
     let t = &f.text;
     let is_vehicle = f.rel.starts_with("vehicles/");
     let wps = headers(t, "[[waypoints]]");
@@ -908,10 +914,14 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
         let (text, what, expect) = mutate(&mut rng, f);
         (Some((f.rel.clone(), text)), what, expect)
     };
-    let is_vehicle = f.rel.starts_with("vehicles/");
+    let is_geometry = f.rel.starts_with("vehicles/geometry/");
+    let is_vehicle = f.rel.starts_with("vehicles/") && !is_geometry;
     // The command and the file it reads.
     let r = rng.next_u64() % 10;
-    let (command, input) = if f.rel == CAMPAIGN || f.rel.starts_with("campaigns/fault-grid/") {
+    let (command, input) = if is_geometry {
+        // A geometry file is read by `estimate`, which writes a vehicle file.
+        ("estimate", f.rel.clone())
+    } else if f.rel == CAMPAIGN || f.rel.starts_with("campaigns/fault-grid/") {
         // A campaign and its manoeuvre scenarios are read by `faultgrid --check` (flying
         // the grid takes minutes in the debug build).
         ("faultgrid", CAMPAIGN.to_string())
@@ -1028,6 +1038,7 @@ fn generate(files: &[Shipped], mode: &Mode, id: u64) -> Case {
             args.extend(["--out".into(), "out".into()]);
         }
         "analyze" => args.extend(["--out".into(), "out".into()]),
+        "estimate" => args.extend(["--out".into(), "estimated.toml".into()]),
         "faultgrid" => args.extend(["--check".into(), "--out".into(), "out".into()]),
         "campaign" => args.extend(["--check".into(), "--out".into(), "out".into()]),
         // One turning circle (the fin limit's and the zig-zags and dives still fly): the

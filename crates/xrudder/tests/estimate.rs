@@ -114,7 +114,11 @@ fn remus_estimate_against_prestero_ch4() {
             None => {
                 worst = worst.max(rel.abs());
                 // Measured worst: K_pdot, -8.6 %.
-                assert!(rel.abs() <= 0.10, "{k}: estimate {v}, Prestero {p}: {:.1} %", 100.0 * rel);
+                assert!(
+                    rel.abs() <= 0.10,
+                    "{k}: estimate {v}, Prestero {p}: {:.1} %",
+                    100.0 * rel
+                );
             }
         }
     }
@@ -192,13 +196,19 @@ fn strip_integrals_match_closed_forms() {
     g.hull.tail_offset_m = 0.0;
     g.fins.x_from_nose_m = 1.30;
     let h = &g.hull;
-    let (a, b, c, rr) = (h.nose_length_m, h.mid_length_m, h.tail_length_m, h.diameter_m / 2.0);
+    let (a, b, c, rr) = (
+        h.nose_length_m,
+        h.mid_length_m,
+        h.tail_length_m,
+        h.diameter_m / 2.0,
+    );
     let d = h.diameter_m;
     let tan = h.tail_angle_rad.tan();
     let ca = 1.5 * d / (c * c) - tan / c;
     let cb = d / (c * c * c) - tan / (c * c);
     use std::f64::consts::PI;
-    let tail_v = rr * rr * c - 2.0 * rr * ca * c.powi(3) / 3.0 + rr * cb * c.powi(4) / 2.0
+    let tail_v = rr * rr * c - 2.0 * rr * ca * c.powi(3) / 3.0
+        + rr * cb * c.powi(4) / 2.0
         + ca * ca * c.powi(5) / 5.0
         - ca * cb * c.powi(6) / 3.0
         + cb * cb * c.powi(7) / 7.0;
@@ -244,7 +254,9 @@ fn the_written_file_parses_builds_trims_and_designs() {
         let read = parsed.as_read();
         let e = estimate(&g);
         assert_eq!(read.hydro.y_uv, e.get("y_uv").unwrap(), "{tag}");
-        let veh = parsed.build().unwrap_or_else(|err| panic!("{tag} builds: {err}"));
+        let veh = parsed
+            .build()
+            .unwrap_or_else(|err| panic!("{tag} builds: {err}"));
         let t = xrudder::vehicle::trim::trim(&veh).unwrap();
         // Measured: 4e-15 and 2e-15.
         assert!(t.residual_max() < 1e-13, "{tag}: {}", t.residual_max());
@@ -280,18 +292,38 @@ fn estimated_mass_properties() {
 fn bad(text_edit: impl Fn(&str) -> String, key: &str) {
     let path = root().join("vehicles/geometry/remus100.toml");
     let text = text_edit(&std::fs::read_to_string(&path).unwrap());
-    let err = Geometry::from_toml_str(&text, Path::new("g.toml")).unwrap_err().to_string();
+    let err = Geometry::from_toml_str(&text, Path::new("g.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("g.toml") && err.contains(key), "{key}: {err}");
 }
 
 #[test]
 fn bad_geometry_names_file_and_key() {
-    bad(|t| t.replace("diameter_m = 0.191 ", "diameter_m = -0.191 "), "hull.diameter_m");
-    bad(|t| t.replace("tail_angle_deg = 24.98", "tail_angle_deg = 59.0"), "hull.tail_angle_deg");
-    bad(|t| t.replace("x_from_nose_m = 1.249", "x_from_nose_m = 1.33"), "fins.x_from_nose_m");
-    bad(|t| t.replace("span_m = 0.0857", "span_m = nan"), "fins.span_m");
+    bad(
+        |t| t.replace("diameter_m = 0.191 ", "diameter_m = -0.191 "),
+        "hull.diameter_m",
+    );
+    bad(
+        |t| t.replace("tail_angle_deg = 24.98", "tail_angle_deg = 59.0"),
+        "hull.tail_angle_deg",
+    );
+    bad(
+        |t| t.replace("x_from_nose_m = 1.249", "x_from_nose_m = 1.33"),
+        "fins.x_from_nose_m",
+    );
+    bad(
+        |t| t.replace("span_m = 0.0857", "span_m = nan"),
+        "fins.span_m",
+    );
     bad(|t| t.replace("[fins]", "[fins]\ncolour = 1"), "fins.colour");
-    bad(|t| t.replace("nose_offset_m = 0.0165", "nose_offset_m = 0.5"), "hull.nose_offset_m");
+    bad(
+        |t| t.replace("nose_offset_m = 0.0165", "nose_offset_m = 0.5"),
+        "hull.nose_offset_m",
+    );
     bad(|t| t.replace("area_m2 = 0.00665", ""), "fins.area_m2");
-    bad(|t| t.replace("rho_kgm3 = 1030.0", "rho_kgm3 = 1e300"), "water.rho_kgm3");
+    bad(
+        |t| t.replace("rho_kgm3 = 1030.0", "rho_kgm3 = 1e300"),
+        "water.rho_kgm3",
+    );
 }

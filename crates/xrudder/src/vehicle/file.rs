@@ -309,6 +309,15 @@ impl ParsedVehicle {
         })
     }
 
+    /// Read and check vehicle TOML `text` as if it had been read from `path` (errors name
+    /// `path`): what `xrudder estimate` checks its file with before writing it.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<ParsedVehicle> {
+        let file: VehicleFile = crate::input::parse_toml(text, path)?;
+        Ok(ParsedVehicle {
+            vehicle: Vehicle::from_schema(file, path, None)?,
+        })
+    }
+
     /// Put the plant under `profile` before it is built (the trim depends on it).
     pub fn set_profile(&mut self, profile: PlantProfile) {
         self.vehicle.set_profile(profile);
