@@ -1,10 +1,12 @@
 //! `xrudder-ros2 autopilot`: the core's [`FlightController`] as a ROS 2 node.
 //!
 //! It subscribes to `odom` (`nav_msgs/Odometry`, ENU/FLU, converted back to NED/FRD by
-//! [`crate::frames::ned_from_ros`]) and `setpoint` (`std_msgs/Float64MultiArray`: depth m,
-//! heading rad, as [`crate::sil`] publishes them). Each odometry sample with a stamp newer than
-//! the last one used is one controller call, answered by one `fins`
-//! (`sensor_msgs/JointState`) with the same stamp: the four fin angles, rad. Until a setpoint
+//! [`crate::frames::ned_from_ros`]) and `setpoint` (`geometry_msgs/PoseStamped`: depth and
+//! heading as a pose, [`crate::frames::setpoint_pose`], as [`crate::sil`] publishes them).
+//! Each odometry sample with a stamp newer than the last one used is one controller call,
+//! answered by one `fins` (`sensor_msgs/JointState`) with the same stamp: the four fin
+//! angles, rad. The reference of an odometry stamped t is the newest setpoint stamped at
+//! most t received so far (a setpoint stamped later waits for its state); until one
 //! arrives, the depth and heading of the first state are held. docs/ros2.md has the topics.
 
 use std::time::{Duration, Instant};
@@ -12,8 +14,8 @@ use std::time::{Duration, Instant};
 use xrudder_core::autopilot::{Measurement, Reference};
 use xrudder_core::flight::{FlightController, FlightInput, FlightOutput};
 
-use crate::frames::{ned_from_ros, NedState, RosState};
-use crate::msgs::{self, Header, JointState, Odometry, Time};
+use crate::frames::{ned_from_ros, setpoint_of_pose, NedState, RosState};
+use crate::msgs::{self, Header, JointState, Odometry, PoseStamped, Time};
 use crate::node::{reliable, Counts, Node, NodeError, Pub, RawSample, Sub};
 
 /// The names of the four fins in a `fins` message, in the allocation's order.
@@ -38,16 +40,16 @@ pub fn flight_input(s: &NedState, reference: Reference) -> FlightInput {
     }
 }
 
-/// The reference of a `setpoint`'s data: `[depth_m, heading_rad]`, both finite.
-pub fn setpoint(data: &[f64]) -> Option<Reference> {
-    match data {
-        [d, h] if d.is_finite() && h.is_finite() => Some(Reference {
-            depth_m: *d,
-            heading_rad: *h,
-        }),
-        _ => None,
-    }
+/// The reference of a `setpoint` pose (`None`: not finite, or not a unit quaternion).
+pub fn setpoint(p: &PoseStamped) -> Option<Reference> {
+    setpoint_of_pose(&p.position, &p.orientation).map(|(d, h)| Reference {
+        depth_m: d,
+        heading_rad: h,
+    })
 }
+
+/// Setpoints waiting for their state, at most this many (older ones are dropped as stale).
+pub const MAX_PENDING: usize = 64;
 
 /// The state of an odometry message in xrudder's frames (`None`: not a unit quaternion).
 pub fn state_of(o: &Odometry) -> Option<NedState> {
@@ -65,6 +67,7 @@ pub struct Bridge {
     flight: FlightController,
     last_stamp: Option<Time>,
     reference: Option<Reference>,
+    pending: Vec<(Time, Reference)>,
 }
 
 impl Bridge {
@@ -75,6 +78,7 @@ impl Bridge {
             flight,
             last_stamp: None,
             reference: None,
+            pending: Vec::new(),
         }
     }
 
@@ -83,10 +87,17 @@ impl Bridge {
         self.flight.call_period_s()
     }
 
-    /// Take a setpoint's data (counted as rejected if it is not `[depth, heading]`).
-    pub fn take_setpoint(&mut self, data: &[f64], counts: &mut Counts) {
-        match setpoint(data) {
-            Some(r) => self.reference = Some(r),
+    /// Take a setpoint (counted as rejected if it is not a depth and heading); it applies
+    /// to the states stamped at or after its stamp.
+    pub fn take_setpoint(&mut self, p: &PoseStamped, counts: &mut Counts) {
+        match setpoint(p) {
+            Some(r) => {
+                if self.pending.len() >= MAX_PENDING {
+                    self.pending.remove(0);
+                    counts.stale += 1;
+                }
+                self.pending.push((p.header.stamp, r));
+            }
             None => counts.rejected += 1,
         }
     }
@@ -101,6 +112,22 @@ impl Bridge {
             counts.rejected += 1;
             return None;
         };
+        // The newest pending setpoint stamped at most this state's time; the later stay.
+        let t = o.header.stamp;
+        let mut newest: Option<(Time, Reference)> = None;
+        self.pending.retain(|&(ts, r)| {
+            if ts <= t {
+                if newest.is_none_or(|(tn, _)| ts >= tn) {
+                    newest = Some((ts, r));
+                }
+                false
+            } else {
+                true
+            }
+        });
+        if let Some((_, r)) = newest {
+            self.reference = Some(r);
+        }
         let reference = *self.reference.get_or_insert(Reference {
             depth_m: s.position_ned[2],
             heading_rad: s.euler[2],
@@ -167,15 +194,15 @@ impl AutopilotTopics {
     pub fn new(node: &Node) -> Result<Self, NodeError> {
         Ok(AutopilotTopics {
             odom: node.subscription("odom", msgs::ODOMETRY, reliable(10))?,
-            setpoint: node.subscription("setpoint", msgs::FLOAT64_MULTI_ARRAY, reliable(10))?,
+            setpoint: node.subscription("setpoint", msgs::POSE_STAMPED, reliable(10))?,
             fins: node.publisher("fins", msgs::JOINT_STATE, reliable(10))?,
         })
     }
 }
 
-fn decode_setpoint(s: &RawSample) -> Option<Vec<f64>> {
+fn decode_setpoint(s: &RawSample) -> Option<PoseStamped> {
     s.reader()
-        .and_then(|mut r| msgs::decode_float64_multi_array(&mut r))
+        .and_then(|mut r| PoseStamped::decode(&mut r))
         .ok()
 }
 
@@ -207,16 +234,18 @@ pub fn run(
             break;
         }
         let mut got = false;
-        // Setpoints first: a setpoint published before a state applies to it.
+        let odom = topics.odom.take();
+        // The setpoints after the state: one published before it (stamped at most its
+        // time) is in the reader by the time the state is.
         while let Some(s) = topics.setpoint.take() {
             got = true;
             c.received += 1;
             match decode_setpoint(&s) {
-                Some(d) => bridge.take_setpoint(&d, c),
+                Some(p) => bridge.take_setpoint(&p, c),
                 None => c.malformed += 1,
             }
         }
-        if let Some(s) = topics.odom.take() {
+        if let Some(s) = odom {
             got = true;
             c.received += 1;
             match decode_odometry(&s) {
@@ -226,8 +255,7 @@ pub fn run(
                             .fins
                             .publish(fins_message(o.header.stamp, &out.fins_rad).encode())?;
                         summary.calls += 1;
-                        summary.measurement_rejected +=
-                            u64::from(out.status.measurement_rejected);
+                        summary.measurement_rejected += u64::from(out.status.measurement_rejected);
                     }
                 }
                 None => c.malformed += 1,
@@ -241,9 +269,10 @@ pub fn run(
 }
 
 /// A replay row's fields: `sec nanosec  px py pz  qx qy qz qw  vx vy vz  wx wy wz
-/// depth_sp heading_sp` (the odometry's stamp, ENU position, orientation, FLU linear and
-/// angular velocity, then the setpoint published before it), f64 each.
-pub const REPLAY_FIELDS: usize = 17;
+/// sp_z sp_qx sp_qy sp_qz sp_qw` (the odometry's stamp, ENU position, orientation, FLU
+/// linear and angular velocity, then the z and orientation of the setpoint pose published
+/// with the same stamp before it), f64 each.
+pub const REPLAY_FIELDS: usize = 20;
 
 /// A replay file's row that does not parse.
 #[derive(Debug, thiserror::Error)]
@@ -299,15 +328,22 @@ pub fn replay(flight: FlightController, rows: &[[f64; REPLAY_FIELDS]]) -> Vec<(T
     let mut counts = Counts::default();
     let mut out = Vec::new();
     for r in rows {
-        b.take_setpoint(&r[15..17], &mut counts);
+        let stamp = Time {
+            sec: r[0] as i32,
+            nanosec: r[1] as u32,
+        };
+        let header = Header {
+            stamp,
+            frame_id: String::new(),
+        };
+        let sp = PoseStamped {
+            header: header.clone(),
+            position: [0.0, 0.0, r[15]],
+            orientation: [r[16], r[17], r[18], r[19]],
+        };
+        b.take_setpoint(&sp, &mut counts);
         let o = Odometry {
-            header: Header {
-                stamp: Time {
-                    sec: r[0] as i32,
-                    nanosec: r[1] as u32,
-                },
-                frame_id: String::new(),
-            },
+            header,
             position: [r[2], r[3], r[4]],
             orientation: [r[5], r[6], r[7], r[8]],
             linear: [r[9], r[10], r[11]],

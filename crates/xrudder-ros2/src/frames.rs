@@ -167,6 +167,35 @@ pub fn ned_from_ros(s: &RosState) -> Option<NedState> {
     })
 }
 
+/// A depth-and-heading setpoint as a pose in `odom` (ENU): position (0, 0, −depth) and the
+/// attitude of a level vehicle on that heading (ENU yaw = 90° − heading). x and y carry
+/// nothing.
+pub fn setpoint_pose(depth_m: f64, heading_rad: f64) -> ([f64; 3], [f64; 4]) {
+    let r = ros_from_ned(&NedState {
+        position_ned: [0.0, 0.0, depth_m],
+        euler: [0.0, 0.0, heading_rad],
+        velocity_frd: [0.0; 3],
+        rates_frd: [0.0; 3],
+    });
+    (r.position_enu, r.orientation)
+}
+
+/// The depth (m) and heading (rad, wrapped to ±π) of a setpoint pose, the inverse of
+/// [`setpoint_pose`] (roll and pitch of the pose are ignored); `None` if a value is not
+/// finite or the orientation is not a unit quaternion.
+pub fn setpoint_of_pose(position: &[f64; 3], orientation: &[f64; 4]) -> Option<(f64, f64)> {
+    if !position[2].is_finite() {
+        return None;
+    }
+    let s = ned_from_ros(&RosState {
+        position_enu: *position,
+        orientation: *orientation,
+        velocity_flu: [0.0; 3],
+        rates_flu: [0.0; 3],
+    })?;
+    Some((-position[2], s.euler[2]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,7 +215,10 @@ mod tests {
         let h = std::f64::consts::FRAC_1_SQRT_2;
         let q = r.orientation;
         assert!((q[0]).abs() < 1e-15 && q[1].abs() < 1e-15, "{q:?}");
-        assert!((q[2] - h).abs() < 1e-15 && (q[3] - h).abs() < 1e-15, "{q:?}");
+        assert!(
+            (q[2] - h).abs() < 1e-15 && (q[3] - h).abs() < 1e-15,
+            "{q:?}"
+        );
         assert_eq!(r.position_enu, [20.0, 10.0, -5.0]);
         assert_eq!(r.velocity_flu, [1.5, -0.1, -0.2]);
         assert_eq!(r.rates_flu, [0.01, -0.02, -0.03]);
@@ -208,7 +240,22 @@ mod tests {
         assert!((fwd - want).norm() < 1e-15, "{fwd:?}");
         // The left axis points north.
         let left = m * Vector3::new(0.0, 1.0, 0.0);
-        assert!((left - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-15, "{left:?}");
+        assert!(
+            (left - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-15,
+            "{left:?}"
+        );
+    }
+
+    #[test]
+    fn setpoint_pose_is_depth_down_and_enu_yaw() {
+        let (p, q) = setpoint_pose(5.0, 60f64.to_radians());
+        assert_eq!(p, [0.0, 0.0, -5.0]);
+        let yaw = 2.0 * q[2].atan2(q[3]);
+        assert!((yaw - 30f64.to_radians()).abs() < 1e-15, "{yaw}");
+        let (d, h) = setpoint_of_pose(&p, &q).unwrap();
+        assert_eq!(d, 5.0);
+        assert!((h - 60f64.to_radians()).abs() < 1e-15, "{h}");
+        assert!(setpoint_of_pose(&[0.0, 0.0, f64::NAN], &q).is_none());
     }
 
     #[test]

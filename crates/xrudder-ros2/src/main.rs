@@ -31,7 +31,11 @@ impl std::fmt::Display for Usage {
 impl std::error::Error for Usage {}
 
 #[derive(Parser)]
-#[command(name = "xrudder-ros2", version, about = "xrudder's ROS 2 bridges (DDS, no ROS install)")]
+#[command(
+    name = "xrudder-ros2",
+    version,
+    about = "xrudder's ROS 2 bridges (DDS, no ROS install)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -127,7 +131,9 @@ fn read_limited(path: &Path, what: &str) -> Result<Vec<u8>> {
 fn node(d: &DdsArgs) -> Result<Node> {
     // Check the names before any socket is opened: a bad flag is a usage error.
     xrudder_ros2::node::namespace(&d.namespace).map_err(|e| Usage(e.to_string()))?;
-    usage(d.domain <= 232, || format!("--domain {}: must be within 0..=232", d.domain))?;
+    usage(d.domain <= 232, || {
+        format!("--domain {}: must be within 0..=232", d.domain)
+    })?;
     Ok(Node::new(d.domain, &d.namespace, &d.only_network)?)
 }
 
@@ -180,8 +186,12 @@ fn flight(path: &Path, kind: &str) -> Result<xrudder_core::flight::FlightControl
         }
     };
     let bytes = read_limited(path, "gains file")?;
-    let gains = GainSet::from_bytes(&bytes)
-        .map_err(|e| Usage(format!("{}: the gains file is refused: {e}", path.display())))?;
+    let gains = GainSet::from_bytes(&bytes).map_err(|e| {
+        Usage(format!(
+            "{}: the gains file is refused: {e}",
+            path.display()
+        ))
+    })?;
     xrudder_core::flight::FlightController::new(&gains, kind)
         .map_err(|e| Usage(format!("{}: {e}", path.display())).into())
 }

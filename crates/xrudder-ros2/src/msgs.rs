@@ -11,10 +11,10 @@ use crate::cdr::{CdrError, Reader, Writer};
 pub const ODOMETRY: &str = "nav_msgs::msg::dds_::Odometry_";
 /// `sensor_msgs/msg/Imu`.
 pub const IMU: &str = "sensor_msgs::msg::dds_::Imu_";
+/// `geometry_msgs/msg/PoseStamped`.
+pub const POSE_STAMPED: &str = "geometry_msgs::msg::dds_::PoseStamped_";
 /// `std_msgs/msg/Float64`.
 pub const FLOAT64: &str = "std_msgs::msg::dds_::Float64_";
-/// `std_msgs/msg/Float64MultiArray`.
-pub const FLOAT64_MULTI_ARRAY: &str = "std_msgs::msg::dds_::Float64MultiArray_";
 /// `sensor_msgs/msg/JointState`.
 pub const JOINT_STATE: &str = "sensor_msgs::msg::dds_::JointState_";
 /// `rosgraph_msgs/msg/Clock`.
@@ -169,6 +169,39 @@ impl Odometry {
     }
 }
 
+/// `geometry_msgs/msg/PoseStamped`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseStamped {
+    /// Stamp and frame.
+    pub header: Header,
+    /// Position x, y, z, m.
+    pub position: [f64; 3],
+    /// Orientation quaternion x, y, z, w.
+    pub orientation: [f64; 4],
+}
+
+impl PoseStamped {
+    /// The CDR body.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut w = Writer::new();
+        self.header.write(&mut w);
+        write_arr(&mut w, &self.position);
+        write_arr(&mut w, &self.orientation);
+        w.finish()
+    }
+
+    /// From a CDR body.
+    pub fn decode(r: &mut Reader) -> Result<Self, CdrError> {
+        let m = PoseStamped {
+            header: Header::read(r)?,
+            position: read_arr(r)?,
+            orientation: read_arr(r)?,
+        };
+        r.end()?;
+        Ok(m)
+    }
+}
+
 /// `sensor_msgs/msg/Imu` (covariances zero: exact values).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Imu {
@@ -202,32 +235,6 @@ pub fn encode_float64(v: f64) -> Vec<u8> {
     let mut w = Writer::new();
     w.f64(v);
     w.finish()
-}
-
-/// `std_msgs/msg/Float64MultiArray` with an empty layout.
-pub fn encode_float64_multi_array(data: &[f64]) -> Vec<u8> {
-    let mut w = Writer::new();
-    w.u32(0); // layout.dim: empty sequence
-    w.u32(0); // layout.data_offset
-    w.seq_f64(data);
-    w.finish()
-}
-
-/// The data of a `std_msgs/msg/Float64MultiArray` (the layout is read and not used).
-pub fn decode_float64_multi_array(r: &mut Reader) -> Result<Vec<f64>, CdrError> {
-    let dims = r.u32()?;
-    if dims > 16 {
-        return Err(CdrError::Value(format!("{dims} layout dimensions")));
-    }
-    for _ in 0..dims {
-        r.string()?;
-        r.u32()?;
-        r.u32()?;
-    }
-    r.u32()?;
-    let data = r.seq_f64()?;
-    r.end()?;
-    Ok(data)
 }
 
 /// `sensor_msgs/msg/JointState`.
@@ -301,12 +308,21 @@ mod tests {
         let b = o.encode();
         // stamp 8, "odom" 4+5 = 17, pad 20, "base_link" 4+10 = 34, pad 40, 3+4+36+3+3+36 doubles.
         assert_eq!(b.len(), 40 + 85 * 8);
-        assert_eq!(Time::of_period(3, 0.1), Time { sec: 0, nanosec: 300_000_000 });
+        assert_eq!(
+            Time::of_period(3, 0.1),
+            Time {
+                sec: 0,
+                nanosec: 300_000_000
+            }
+        );
         let back = Odometry::decode(&mut Reader::new(&b, true)).unwrap();
         assert_eq!(back, o);
         // Any truncation is an error.
         for n in [0, 7, 20, 39, b.len() - 1] {
-            assert!(Odometry::decode(&mut Reader::new(&b[..n], true)).is_err(), "{n}");
+            assert!(
+                Odometry::decode(&mut Reader::new(&b[..n], true)).is_err(),
+                "{n}"
+            );
         }
     }
 
@@ -314,7 +330,10 @@ mod tests {
     fn joint_state_and_array() {
         let j = JointState {
             header: Header {
-                stamp: Time { sec: 12, nanosec: 5 },
+                stamp: Time {
+                    sec: 12,
+                    nanosec: 5,
+                },
                 frame_id: String::new(),
             },
             name: vec!["fin1".into(), "fin2".into()],
@@ -323,12 +342,18 @@ mod tests {
         };
         let b = j.encode();
         assert_eq!(JointState::decode(&mut Reader::new(&b, true)).unwrap(), j);
-        let a = encode_float64_multi_array(&[5.0, 1.0]);
-        assert_eq!(a.len(), 4 + 4 + 4 + 4 + 16);
-        assert_eq!(
-            decode_float64_multi_array(&mut Reader::new(&a, true)).unwrap(),
-            vec![5.0, 1.0]
-        );
+        let p = PoseStamped {
+            header: Header {
+                stamp: Time { sec: 1, nanosec: 2 },
+                frame_id: "odom".into(),
+            },
+            position: [0.0, 0.0, -5.0],
+            orientation: [0.0, 0.0, 0.1, 0.995],
+        };
+        let b = p.encode();
+        // stamp 8 + "odom" 9 = 17, pad to 24, 7 doubles.
+        assert_eq!(b.len(), 24 + 56);
+        assert_eq!(PoseStamped::decode(&mut Reader::new(&b, true)).unwrap(), p);
         // A Float64 where a JointState is expected does not decode.
         assert!(JointState::decode(&mut Reader::new(&encode_float64(1.0), true)).is_err());
     }

@@ -237,9 +237,19 @@ impl Node {
         &self.ns
     }
 
-    fn topic(&self, name: &str, type_name: &str, q: &QosPolicies) -> Result<rustdds::Topic, NodeError> {
+    fn topic(
+        &self,
+        name: &str,
+        type_name: &str,
+        q: &QosPolicies,
+    ) -> Result<rustdds::Topic, NodeError> {
         self.dp
-            .create_topic(dds_topic(&self.ns, name), type_name.into(), q, TopicKind::NoKey)
+            .create_topic(
+                dds_topic(&self.ns, name),
+                type_name.into(),
+                q,
+                TopicKind::NoKey,
+            )
             .map_err(|e| NodeError::Dds(format!("topic {name}: {e:?}")))
     }
 
@@ -254,7 +264,12 @@ impl Node {
     }
 
     /// A reader of ROS 2 topic `name` of DDS type `type_name`.
-    pub fn subscription(&self, name: &str, type_name: &str, q: QosPolicies) -> Result<Sub, NodeError> {
+    pub fn subscription(
+        &self,
+        name: &str,
+        type_name: &str,
+        q: QosPolicies,
+    ) -> Result<Sub, NodeError> {
         let t = self.topic(name, type_name, &q)?;
         let r = self
             .subscriber

@@ -15,12 +15,14 @@ use xrudder::sim::log::LogSink;
 use xrudder::sim::plant::PlantSim;
 use xrudder::sim::runner::envelope_limits;
 use xrudder::sim::scenario::Scenario;
-use xrudder::vehicle::model::{self, State, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ};
+use xrudder::vehicle::model::{
+    self, State, IP, IPHI, IPSI, IQ, IR, ITHETA, IU, IV, IW, IX, IY, IZ,
+};
 use xrudder_core::autopilot::wrap_pi;
 use xrudder_core::guidance::envelope::{EnvelopeMonitor, EnvelopeSample};
 
-use crate::frames::{ned_from_frd, ros_from_ned, NedState};
-use crate::msgs::{self, Header, Imu, JointState, Odometry, Time};
+use crate::frames::{ned_from_frd, ros_from_ned, setpoint_pose, NedState};
+use crate::msgs::{self, Header, Imu, JointState, Odometry, PoseStamped, Time};
 use crate::node::{reliable, Counts, Node, NodeError, Pub, Sub};
 
 /// The highest lockstep rate taken, Hz (1/T), as the MAVLink bridge.
@@ -158,6 +160,20 @@ pub fn state_messages(sim: &PlantSim, t: Time, fins: &[f64; 4]) -> (Odometry, Im
     (odom, imu)
 }
 
+/// The `setpoint` of depth `depth_m` (m, down) and heading `heading_rad` (NED yaw) at
+/// `stamp`: a pose in `odom` ([`setpoint_pose`]).
+pub fn setpoint_message(stamp: Time, depth_m: f64, heading_rad: f64) -> PoseStamped {
+    let (position, orientation) = setpoint_pose(depth_m, heading_rad);
+    PoseStamped {
+        header: Header {
+            stamp,
+            frame_id: ODOM_FRAME.into(),
+        },
+        position,
+        orientation,
+    }
+}
+
 /// Check that the bridge can fly `scn`: commands, not waypoints, and a rate within the cap.
 pub fn check(scn: &Scenario) -> Result<(), SilError> {
     if !scn.guidance.waypoints.is_empty() {
@@ -192,7 +208,7 @@ impl SilTopics {
     pub fn new(node: &Node) -> Result<Self, NodeError> {
         Ok(SilTopics {
             clock: node.publisher("/clock", msgs::CLOCK, reliable(1))?,
-            setpoint: node.publisher("setpoint", msgs::FLOAT64_MULTI_ARRAY, reliable(10))?,
+            setpoint: node.publisher("setpoint", msgs::POSE_STAMPED, reliable(10))?,
             depth: node.publisher("depth", msgs::FLOAT64, reliable(10))?,
             imu: node.publisher("imu", msgs::IMU, reliable(10))?,
             odom: node.publisher("odom", msgs::ODOMETRY, reliable(10))?,
@@ -234,7 +250,12 @@ pub fn fin_reply(sample: &crate::node::RawSample, t: Time, counts: &mut Counts) 
         counts.rejected += 1;
         return FinReply::NonFinite;
     }
-    FinReply::Command([js.position[0], js.position[1], js.position[2], js.position[3]])
+    FinReply::Command([
+        js.position[0],
+        js.position[1],
+        js.position[2],
+        js.position[3],
+    ])
 }
 
 /// Fly `scn` with the fins of the peer on `topics`, the rows going to `sink`.
@@ -264,7 +285,7 @@ pub fn run(
         let (odom, imu) = state_messages(&sim, stamp, &fins);
         let bodies = [
             msgs::encode_clock(stamp),
-            msgs::encode_float64_multi_array(&[depth_c, wrap_pi(heading_c)]),
+            setpoint_message(stamp, depth_c, heading_c).encode(),
             msgs::encode_float64(sim.state()[IZ]),
             imu.encode(),
             odom.encode(),
