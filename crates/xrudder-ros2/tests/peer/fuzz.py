@@ -1,0 +1,116 @@
+"""Test (c): malformed CDR, wrong types and unexpected samples on the bridges' topics are
+counted and dropped, and the bridges keep running: `sil` flies the heading step to its end
+with junk on `fins`, and `autopilot` answers every state with junk on `odom` and
+`setpoint`. Loopback only; every wait is bounded."""
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+
+import cyclonedds.idl.types as t
+from cyclonedds.core import Policy, Qos
+from cyclonedds.idl import IdlStruct
+from cyclonedds.pub import DataWriter
+from cyclonedds.topic import Topic
+
+import autopilot_plant
+import sil_heading
+from peer_common import QOS, Check, Float64, Header, JointState, counts
+
+
+@dataclass
+class ShortJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    """The right type name with a body of 5 bytes: truncated CDR."""
+    junk: t.array[t.uint8, 5]
+
+
+@dataclass
+class ShortOdometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    """The right type name, a header and then a length far beyond the sample."""
+    sec: t.int32
+    nanosec: t.uint32
+    length: t.uint32
+
+
+@dataclass
+class ShortPose(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    sec: t.int32
+    nanosec: t.uint32
+
+
+XCDR2 = Qos(*QOS, Policy.DataRepresentation(use_xcdrv2_representation=True))
+
+
+def writer(peer, name, typ, qos=QOS):
+    dds = f"rt{peer.ns}/{name}"
+    return DataWriter(peer.dp, Topic(peer.dp, dds, typ, qos=qos), qos=qos)
+
+
+def main():
+    c = Check("ros2 fuzz")
+    sent = {"malformed": 0, "rejected": 0, "stale": 0}
+    writers = {}
+
+    def sil_inject(k, stamp):
+        if not writers:
+            peer = sil_heading.Peer(sil_heading.DOMAIN + 2, sil_heading.NS)
+            writers["peer"] = peer
+            writers["short"] = writer(peer, "fins", ShortJointState)
+            writers["float"] = writer(peer, "fins", Float64)
+            writers["xcdr2"] = writer(peer, "fins", JointState, XCDR2)
+            writers["js"] = writer(peer, "fins", JointState)
+        if k % 50 == 10:
+            writers["short"].write(ShortJointState(junk=[1, 2, 3, 4, 5]))
+            writers["float"].write(Float64(data=math.pi))
+            sent["malformed"] += 2
+            # Three positions: decodes, refused.
+            writers["js"].write(JointState(header=Header(stamp=stamp), position=[0.0] * 3))
+            sent["rejected"] += 1
+            # Another time's command: stale.
+            old = type(stamp)(sec=stamp.sec + 1000, nanosec=0)
+            writers["js"].write(JointState(header=Header(stamp=old), position=[0.0] * 4))
+            sent["stale"] += 1
+            # XCDR2 instead of plain CDR: not read, counted.
+            writers["xcdr2"].write(JointState(header=Header(stamp=stamp), position=[0.0] * 4))
+            sent["malformed"] += 1
+
+    with tempfile.TemporaryDirectory() as tmp:
+        rc, so, se, answers, wall = sil_heading.run_sil(os.path.join(tmp, "fuzz"),
+                                                        domain=sil_heading.DOMAIN + 2,
+                                                        inject=sil_inject)
+        print(so, se, sep="", end="")
+        c.ok(rc == 0 and answers == 601, f"sil flies to the end with junk on fins (rc {rc}, {answers} answers)")
+        n = counts(so)
+        print(f"  junk sent on fins: {sent}")
+        # Every junk sample the DDS delivered is counted; the junk of the last period may
+        # still be in flight when the run ends, and DDS may refuse to match a wrong type.
+        c.ok(n.get("malformed", 0) >= 1, f"malformed samples counted ({n})")
+        c.ok(n.get("rejected", 0) >= sent["rejected"] - 1, f"three-fin commands counted as rejected ({n})")
+        c.ok(n.get("stale", 0) >= sent["stale"] - 1, f"other times' commands counted as stale ({n})")
+        c.ok(n.get("received", 0) > 601, f"more samples than answers received ({n})")
+        last, _ = sil_heading.last_row(os.path.join(tmp, "fuzz", "sil.csv"))
+        c.ok(abs(last["heading_deg"] - 60.0) <= 2.0 and abs(last["depth_m"] - 5.0) <= 0.1,
+             f"and still reaches 60 deg at 5 m ({last['heading_deg']:.3f} deg, {last['depth_m']:.4f} m)")
+
+    ap = {}
+
+    def ap_fuzz(peer, k):
+        if not ap:
+            ap["odom"] = writer(peer, "odom", ShortOdometry)
+            ap["float"] = writer(peer, "odom", Float64)
+            ap["sp"] = writer(peer, "setpoint", ShortPose)
+        if k % 50 == 25:
+            ap["odom"].write(ShortOdometry(sec=1, nanosec=0, length=0x7FFFFFFF))
+            ap["float"].write(Float64(data=1.0))
+            ap["sp"].write(ShortPose(sec=1, nanosec=0))
+
+    c2, n, so = autopilot_plant.main(fuzz=ap_fuzz, domain=autopilot_plant.DOMAIN + 2)
+    c.passed += c2.passed
+    c.failed += c2.failed
+    c.ok(n.get("malformed", 0) >= 10, f"autopilot: junk odometry and setpoints counted as malformed ({n})")
+    c.done()
+
+
+if __name__ == "__main__":
+    main()
