@@ -382,3 +382,56 @@ pub fn run(
         counts,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::RawSample;
+
+    fn sample(stamp: Time, position: Vec<f64>) -> RawSample {
+        let js = JointState {
+            header: Header {
+                stamp,
+                frame_id: String::new(),
+            },
+            position,
+            ..Default::default()
+        };
+        RawSample {
+            encapsulation: [0, 1],
+            body: js.encode(),
+        }
+    }
+
+    #[test]
+    fn fin_replies_are_judged_and_counted() {
+        let t = Time::of_period(7, 0.1);
+        let mut c = Counts::default();
+        let ok = sample(t, vec![0.1, -0.1, 0.2, -0.2]);
+        assert_eq!(
+            fin_reply(&ok, t, &mut c),
+            FinReply::Command([0.1, -0.1, 0.2, -0.2])
+        );
+        let old = sample(Time::of_period(6, 0.1), vec![0.0; 4]);
+        assert_eq!(fin_reply(&old, t, &mut c), FinReply::Dropped);
+        let three = sample(t, vec![0.0; 3]);
+        assert_eq!(fin_reply(&three, t, &mut c), FinReply::Dropped);
+        let nan = sample(t, vec![0.0, f64::NAN, 0.0, 0.0]);
+        assert_eq!(fin_reply(&nan, t, &mut c), FinReply::NonFinite);
+        let mut cut = ok.clone();
+        cut.body.truncate(20);
+        assert_eq!(fin_reply(&cut, t, &mut c), FinReply::Dropped);
+        let mut xcdr2 = ok.clone();
+        xcdr2.encapsulation = [0, 7];
+        assert_eq!(fin_reply(&xcdr2, t, &mut c), FinReply::Dropped);
+        assert_eq!(
+            c,
+            Counts {
+                received: 6,
+                malformed: 2,
+                rejected: 2,
+                stale: 1
+            }
+        );
+    }
+}
