@@ -8,7 +8,6 @@ use xrudder::evaluate::identify::{
     self, output, Channel, ColumnMap, FlightLog, IdentifyConfig, Plane,
 };
 use xrudder::vehicle::file::ParsedVehicle;
-use xrudder::vehicle::params::PlantProfile;
 
 /// `xrudder identify`'s arguments.
 #[derive(clap::Args)]
@@ -39,14 +38,11 @@ pub struct Args {
     #[arg(long)]
     columns: Option<String>,
     /// Length of a replay window, s (the fit runs at a quarter, a half and all of it in turn).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 10.0)]
     window_s: f64,
     /// RK4 step of the replay, s.
     #[arg(long, default_value_t = 0.01)]
     plant_dt: f64,
-    /// Plant profile of the model fitted: default or paper.
-    #[arg(long, value_parser = super::file_name::<PlantProfile>)]
-    plant: Option<PlantProfile>,
     /// Also write the report (JSON: estimates, standard errors, correlations, channel fits).
     #[arg(long)]
     report: Option<PathBuf>,
@@ -118,10 +114,9 @@ pub fn run(a: &Args, quiet: bool) -> Result<usize> {
     };
     let text = std::fs::read_to_string(&a.vehicle)
         .with_context(|| format!("{}: cannot read the file", a.vehicle.display()))?;
-    let mut pv = ParsedVehicle::from_file(&a.vehicle, None)?;
-    if let Some(p) = a.plant {
-        pv.set_profile(p);
-    }
+    // The default plant profile (the fitted keys are the file's own, which a profile's
+    // table would override).
+    let pv = ParsedVehicle::from_file(&a.vehicle, None)?;
     let logs: Vec<FlightLog> = a
         .logs
         .iter()
@@ -168,9 +163,13 @@ pub fn run(a: &Args, quiet: bool) -> Result<usize> {
     }
     xrudder::output::write_file(&a.out, fitted.as_bytes())?;
     if let Some(r) = &a.report {
+        let held: Vec<(&Path, Vec<identify::ChannelFit>)> = held_rms
+            .iter()
+            .map(|(p, c)| (p.as_path(), c.clone()))
+            .collect();
         xrudder::output::write_file(
             r,
-            output::report_json(&fit, &a.vehicle, &log_paths).as_bytes(),
+            output::report_json(&fit, &a.vehicle, &log_paths, &held).as_bytes(),
         )?;
     }
     if let Some(c) = &a.campaign {
@@ -226,6 +225,10 @@ fn summary(
                 ""
             }
         );
+    }
+    for (k, vals) in fit.path.iter().enumerate() {
+        let v: Vec<String> = vals.iter().map(|x| format!("{x:.5}")).collect();
+        let _ = writeln!(s, "  path {k}: {}", v.join(" "));
     }
     let _ = writeln!(s, "fin derivatives (Prestero's form, per u^2 and rad):");
     for d in &fit.derived {

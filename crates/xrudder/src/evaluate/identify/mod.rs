@@ -106,6 +106,8 @@ pub struct IdentifyConfig {
     pub plant_dt_s: f64,
     /// Most residual evaluations of the minimiser, per parameter (its "patience").
     pub patience: usize,
+    /// The minimiser's first trust-region radius (MINPACK's `factor`, 100 by default).
+    pub step_bound: f64,
     /// Worker threads for the Jacobian (1 or more; the result does not depend on it).
     pub threads: usize,
     /// A coefficient whose standard error over its magnitude exceeds this is flagged.
@@ -117,11 +119,12 @@ impl Default for IdentifyConfig {
         IdentifyConfig {
             parameters: Vec::new(),
             outputs: Vec::new(),
-            window_s: 20.0,
-            min_window_s: 2.0,
+            window_s: 10.0,
+            min_window_s: 4.0,
             init_span_s: 1.0,
             plant_dt_s: 0.01,
             patience: 30,
+            step_bound: 100.0,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             flag_relative_se: 0.1,
         }
@@ -223,6 +226,8 @@ pub struct Identification {
     pub converged: bool,
     /// The window length of each continuation stage, s (the last is the fit's).
     pub stages: Vec<f64>,
+    /// The coefficients after each continuation stage.
+    pub path: Vec<Vec<f64>>,
     /// The fitted vehicle, built.
     pub vehicle: Vehicle,
 }
@@ -327,6 +332,13 @@ impl Setup<'_> {
         for (j, q) in self.quantities.iter().enumerate() {
             q.set(&mut v, self.value(j, p[j]));
         }
+        // The propulsion trimmed to the design speed for these coefficients, as a vehicle
+        // file is built (the trim's fin angles and their drag depend on them): the logs'
+        // shaft speed is the trimmed one.
+        if self.quantities.is_empty() {
+            return Some(v);
+        }
+        v.plant_speed_mps = Some(v.plant_speed_mps.unwrap_or(v.design_speed_mps));
         perturb::finish(&mut v).ok().map(|()| v)
     }
 
@@ -342,6 +354,7 @@ impl Setup<'_> {
     ) -> bool {
         let log = &self.logs[w.log];
         let mut x = w.init;
+        x[model::ISHAFT] = v.shaft_rps;
         for (i, c) in w.nuisance.iter().enumerate() {
             x[c.state_index()] += p[w.first + i];
         }
@@ -395,8 +408,8 @@ impl Setup<'_> {
             out[n..].fill(PENALTY);
         }
         for r in out.iter_mut() {
-            if !r.is_finite() || r.abs() > PENALTY {
-                *r = PENALTY.copysign(*r);
+            if !r.is_finite() {
+                *r = PENALTY;
             }
         }
     }
@@ -596,6 +609,13 @@ pub fn parameters(v: &Vehicle, names: &[String]) -> Result<Vec<&'static Quantity
                     .join(", ")
             ))
         })?;
+        if matches!(q.name, "fins.time_constant_s" | "fins.rate_max_dps") {
+            return Err(Error::Numerical(format!(
+                "`{}`: the fit computes the servo's angles from the commands with the starting \
+                 vehicle's servo; fitting the servo itself is not supported",
+                q.name
+            )));
+        }
         if q.name == "plant.speed_mps" {
             return Err(Error::Numerical(
                 "`plant.speed_mps` is a run condition, not a vehicle coefficient".into(),
@@ -673,7 +693,7 @@ fn build_setup<'a>(
             (!all.is_empty()).then(|| all.iter().sum::<f64>() / all.len() as f64)
         };
         // A noiseless log (a simulator's truth) still needs a finite weight.
-        let floor = if c.angular() { 1e-6 } else { 1e-6 };
+        let floor = if c.angular() { 1e-5 } else { 1e-4 };
         sigma[i] = given.or_else(est).unwrap_or(1.0).max(floor);
     }
     let tr = trim(v)
@@ -686,7 +706,15 @@ fn build_setup<'a>(
     for (li, log) in logs.iter().enumerate() {
         let n = log.time_s.len();
         let servo = actuator_track(v, log, cfg.plant_dt_s);
-        let mut start = 0;
+        // The servo's angle at the log's first row is not known (taken as its command):
+        // the fit starts once that guess has decayed, ten servo time constants (at least
+        // 0.5 s) into the log.
+        let settle = (10.0 * v.fins.time_constant_s).max(0.5);
+        let mut start = log
+            .time_s
+            .iter()
+            .position(|t| *t >= log.time_s[0] + settle - 1e-9)
+            .unwrap_or(n);
         while start + 1 < n {
             let t0 = log.time_s[start];
             let mut end = start + 1;
@@ -745,6 +773,15 @@ fn build_setup<'a>(
             "the logs give {n_res} samples of the outputs for {n_params} parameters \
              ({n_phys} coefficients and {} window initial values): too short to fit",
             n_params - n_phys
+        )));
+    }
+    // The Jacobian is dense: refuse what would not fit in memory (8 bytes an entry, and the
+    // minimiser's copies), rather than fail half-way.
+    if (n_res as f64) * (n_params as f64) > 4e7 {
+        return Err(Error::Numerical(format!(
+            "{n_res} residuals x {n_params} parameters is too large a fit (over 4e7 Jacobian \
+             entries, about 1 GB with the minimiser's copies): fit fewer or shorter logs, or \
+             longer windows (--window-s)"
         )));
     }
     let start: Vec<f64> = quantities.iter().map(|q| q.get(v)).collect();
@@ -843,8 +880,8 @@ pub fn identify(
         .collect();
     windows.push(cfg.window_s);
     let mut current: Option<Identification> = None;
-    let mut first_rms: Vec<f64> = Vec::new();
     let (mut evaluations, mut iterations) = (0, 0);
+    let mut path: Vec<Vec<f64>> = Vec::new();
     for (stage, w) in windows.iter().enumerate() {
         let c = IdentifyConfig {
             window_s: *w,
@@ -861,9 +898,7 @@ pub fn identify(
         let fit = fit_once(from, logs, &c, &mut report)?;
         evaluations += fit.evaluations;
         iterations += fit.iterations;
-        if stage == 0 {
-            first_rms = fit.channels.iter().map(|c| c.rms_start).collect();
-        }
+        path.push(fit.estimates.iter().map(|e| e.value).collect());
         current = Some(fit);
     }
     let mut fit = current.expect("at least one stage");
@@ -878,13 +913,47 @@ pub fn identify(
     for (d, s) in fit.derived.iter_mut().zip(start) {
         d.start = s.1;
     }
-    for (c, r) in fit.channels.iter_mut().zip(first_rms) {
-        c.rms_start = r;
+    // The start's misfit on the last stage's windows (the fit's own are on them).
+    let s0 = build_setup(vehicle, logs, cfg, false)?;
+    let r0 = s0.residuals(&vec![0.0; s0.n_params]);
+    for (c, f) in fit.channels.iter_mut().zip(s0.channel_fits(&r0, &r0)) {
+        c.rms_start = f.rms;
     }
     fit.evaluations = evaluations;
     fit.iterations = iterations;
     fit.stages = windows;
+    fit.path = path;
     Ok(fit)
+}
+
+/// Minimise `setup`'s cost from zero: the parameters, residual evaluations and Jacobians.
+fn minimise(
+    setup: &Setup<'_>,
+    cfg: &IdentifyConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> (Vec<f64>, usize, usize) {
+    let p0 = vec![0.0; setup.n_params];
+    let r0 = setup.residuals(&p0);
+    let evaluations = AtomicUsize::new(1);
+    let iterations = AtomicUsize::new(0);
+    let problem = Problem {
+        setup,
+        p: p0,
+        r: r0,
+        threads: cfg.threads.max(1),
+        evaluations: &evaluations,
+        iterations: &iterations,
+        progress: std::cell::RefCell::new(progress),
+    };
+    let (done, _) = levenberg_marquardt::LevenbergMarquardt::new()
+        .with_patience(cfg.patience.max(1))
+        .with_stepbound(cfg.step_bound)
+        .minimize(problem);
+    (
+        done.p,
+        evaluations.load(Ordering::Relaxed),
+        iterations.load(Ordering::Relaxed),
+    )
 }
 
 /// One stage of [`identify`]: the fit at one window length from `vehicle`.
@@ -919,6 +988,7 @@ fn fit_once(
     };
     let (done, rep) = levenberg_marquardt::LevenbergMarquardt::new()
         .with_patience(cfg.patience.max(1))
+        .with_stepbound(cfg.step_bound)
         .minimize(problem);
     let (p, r) = (done.p, done.r);
     let termination = format!("{:?}", rep.termination);
@@ -938,7 +1008,22 @@ fn fit_once(
         .clone()
         .pseudo_inverse(1e-12)
         .map_err(|e| Error::Numerical(format!("the fit's normal matrix: {e}")))?;
-    let singular = scaled.clone().svd(false, false).singular_values.min() < 1e-12;
+    // Directions the logs do not determine: a coefficient that loads on one has no finite
+    // standard error (the pseudo-inverse would give it a small one).
+    let svd = scaled.clone().svd(false, true);
+    let smax = svd.singular_values.max();
+    let mut undetermined = vec![false; n];
+    if let Some(vt) = &svd.v_t {
+        for (k, sv) in svd.singular_values.iter().enumerate() {
+            if *sv < 1e-10 * smax {
+                for (j, u) in undetermined.iter_mut().enumerate() {
+                    if vt[(k, j)].abs() > 1e-3 {
+                        *u = true;
+                    }
+                }
+            }
+        }
+    }
     let np = setup.n_phys();
     let mut cov = vec![vec![0.0; np]; np];
     for i in 0..np {
@@ -953,7 +1038,7 @@ fn fit_once(
     let mut estimates = Vec::new();
     for (j, q) in setup.quantities.iter().enumerate() {
         let value = setup.value(j, p[j]);
-        let se = if singular && jtj[(j, j)] <= 0.0 {
+        let se = if undetermined[j] || jtj[(j, j)] <= 0.0 {
             f64::INFINITY
         } else {
             cov[j][j].max(0.0).sqrt()
@@ -1034,6 +1119,7 @@ fn fit_once(
         termination,
         converged,
         stages: vec![cfg.window_s],
+        path: Vec::new(),
         vehicle: fitted,
     })
 }
@@ -1048,24 +1134,10 @@ fn fit_once(
 pub fn validate(v: &Vehicle, log: &FlightLog, cfg: &IdentifyConfig) -> Result<Vec<ChannelFit>> {
     let logs = std::slice::from_ref(log);
     let setup = build_setup(v, logs, cfg, true)?;
-    let p0 = vec![0.0; setup.n_params];
-    let r0 = setup.residuals(&p0);
-    let evaluations = AtomicUsize::new(1);
-    let iterations = AtomicUsize::new(0);
-    let mut quiet = |_: &Progress| {};
-    let problem = Problem {
-        setup: &setup,
-        p: p0,
-        r: r0.clone(),
-        threads: cfg.threads.max(1),
-        evaluations: &evaluations,
-        iterations: &iterations,
-        progress: std::cell::RefCell::new(&mut quiet),
-    };
-    let (done, _) = levenberg_marquardt::LevenbergMarquardt::new()
-        .with_patience(cfg.patience.max(1))
-        .minimize(problem);
-    Ok(setup.channel_fits(&r0, &done.r))
+    let r0 = setup.residuals(&vec![0.0; setup.n_params]);
+    let (p, _, _) = minimise(&setup, cfg, &mut |_| {});
+    let r = setup.residuals(&p);
+    Ok(setup.channel_fits(&r0, &r))
 }
 
 #[cfg(test)]

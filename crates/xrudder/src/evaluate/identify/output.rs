@@ -82,6 +82,28 @@ pub fn check_writable(text: &str, path: &Path, v: &Vehicle, names: &[&str]) -> R
     for q in names {
         let fk = file_key(q, v).map_err(|why| Error::from(InputError::invalid(path, *q, why)))?;
         let present = doc.get(fk.table).and_then(|t| t.get(&fk.key)).is_some();
+        if fk.index.is_some() && !present {
+            return Err(InputError::invalid(
+                path,
+                format!("{}.{}", fk.table, fk.key),
+                format!("`{q}`: the file has no such array to write the fit into"),
+            )
+            .into());
+        }
+        if *q == "physical.mass_kg"
+            && doc
+                .get("physical")
+                .and_then(|t| t.get("buoyancy_n"))
+                .is_none()
+        {
+            return Err(InputError::invalid(
+                path,
+                "physical.buoyancy_n",
+                "absent: it would follow a fitted mass (neutral buoyancy) when the file is read \
+                 again; give it in the file before fitting physical.mass_kg",
+            )
+            .into());
+        }
         if !present && v.calibrated && fk.table == "hydrodynamics" {
             return Err(InputError::invalid(
                 path,
@@ -126,17 +148,28 @@ pub fn fitted_file(
     for e in &fit.estimates {
         let fk = file_key(&e.name, &fit.vehicle)
             .map_err(|why| Error::from(InputError::invalid(path, e.name.as_str(), why)))?;
-        let note = format!(
-            " # identify: ± {:.3e} (rel. {:.1} %{}), was {}",
-            e.std_error,
-            100.0 * e.relative_std_error,
-            if e.not_excited {
-                ", NOT EXCITED by the logs"
-            } else {
-                ""
-            },
-            crate::input::short(e.start)
-        );
+        // A coefficient the logs do not determine keeps its start value.
+        let (written, note) = if e.not_excited {
+            (
+                e.start,
+                format!(
+                    " # identify: NOT EXCITED by the logs (fit {} ± {:.3e}, rel. {:.1} %): kept",
+                    crate::input::short(e.value),
+                    e.std_error,
+                    100.0 * e.relative_std_error
+                ),
+            )
+        } else {
+            (
+                e.value,
+                format!(
+                    " # identify: ± {:.3e} (rel. {:.1} %), was {}",
+                    e.std_error,
+                    100.0 * e.relative_std_error,
+                    crate::input::short(e.start)
+                ),
+            )
+        };
         let table = doc
             .entry(fk.table)
             .or_insert(toml_edit::table())
@@ -162,11 +195,11 @@ pub fn fitted_file(
                     )
                     .into());
                 }
-                arr.replace(i, number(e.value));
+                arr.replace(i, number(written));
             }
             None => {
                 for key in std::iter::once(fk.key.as_str()).chain(fk.twin) {
-                    let mut v = number(e.value);
+                    let mut v = number(written);
                     v.decor_mut().set_suffix(note.clone());
                     v.decor_mut().set_prefix(" ");
                     table.insert(key, Item::Value(v));
@@ -186,7 +219,16 @@ pub fn fitted_file(
 }
 
 /// The report of a fit as JSON (`identify --report`).
-pub fn report_json(fit: &Identification, vehicle: &Path, logs: &[&Path]) -> String {
+pub fn report_json(
+    fit: &Identification,
+    vehicle: &Path,
+    logs: &[&Path],
+    held_out: &[(&Path, Vec<super::ChannelFit>)],
+) -> String {
+    let held: Vec<serde_json::Value> = held_out
+        .iter()
+        .map(|(p, c)| serde_json::json!({"log": p.display().to_string(), "channels": c}))
+        .collect();
     let j = serde_json::json!({
         "vehicle": vehicle.display().to_string(),
         "logs": logs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
@@ -203,6 +245,9 @@ pub fn report_json(fit: &Identification, vehicle: &Path, logs: &[&Path]) -> Stri
         "iterations": fit.iterations,
         "termination": fit.termination,
         "converged": fit.converged,
+        "held_out": held,
+        "stages_window_s": fit.stages,
+        "path": fit.path,
         "not_excited": fit.estimates.iter().filter(|e| e.not_excited).map(|e| e.name.clone()).collect::<Vec<_>>(),
     });
     let mut s = serde_json::to_string_pretty(&j).unwrap_or_default();

@@ -1,0 +1,376 @@
+//! `xrudder identify` and `simulate --sensor-log` from the outside: a short fit that must find
+//! the truth, bad logs and column maps refused with the file and the column named, a seeded
+//! byte-mutation fuzz of the log (never a panic), the paper vehicle's refusal. The full round
+//! trips (minutes in a release build) are scripts/identify-roundtrip.sh.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{run_text, temp_dir};
+
+/// A sensor log of the shipped zig-zag cut to its first `rows` rows.
+fn zigzag_log(dir: &Path, rows: usize) -> PathBuf {
+    let out = dir.join("run");
+    let (code, _, err) = run_text([
+        "simulate",
+        "scenarios/identify/remus-zigzag.toml",
+        "--sensor-log",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("lqr.sensors.csv")).unwrap();
+    let cut: Vec<&str> = text.lines().take(rows + 1).collect();
+    let p = dir.join("zigzag.csv");
+    std::fs::write(&p, cut.join("\n") + "\n").unwrap();
+    p
+}
+
+fn identify(args: &[&str]) -> (i32, String, String) {
+    let mut a = vec!["identify", "--quiet"];
+    a.extend_from_slice(args);
+    run_text(a)
+}
+
+#[test]
+fn sensor_log_has_readings_only_when_sampled_and_needs_sensors() {
+    let d = temp_dir("xr-id", "sensorlog");
+    let p = zigzag_log(&d, 50);
+    let text = std::fs::read_to_string(&p).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        xrudder::sim::sensor_log::SENSOR_COLUMNS
+    );
+    // The DVL samples at 5 Hz against the 10 Hz calls: every other row has blank velocities.
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let blank = rows.iter().filter(|r| r[8].is_empty()).count();
+    assert_eq!(blank, 25, "rows without a DVL sample");
+    assert!(rows.iter().all(|r| r.len() == 15 && !r[11].is_empty()));
+    // Perfect sensing has nothing to log.
+    let (code, _, err) = run_text([
+        "simulate",
+        "scenarios/paper-heading.toml",
+        "--sensor-log",
+        "--quiet",
+        "--out",
+        d.join("p").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--sensor-log needs sensors"), "{err}");
+    assert!(err.contains("paper-heading.toml"), "{err}");
+}
+
+#[test]
+fn a_short_fit_finds_the_fin_lift_and_writes_a_file_that_builds() {
+    let d = temp_dir("xr-id", "fit");
+    let log = zigzag_log(&d, 200);
+    let out = d.join("fitted.toml");
+    let report = d.join("fit.json");
+    let campaign = d.join("factors.toml");
+    // The lift slope off by 20 % at the start (truth 1.4074 /rad).
+    let text = std::fs::read_to_string(common::workspace_root().join("vehicles/remus100.toml"))
+        .unwrap()
+        .replace(
+            "lift_slope_per_rad = 1.4074",
+            "lift_slope_per_rad = 1.68888",
+        );
+    let start = d.join("start.toml");
+    std::fs::write(&start, text).unwrap();
+    let (code, stdout, err) = identify(&[
+        start.to_str().unwrap(),
+        log.to_str().unwrap(),
+        "--params",
+        "fins.lift",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--campaign",
+        campaign.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let e = &j["estimates"][0];
+    let (v, se) = (
+        e["value"].as_f64().unwrap(),
+        e["std_error"].as_f64().unwrap(),
+    );
+    // Measured: 1.40734 ± 0.00066 (0.05 %) from 20 s of the zig-zag.
+    assert!((v - 1.4074).abs() <= 3.0 * se, "{v} ± {se}");
+    assert!(se < 0.005, "std error {se}");
+    assert!(j["converged"].as_bool().unwrap(), "{stdout}");
+    // The written file is the original with the fitted key replaced, and it builds.
+    let fitted = std::fs::read_to_string(&out).unwrap();
+    assert!(fitted.contains("identify: ±"), "{fitted}");
+    assert!(fitted.contains("Prestero"), "comments kept");
+    let (code, _, err) = run_text(["design", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    // The campaign block is a [[correlated]] set of the fitted coefficient.
+    let c = std::fs::read_to_string(&campaign).unwrap();
+    assert!(
+        c.contains("[[correlated]]") && c.contains("\"fins.lift\""),
+        "{c}"
+    );
+}
+
+#[test]
+fn bad_logs_are_refused_naming_the_file_and_column() {
+    let d = temp_dir("xr-id", "bad");
+    let log = zigzag_log(&d, 60);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let write = |name: &str, t: String| {
+        let p = d.join(name);
+        std::fs::write(&p, t).unwrap();
+        p
+    };
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    // A missing column.
+    let no_heading = write(
+        "noheading.csv",
+        lines
+            .iter()
+            .map(|l| {
+                let mut c: Vec<&str> = l.split(',').collect();
+                c.remove(4);
+                c.join(",")
+            })
+            .collect::<Vec<_>>()
+            .join("\n"),
+    );
+    // NaN in a cell (blank means "no sample"; NaN is an error).
+    let mut with_nan = lines.clone();
+    let mut c: Vec<String> = with_nan[10].split(',').map(str::to_string).collect();
+    c[4] = "NaN".into();
+    with_nan[10] = c.join(",");
+    let nan = write("nan.csv", with_nan.join("\n"));
+    // Too short.
+    let short = write("short.csv", lines[..6].join("\n"));
+    // Time going back.
+    lines.swap(20, 21);
+    let back = write("back.csv", lines.join("\n"));
+    let vehicle = "vehicles/remus100.toml";
+    for (p, want) in [
+        (&no_heading, "heading_deg"),
+        (&nan, "line 11"),
+        (&short, "at least 10"),
+        (&back, "does not increase"),
+    ] {
+        let (code, _, err) = identify(&[
+            vehicle,
+            p.to_str().unwrap(),
+            "--params",
+            "fins.lift",
+            "--out",
+            d.join("o.toml").to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{}: {err}", p.display());
+        assert!(err.contains(p.to_str().unwrap()), "{err}");
+        assert!(err.contains(want), "{err}");
+        assert!(!d.join("o.toml").exists(), "nothing written on a refusal");
+    }
+    // Unknown coefficient, unknown channel.
+    let (code, _, err) = identify(&[
+        vehicle,
+        log.to_str().unwrap(),
+        "--params",
+        "y_xx",
+        "--out",
+        "o.toml",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("y_xx"), "{err}");
+    let (code, _, err) = identify(&[
+        vehicle,
+        log.to_str().unwrap(),
+        "--params",
+        "y_uv",
+        "--outputs",
+        "speed",
+        "--out",
+        "o.toml",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("speed"), "{err}");
+}
+
+#[test]
+fn the_paper_vehicle_says_what_identify_fits() {
+    let d = temp_dir("xr-id", "paper");
+    let log = zigzag_log(&d, 60);
+    let (code, _, err) = identify(&[
+        "vehicles/paper-xrudder.toml",
+        log.to_str().unwrap(),
+        "--plane",
+        "horizontal",
+        "--out",
+        d.join("o.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("hydrodynamics.y_uv"), "{err}");
+    assert!(err.contains("linear model"), "{err}");
+}
+
+#[test]
+fn a_column_map_reads_a_foreign_log_like_the_sensor_log() {
+    let d = temp_dir("xr-id", "map");
+    let log = zigzag_log(&d, 120);
+    // The same log with other names, the angles in radians and the time in ms.
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut out = String::from("t_ms,z,phi,theta,psi,p,q,r,u,v,w,d1,d2,d3,d4\n");
+    for l in text.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        let conv = |i: usize, f: f64| -> String {
+            if c[i].is_empty() {
+                String::new()
+            } else {
+                format!("{}", c[i].parse::<f64>().unwrap() * f)
+            }
+        };
+        let r = std::f64::consts::PI / 180.0;
+        let cells: Vec<String> = vec![
+            conv(0, 1000.0),
+            conv(1, 1.0),
+            conv(2, r),
+            conv(3, r),
+            conv(4, r),
+            conv(5, r),
+            conv(6, r),
+            conv(7, r),
+            conv(8, 1.0),
+            conv(9, 1.0),
+            conv(10, 1.0),
+            conv(11, r),
+            conv(12, r),
+            conv(13, r),
+            conv(14, r),
+        ];
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    let foreign = d.join("foreign.csv");
+    std::fs::write(&foreign, out).unwrap();
+    let map = d.join("map.toml");
+    let mut m = String::from(
+        "[time]\ncolumn = \"t_ms\"\nunit = \"ms\"\n[fins]\ncolumns = [\"d1\", \"d2\", \"d3\", \"d4\"]\nunit = \"rad\"\n",
+    );
+    for (ch, col) in [
+        ("depth", "z"),
+        ("roll", "phi"),
+        ("pitch", "theta"),
+        ("heading", "psi"),
+        ("roll_rate", "p"),
+        ("pitch_rate", "q"),
+        ("yaw_rate", "r"),
+        ("surge", "u"),
+        ("sway", "v"),
+        ("heave", "w"),
+    ] {
+        let unit = if ["depth", "surge", "sway", "heave"].contains(&ch) {
+            if ch == "depth" {
+                "m"
+            } else {
+                "m/s"
+            }
+        } else {
+            "rad"
+        };
+        m.push_str(&format!(
+            "[channels.{ch}]\ncolumn = \"{col}\"\nunit = \"{unit}\"\n"
+        ));
+    }
+    std::fs::write(&map, &m).unwrap();
+    let fit = |log: &Path, extra: &[&str]| {
+        let r = d.join(format!(
+            "{}.json",
+            log.file_stem().unwrap().to_string_lossy()
+        ));
+        let mut a = vec![
+            "vehicles/remus100.toml",
+            log.to_str().unwrap(),
+            "--params",
+            "fins.lift",
+            "--out",
+        ];
+        let o = d.join("o.toml");
+        a.push(o.to_str().unwrap());
+        a.push("--report");
+        a.push(r.to_str().unwrap());
+        a.extend_from_slice(extra);
+        let (code, _, err) = identify(&a);
+        assert_eq!(code, 0, "{err}");
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&r).unwrap()).unwrap();
+        j["estimates"][0]["value"].as_f64().unwrap()
+    };
+    let a = fit(&log, &[]);
+    let b = fit(&foreign, &["--columns", map.to_str().unwrap()]);
+    // Unit conversions round in the last bits: measured 2e-16 relative.
+    assert!((a - b).abs() <= 1e-9 * a.abs(), "{a} vs {b}");
+    // A bad map names its key.
+    std::fs::write(&map, m.replace("unit = \"ms\"", "unit = \"hours\"")).unwrap();
+    let (code, _, err) = identify(&[
+        "vehicles/remus100.toml",
+        foreign.to_str().unwrap(),
+        "--params",
+        "fins.lift",
+        "--columns",
+        map.to_str().unwrap(),
+        "--out",
+        "o.toml",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("time.unit") && err.contains("map.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn mutated_logs_never_panic() {
+    let d = temp_dir("xr-id", "fuzz");
+    let log = zigzag_log(&d, 40);
+    let bytes = std::fs::read(&log).unwrap();
+    let mut rng = xrudder::random::stream(17, 3);
+    use rand::Rng;
+    for case in 0..30 {
+        let mut b = bytes.clone();
+        match rng.next_u64() % 4 {
+            0 => {
+                let i = (rng.next_u64() as usize) % b.len();
+                b[i] = b"0123456789,.-eNa \n"[(rng.next_u64() % 18) as usize];
+            }
+            1 => {
+                let i = (rng.next_u64() as usize) % b.len();
+                b.truncate(i);
+            }
+            2 => {
+                let i = (rng.next_u64() as usize) % b.len();
+                let j = (i + (rng.next_u64() as usize) % 50).min(b.len());
+                b.drain(i..j);
+            }
+            _ => {
+                let i = (rng.next_u64() as usize) % b.len();
+                b.insert(i, (rng.next_u64() % 256) as u8);
+            }
+        }
+        let p = d.join(format!("case{case}.csv"));
+        std::fs::write(&p, &b).unwrap();
+        let (code, _, err) = identify(&[
+            "vehicles/remus100.toml",
+            p.to_str().unwrap(),
+            "--params",
+            "fins.lift",
+            "--out",
+            d.join("o.toml").to_str().unwrap(),
+        ]);
+        assert!(!err.contains("panicked"), "case {case}: {err}");
+        assert!(matches!(code, 0 | 1 | 2), "case {case}: exit {code}: {err}");
+        if code == 2 {
+            assert!(err.contains(p.to_str().unwrap()), "case {case}: {err}");
+        }
+    }
+}
