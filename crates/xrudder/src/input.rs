@@ -127,6 +127,18 @@ fn check_regular(path: &Path, meta: &std::fs::Metadata) -> std::result::Result<(
 /// The text of an input file: a regular file of at most [`MAX_INPUT_BYTES`], read through a
 /// bound so a file that grows while it is read is still refused rather than read forever.
 pub(crate) fn read_text(path: &Path) -> std::result::Result<String, InputError> {
+    let bytes = read_bytes(path)?;
+    String::from_utf8(bytes).map_err(|e| InputError::Io {
+        file: path.to_path_buf(),
+        error: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not valid UTF-8: {}", e.utf8_error()),
+        ),
+    })
+}
+
+/// The bytes of an input file, with the checks and bound of [`read_text`].
+pub(crate) fn read_bytes(path: &Path) -> std::result::Result<Vec<u8>, InputError> {
     use std::io::Read as _;
     let io = |error| InputError::Io {
         file: path.to_path_buf(),
@@ -147,12 +159,7 @@ pub(crate) fn read_text(path: &Path) -> std::result::Result<String, InputError> 
             format!("grew past the {MAX_INPUT_BYTES} bytes (4 MiB) an input file may have"),
         ));
     }
-    String::from_utf8(bytes).map_err(|e| {
-        io(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("not valid UTF-8: {}", e.utf8_error()),
-        ))
-    })
+    Ok(bytes)
 }
 
 /// Read a TOML file into a schema struct, mapping errors to [`InputError`]. The file must be

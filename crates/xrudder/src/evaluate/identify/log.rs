@@ -363,28 +363,46 @@ impl FlightLog {
         }
     }
 
-    /// Read `path` (CSV, comma-separated, one header line) with the column map `map`, or
-    /// the sensor log's / run CSV's map chosen by the header when `map` is `None`.
+    /// Read `path` with the column map `map`, or the sensor log's / run CSV's map chosen by
+    /// the header when `map` is `None`. A file named `*.mcap` is an MCAP run log written by
+    /// `simulate --log-format mcap` (its fields are the CSV's columns; cargo feature `mcap`);
+    /// any other file is CSV (comma-separated, one header line).
     ///
     /// # Errors
     ///
     /// The file cannot be read; a mapped column is missing from the header; a cell is not a
     /// number, or is NaN or infinite (a blank cell is "no sample", allowed in measured
     /// channels only); the times are not strictly increasing; fewer than 10 rows. Each error
-    /// names the file, the column and the line.
+    /// names the file, the column and the line. For an MCAP file also: it is not an MCAP
+    /// file, is truncated or damaged, has no row messages or rows of another schema (see
+    /// `mcap_input::read`); a build without the feature `mcap` refuses it.
     pub fn read(path: &Path, map: Option<&ColumnMap>) -> Result<FlightLog> {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+        {
+            #[cfg(feature = "mcap")]
+            return mcap_input::read(path, map);
+            #[cfg(not(feature = "mcap"))]
+            return Err(InputError::invalid(
+                path,
+                "format",
+                "an MCAP log needs a build with MCAP support: build xrudder with \
+                 `--features mcap` (xrudder-cli: `cargo build -p xrudder-cli --features mcap`), \
+                 or give the run's CSV",
+            )
+            .into());
+        }
         let text = crate::input::read_text(path)?;
         FlightLog::parse(&text, path, map)
     }
 
-    /// [`FlightLog::read`] of text already read.
+    /// [`FlightLog::read`] of CSV text already read.
     ///
     /// # Errors
     ///
     /// As [`FlightLog::read`].
     pub fn parse(text: &str, path: &Path, map: Option<&ColumnMap>) -> Result<FlightLog> {
-        let bad =
-            |k: &str, r: String| -> crate::error::Error { InputError::invalid(path, k, r).into() };
         let mut lines = text.lines().enumerate();
         let header: Vec<&str> = match lines.next() {
             Some((_, h)) => h
@@ -392,8 +410,31 @@ impl FlightLog {
                 .split(',')
                 .map(str::trim)
                 .collect(),
-            None => return Err(bad("header", "the log is empty".into())),
+            None => {
+                return Err(InputError::invalid(path, "header", "the log is empty").into());
+            }
         };
+        let rows = lines.filter(|(_, l)| !l.trim().is_empty()).map(|(ln, l)| {
+            let cells = l.split(',').map(|c| Cell::Text(c.trim())).collect();
+            Ok((ln + 1, cells))
+        });
+        FlightLog::from_table(path, &header, map, "line", rows)
+    }
+
+    /// A flight log from a table: the column names `header` and its rows, each with its
+    /// number (1-based, named `unit` in errors: "line", "message") and its cells in header
+    /// order (a missing cell is blank). The map is chosen by the header when `map` is
+    /// `None`. CSV ([`FlightLog::parse`]) and MCAP (`mcap_input`) both come through here,
+    /// so the same run read from either gives the same log.
+    pub(crate) fn from_table<'a>(
+        path: &Path,
+        header: &[&str],
+        map: Option<&ColumnMap>,
+        unit: &str,
+        rows: impl Iterator<Item = Result<(usize, Vec<Cell<'a>>)>>,
+    ) -> Result<FlightLog> {
+        let bad =
+            |k: &str, r: String| -> crate::error::Error { InputError::invalid(path, k, r).into() };
         let auto;
         let map = match map {
             Some(m) => m,
@@ -440,34 +481,45 @@ impl FlightLog {
         for (ch, s) in &map.sigma {
             log.sigma[ch.index()] = Some(*s);
         }
-        for (ln, line) in lines {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        for row in rows {
+            let (ln, cells) = row?;
             let cell = |j: usize, c: &MappedColumn, blank_ok: bool| -> Result<f64> {
-                let s = cells.get(j).copied().unwrap_or("");
-                if s.is_empty() {
-                    return if blank_ok {
+                let blank = || {
+                    if blank_ok {
                         Ok(f64::NAN)
                     } else {
                         Err(bad(
                             &c.column,
-                            format!("line {}: blank (a value is required in every row)", ln + 1),
+                            format!("{unit} {ln}: blank (a value is required in every row)"),
                         ))
-                    };
-                }
-                match s.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v * c.scale),
-                    Ok(v) => Err(bad(
+                    }
+                };
+                let v = match cells.get(j) {
+                    None | Some(Cell::Text("")) => return blank(),
+                    // In a binary log NaN is the blank: no sample.
+                    Some(Cell::Value(v)) if v.is_nan() => return blank(),
+                    Some(Cell::Value(v)) => *v,
+                    Some(Cell::Text(s)) => match s.parse::<f64>() {
+                        Ok(v) => v,
+                        Err(_) => {
+                            return Err(bad(
+                                &c.column,
+                                format!("{unit} {ln}: `{s}` is not a number"),
+                            ))
+                        }
+                    },
+                };
+                if v.is_finite() {
+                    Ok(v * c.scale)
+                } else {
+                    Err(bad(
                         &c.column,
                         format!(
-                            "line {}: {} is not a finite number (leave the cell blank for no sample)",
-                            ln + 1,
+                            "{unit} {ln}: {} is not a finite number (leave the cell blank for \
+                             no sample)",
                             crate::input::short(v)
                         ),
-                    )),
-                    Err(_) => Err(bad(&c.column, format!("line {}: `{s}` is not a number", ln + 1))),
+                    ))
                 }
             };
             let t = cell(it, &map.time, false)?;
@@ -475,10 +527,7 @@ impl FlightLog {
                 if t <= tp {
                     return Err(bad(
                         &map.time.column,
-                        format!(
-                            "line {}: time {t} s does not increase (previous row {tp} s)",
-                            ln + 1
-                        ),
+                        format!("{unit} {ln}: time {t} s does not increase (previous row {tp} s)"),
                     ));
                 }
             }
@@ -524,5 +573,32 @@ impl FlightLog {
             last = Some(*v);
         }
         Ok(log)
+    }
+}
+
+/// One cell of a table row given to [`FlightLog::from_table`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Cell<'a> {
+    /// The text of a CSV cell (empty: blank).
+    Text(&'a str),
+    /// A value of a binary log (NaN: blank).
+    #[cfg_attr(not(feature = "mcap"), allow(dead_code))]
+    Value(f64),
+}
+
+#[cfg(feature = "mcap")]
+#[path = "mcap_input.rs"]
+pub mod mcap_input;
+
+#[cfg(all(test, not(feature = "mcap")))]
+mod tests {
+    #[test]
+    fn an_mcap_log_without_the_feature_says_how_to_build() {
+        let p = std::path::Path::new("run.mcap");
+        let e = super::FlightLog::read(p, None).unwrap_err().to_string();
+        assert!(
+            e.starts_with("run.mcap") && e.contains("--features mcap"),
+            "{e}"
+        );
     }
 }
