@@ -3,7 +3,9 @@
 # (pinned in crates/xrudder/tests/mcap/requirements.txt, installed from PyPI into
 # target/venv-mcap) decode `simulate --log-format mcap` on paper-heading and lake-heading, and
 # every value must equal the CSV of the same run (crates/xrudder/tests/mcap/check_mcap.py);
-# two runs must give the same bytes; `compare --log-format mcap` writes one .mcap per run.
+# two runs must give the same bytes; `compare --log-format mcap` writes one .mcap per run;
+# `xrudder sil --log-format mcap` flown by `xrudder autopilot` (MAVLink on loopback, both
+# built with the feature `mavlink` too) gives the same bytes twice and the CSV's values.
 # Also: clippy and the Rust test with the feature, and the default build does not pull the
 # mcap crate. docs/logs.md.
 set -euo pipefail
@@ -14,10 +16,10 @@ if cargo tree -p xrudder-cli -e normal --prefix none | grep -Eq '^mcap '; then
   echo "error: the default xrudder-cli build pulls the mcap crate" >&2
   exit 1
 fi
-cargo clippy -q -p xrudder -p xrudder-cli --features xrudder/mcap,xrudder-cli/mcap --all-targets -- -D warnings
-cargo test -q -p xrudder --features mcap --test mcap_log
+cargo clippy -q -p xrudder -p xrudder-cli --features xrudder/mcap,xrudder-cli/mcap,xrudder-cli/mavlink --all-targets -- -D warnings
+cargo test -q -p xrudder --features mcap --test mcap_log --test identify_mcap
 cargo test -q -p xrudder-cli --features mcap --test log_format
-cargo build -q --release -p xrudder-cli --features mcap
+cargo build -q --release -p xrudder-cli --features mcap,mavlink
 
 venv=target/venv-mcap
 if [ ! -x "$venv/bin/python" ]; then
@@ -44,4 +46,28 @@ for c in lqr l1ac mrac; do
   "$venv/bin/python" crates/xrudder/tests/mcap/check_mcap.py "$out/compare/$c.mcap" "$out/compare-csv/$c.csv"
 done
 cmp "$out/compare/metrics.json" "$out/compare-csv/metrics.json"
+
+# The MAVLink sil: xrudder autopilot flies it in lockstep (the sil binds first; the autopilot
+# is bounded by `timeout` and stopped when the sil is done).
+"$bin" design --scenario scenarios/paper-heading.toml --export "$out/paper.xrg" >/dev/null
+port=$((20000 + $$ % 20000))
+for run in csv mcap again; do
+  fmt=$([ "$run" = csv ] && echo csv || echo mcap)
+  "$bin" sil scenarios/paper-heading.toml --mavlink "udpin:127.0.0.1:$port" --out "$out/sil-$run" \
+    --log-format "$fmt" --timeout-s 20 >/dev/null &
+  sil=$!
+  sleep 0.3
+  timeout 120 "$bin" autopilot "$out/paper.xrg" --controller lqr \
+    --mavlink "udpout:127.0.0.1:$port" --duration-s 110 >/dev/null &
+  ap=$!
+  rc=0
+  wait "$sil" || rc=$?
+  kill "$ap" 2>/dev/null || true
+  wait "$ap" 2>/dev/null || true
+  [ "$rc" = 0 ] || { echo "error: xrudder sil ($run) exited $rc" >&2; exit 1; }
+done
+cmp "$out/sil-mcap/sil.mcap" "$out/sil-again/sil.mcap"
+cmp "$out/sil-mcap/sil-metrics.json" "$out/sil-csv/sil-metrics.json"
+grep -q '"sil.mcap"' "$out/sil-mcap/outputs.json"
+"$venv/bin/python" crates/xrudder/tests/mcap/check_mcap.py "$out/sil-mcap/sil.mcap" "$out/sil-csv/sil.csv"
 echo "mcap-check: $(( $(date +%s) - t0 )) s"

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
+use xrudder::sim::log_format::LogFormat;
 use xrudder_core::gains::{ControllerKind, GainSet};
 use xrudder_mavlink::autopilot::{AutopilotOptions, Controller};
 use xrudder_mavlink::link::{Endpoint, Link};
@@ -30,9 +31,13 @@ pub struct SilArgs {
     /// Linear-model preset, overriding the scenario's.
     #[arg(long)]
     preset: Option<String>,
-    /// Output directory (sil.csv, sil-metrics.json).
+    /// Output directory (sil.csv or sil.mcap, sil-metrics.json).
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// The log's format: csv (DIR/sil.csv) or mcap (DIR/sil.mcap, ROS 2 profile; needs a
+    /// build with the `mcap` feature). docs/logs.md.
+    #[arg(long, default_value = "csv", value_name = "FORMAT", value_parser = crate::log_format)]
+    log_format: LogFormat,
     /// Longest wait for the peer's first message and for each actuator reply, s.
     #[arg(long, default_value_t = 10.0)]
     timeout_s: f64,
@@ -87,14 +92,16 @@ fn positive(v: f64, flag: &str) -> Result<()> {
 /// Run `xrudder sil`.
 pub fn sil(a: &SilArgs) -> Result<usize> {
     positive(a.timeout_s, "--timeout-s")?;
+    crate::check_log_format(a.log_format)?;
     let ep = endpoint(&a.mavlink)?;
     let scn = crate::load_scenario(&a.scenario, a.preset.as_deref(), &crate::Tuning::default())?;
     xrudder_mavlink::sil::check(&scn).map_err(|e| Usage(e.to_string()))?;
     let mut link = Link::open(ep, SYSTEM_ID, COMPONENT_ID)?;
     let mut st = crate::outputs::begin(&a.out)?;
-    let staged = st.path("sil.csv")?;
-    let csv = xrudder::sim::log::CsvSink::create(&staged)?;
-    let mut sink = xrudder::sim::log::Tee(csv, xrudder::evaluate::metrics::MetricsSink::new(None));
+    let name = format!("sil.{}", a.log_format.extension());
+    let staged = st.path(&name)?;
+    let file = a.log_format.create_sink(&staged)?;
+    let mut sink = xrudder::sim::log::Tee(file, xrudder::evaluate::metrics::MetricsSink::new(None));
     let opt = SilOptions {
         timeout_s: a.timeout_s,
         ..SilOptions::default()
@@ -113,7 +120,7 @@ pub fn sil(a: &SilArgs) -> Result<usize> {
     std::fs::write(&mpath, json).with_context(|| format!("{}", mpath.display()))?;
     crate::outputs::commit(st, "sil")?;
     print!("{summary}");
-    println!("  wrote {}", a.out.join("sil.csv").display());
+    println!("  wrote {}", a.out.join(&name).display());
     Ok(0)
 }
 

@@ -50,3 +50,34 @@ fn mcap_logs_or_a_clear_refusal_without_the_feature() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn identify_reads_an_mcap_or_says_how_to_build() {
+    // A cut MCAP run log: with the feature, a clear error naming the file (exit 2); without
+    // it, the refusal says to build with the feature (exit 2). Nothing is written either way.
+    let dir = common::temp_dir("xrudder-logfmt", "identify");
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("run.mcap");
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
+    bytes.extend_from_slice(&[0x01, 0x20, 0, 0, 0, 0, 0, 0, 0]);
+    std::fs::write(&log, &bytes).unwrap();
+    let fit = dir.join("fit.toml");
+    let (code, stdout, stderr) = common::run_text(vec![
+        "identify",
+        "vehicles/paper-xrudder.toml",
+        log.to_str().unwrap(),
+        "--params",
+        "added_mass.y_vdot_kg",
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{stdout}\n{stderr}");
+    assert!(stderr.contains("run.mcap"), "{stderr}");
+    if cfg!(feature = "mcap") {
+        assert!(stderr.contains("truncated or damaged"), "{stderr}");
+    } else {
+        assert!(stderr.contains("--features mcap"), "{stderr}");
+    }
+    assert!(!fit.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
