@@ -3,7 +3,8 @@
 # Cyclone DDS's Python binding (pinned in crates/xrudder-ros2/tests/peer/requirements.txt,
 # installed from PyPI into target/venv-ros2; its wheel carries the C library) with the ROS 2
 # message types as IDL dataclasses. On loopback with unicast discovery (no multicast on
-# `lo` needed), each script bounded in time. docs/ros2.md.
+# `lo` needed), each script bounded in time. The sil's MCAP log is decoded by the Python
+# readers of scripts/mcap-check.sh (target/venv-mcap). docs/ros2.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 t0=$SECONDS
@@ -27,9 +28,17 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install -q --disable-pip-version-check -r crates/xrudder-ros2/tests/peer/requirements.txt
 
+# The MCAP readers of scripts/mcap-check.sh: the sil's `--log-format mcap` against its CSV.
+venv_mcap=target/venv-mcap
+if [ ! -x "$venv_mcap/bin/python" ]; then
+  python3 -m venv "$venv_mcap"
+fi
+"$venv_mcap/bin/pip" install -q --disable-pip-version-check -r crates/xrudder/tests/mcap/requirements.txt
+export XRUDDER_MCAP_PY="$PWD/$venv_mcap/bin/python"
+
 export XRUDDER="$PWD/target/release/xrudder"
 export XRUDDER_ROS2="$PWD/crates/xrudder-ros2/target/release/xrudder-ros2"
-for t in sil_heading autopilot_plant fuzz; do
+for t in sil_heading autopilot_plant link_loss fuzz; do
   echo "-- $t"
   timeout 300 "$venv/bin/python" "crates/xrudder-ros2/tests/peer/$t.py"
 done

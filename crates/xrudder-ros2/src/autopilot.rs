@@ -7,7 +7,11 @@
 //! answered by one `fins` (`sensor_msgs/JointState`) with the same stamp: the four fin
 //! angles, rad. The reference of an odometry stamped t is the newest setpoint stamped at
 //! most t received so far (a setpoint stamped later waits for its state); until one
-//! arrives, the depth and heading of the first state are held. docs/ros2.md has the topics.
+//! arrives, the depth and heading of the first state are held. When no state has come for
+//! [`AutopilotOptions::link_timeout_s`] (wall clock) the link is lost: the last command from
+//! an accepted measurement is published again every call period, stamped with the last
+//! state's stamp, until states come again (as the MAVLink autopilot does). docs/ros2.md has
+//! the topics.
 
 use std::time::{Duration, Instant};
 
@@ -68,6 +72,8 @@ pub struct Bridge {
     last_stamp: Option<Time>,
     reference: Option<Reference>,
     pending: Vec<(Time, Reference)>,
+    /// The last command from an accepted measurement (what a lost link holds).
+    pub last_safe: Option<[f64; 4]>,
 }
 
 impl Bridge {
@@ -79,6 +85,7 @@ impl Bridge {
             last_stamp: None,
             reference: None,
             pending: Vec::new(),
+            last_safe: None,
         }
     }
 
@@ -133,7 +140,11 @@ impl Bridge {
             heading_rad: s.euler[2],
         });
         self.last_stamp = Some(o.header.stamp);
-        Some(self.flight.update(&flight_input(&s, reference)))
+        let out = self.flight.update(&flight_input(&s, reference));
+        if !out.status.measurement_rejected {
+            self.last_safe = Some(out.fins_rad);
+        }
+        Some(out)
     }
 }
 
@@ -152,12 +163,25 @@ pub fn fins_message(stamp: Time, fins_rad: &[f64; 4]) -> JointState {
 }
 
 /// How the node runs.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AutopilotOptions {
+    /// No state for this long (wall clock) is a lost link: the last safe command is
+    /// published again every call period, s.
+    pub link_timeout_s: f64,
     /// Stop after this long (wall clock), s; `None`: run until killed.
     pub duration_s: Option<f64>,
     /// Stop after this many controller calls; `None`: no limit.
     pub max_calls: Option<u64>,
+}
+
+impl Default for AutopilotOptions {
+    fn default() -> Self {
+        AutopilotOptions {
+            link_timeout_s: 1.0,
+            duration_s: None,
+            max_calls: None,
+        }
+    }
 }
 
 /// How an autopilot run went.
@@ -167,6 +191,10 @@ pub struct AutopilotSummary {
     pub calls: u64,
     /// Calls whose measurement the core rejected (it held its last command).
     pub measurement_rejected: u64,
+    /// Times the link was lost (no state for the link time-out).
+    pub link_losses: u64,
+    /// Commands published again while the link was lost.
+    pub held: u64,
     /// What the subscriptions received and dropped.
     pub counts: Counts,
 }
@@ -175,8 +203,8 @@ impl std::fmt::Display for AutopilotSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "autopilot: {} calls, {} measurements rejected",
-            self.calls, self.measurement_rejected
+            "autopilot: {} calls, {} measurements rejected, {} link losses, {} held commands sent",
+            self.calls, self.measurement_rejected, self.link_losses, self.held
         )?;
         writeln!(f, "  topics: {}", self.counts)
     }
@@ -217,6 +245,8 @@ pub fn run(
     opt: &AutopilotOptions,
 ) -> Result<AutopilotSummary, NodeError> {
     let mut bridge = Bridge::new(flight);
+    let period = Duration::from_secs_f64(bridge.call_period_s().max(1e-3));
+    let link_timeout = Duration::from_secs_f64(opt.link_timeout_s.max(1e-3));
     let start = Instant::now();
     let end = opt
         .duration_s
@@ -224,14 +254,33 @@ pub fn run(
     let mut summary = AutopilotSummary {
         calls: 0,
         measurement_rejected: 0,
+        link_losses: 0,
+        held: 0,
         counts: Counts::default(),
     };
     let c = &mut summary.counts;
+    // The arrival of the last state answered, and its stamp.
+    let mut last_state: Option<(Instant, Time)> = None;
+    let mut lost = false;
+    let mut next_hold = start;
     loop {
-        if end.is_some_and(|e| Instant::now() >= e)
-            || opt.max_calls.is_some_and(|n| summary.calls >= n)
-        {
+        let now = Instant::now();
+        if end.is_some_and(|e| now >= e) || opt.max_calls.is_some_and(|n| summary.calls >= n) {
             break;
+        }
+        if let Some((at, stamp)) = last_state {
+            if !lost && now.duration_since(at) > link_timeout {
+                lost = true;
+                summary.link_losses += 1;
+                next_hold = now;
+            }
+            if lost && now >= next_hold {
+                if let Some(f) = bridge.last_safe {
+                    topics.fins.publish(fins_message(stamp, &f).encode())?;
+                    summary.held += 1;
+                }
+                next_hold = now + period;
+            }
         }
         let mut got = false;
         let odom = topics.odom.take();
@@ -256,6 +305,8 @@ pub fn run(
                             .publish(fins_message(o.header.stamp, &out.fins_rad).encode())?;
                         summary.calls += 1;
                         summary.measurement_rejected += u64::from(out.status.measurement_rejected);
+                        last_state = Some((Instant::now(), o.header.stamp));
+                        lost = false;
                     }
                 }
                 None => c.malformed += 1,

@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use xrudder::output::{Producer, Staging};
+use xrudder::sim::log_format::LogFormat;
 use xrudder_core::gains::{ControllerKind, GainSet};
 use xrudder_ros2::autopilot::{self, AutopilotOptions, AutopilotTopics};
 use xrudder_ros2::node::Node;
@@ -72,9 +73,13 @@ struct SilArgs {
     /// Linear-model preset, overriding the scenario's.
     #[arg(long)]
     preset: Option<String>,
-    /// Output directory (sil.csv, sil-metrics.json).
+    /// Output directory (sil.csv or sil.mcap, sil-metrics.json).
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// The log's format: csv (DIR/sil.csv) or mcap (DIR/sil.mcap, ROS 2 profile,
+    /// docs/logs.md).
+    #[arg(long, default_value = "csv", value_name = "FORMAT", value_parser = log_format)]
+    log_format: LogFormat,
     /// Longest wait for each fins command (the first one included), s.
     #[arg(long, default_value_t = 10.0)]
     timeout_s: f64,
@@ -89,6 +94,10 @@ struct AutopilotArgs {
     controller: String,
     #[command(flatten)]
     dds: DdsArgs,
+    /// No state for this long (wall clock) is a lost link: the last safe command is
+    /// published again every call period until states come again, s.
+    #[arg(long, default_value_t = 1.0)]
+    link_timeout_s: f64,
     /// Stop after this long (wall clock), s, and print the counts; default: until killed.
     #[arg(long)]
     duration_s: Option<f64>,
@@ -100,6 +109,11 @@ struct AutopilotArgs {
     /// the decimal u64 bits of their f64.
     #[arg(long, value_name = "FILE")]
     replay: Option<PathBuf>,
+}
+
+/// `--log-format csv|mcap`.
+fn log_format(name: &str) -> std::result::Result<LogFormat, String> {
+    LogFormat::parse(name).ok_or_else(|| format!("expected csv or mcap, got {name:?}"))
 }
 
 fn usage(ok: bool, msg: impl FnOnce() -> String) -> Result<()> {
@@ -146,9 +160,10 @@ fn run_sil(a: &SilArgs) -> Result<()> {
     let node = node(&a.dds)?;
     let mut topics = SilTopics::new(&node)?;
     let mut st = Staging::begin(&a.out)?;
-    let staged = st.path("sil.csv")?;
-    let csv = xrudder::sim::log::CsvSink::create(&staged)?;
-    let mut sink = xrudder::sim::log::Tee(csv, xrudder::evaluate::metrics::MetricsSink::new(None));
+    let name = format!("sil.{}", a.log_format.extension());
+    let staged = st.path(&name)?;
+    let file = a.log_format.create_sink(&staged)?;
+    let mut sink = xrudder::sim::log::Tee(file, xrudder::evaluate::metrics::MetricsSink::new(None));
     let opt = SilOptions {
         timeout_s: a.timeout_s,
         ..SilOptions::default()
@@ -167,7 +182,7 @@ fn run_sil(a: &SilArgs) -> Result<()> {
         .collect();
     st.commit(&Producer::new("ros2-sil", args))?;
     print!("{summary}");
-    println!("  wrote {}", a.out.join("sil.csv").display());
+    println!("  wrote {}", a.out.join(&name).display());
     Ok(())
 }
 
@@ -197,6 +212,7 @@ fn flight(path: &Path, kind: &str) -> Result<xrudder_core::flight::FlightControl
 }
 
 fn run_autopilot(a: &AutopilotArgs) -> Result<()> {
+    positive(a.link_timeout_s, "--link-timeout-s")?;
     if let Some(d) = a.duration_s {
         positive(d, "--duration-s")?;
     }
@@ -226,6 +242,7 @@ fn run_autopilot(a: &AutopilotArgs) -> Result<()> {
     let node = node(&a.dds)?;
     let mut topics = AutopilotTopics::new(&node)?;
     let opt = AutopilotOptions {
+        link_timeout_s: a.link_timeout_s,
         duration_s: a.duration_s,
         max_calls: a.max_calls,
     };

@@ -30,6 +30,7 @@ fn xrudder_autopilot_flies_xrudder_sil_like_the_simulator() {
         let opt = AutopilotOptions {
             duration_s: Some(60.0),
             max_calls: Some(601),
+            ..AutopilotOptions::default()
         };
         xrudder_ros2::autopilot::run(flight, &mut topics, &opt).unwrap()
     });

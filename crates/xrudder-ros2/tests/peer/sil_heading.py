@@ -1,7 +1,8 @@
 """Test (a): a Cyclone DDS controller of its own flies `xrudder-ros2 sil` through the paper's
 heading step (scenarios/paper-heading.toml: 60 deg at 5 m); two lockstep runs give identical
-CSV bytes. Test (d): with no peer, `sil` exits non-zero after its time-out. Loopback only;
-every wait is bounded."""
+CSV bytes; with `--log-format mcap` two runs give the same bytes and (XRUDDER_MCAP_PY set) the
+MCAP decodes to the CSV's values. Test (d): with no peer, `sil` exits non-zero after its
+time-out. Loopback only; every wait is bounded."""
 
 import math
 import os
@@ -137,6 +138,32 @@ def main():
         b = open(os.path.join(outs[1], "sil.csv"), "rb").read()
         c.ok(a == b, f"two lockstep runs give identical CSV bytes ({len(a)} bytes)")
         c.ok(os.path.exists(os.path.join(outs[0], "sil-metrics.json")), "sil-metrics.json written")
+        # (e) --log-format mcap: twice the same bytes, and (with the MCAP readers of
+        # scripts/mcap-check.sh, XRUDDER_MCAP_PY) the CSV's values to the bit.
+        mcaps = []
+        for run in range(2):
+            out = os.path.join(tmp, f"mcap{run}")
+            rc, so, se, answers, _ = run_sil(out, extra=("--log-format", "mcap"))
+            c.ok(rc == 0 and answers == 601, f"mcap run {run}: exit 0, 601 answers ({rc}, {answers})")
+            c.ok(not os.path.exists(os.path.join(out, "sil.csv")), f"mcap run {run}: no CSV")
+            mcaps.append(os.path.join(out, "sil.mcap"))
+        if all(os.path.exists(m) for m in mcaps):
+            a, b = (open(m, "rb").read() for m in mcaps)
+            c.ok(a == b and a[:8] == b"\x89MCAP0\r\n",
+                 f"two lockstep MCAP runs give identical bytes ({len(a)} bytes)")
+            py = os.environ.get("XRUDDER_MCAP_PY")
+            if py:
+                check = os.path.join(ROOT, "crates", "xrudder", "tests", "mcap", "check_mcap.py")
+                rc, so, se = finish(start([py, check, mcaps[0],
+                                           os.path.join(outs[0], "sil.csv")]), 120.0)
+                print(so, se, sep="", end="")
+                c.ok(rc == 0, "the sil's MCAP decodes (mcap + mcap-ros2-support, rosbags) to "
+                              "the CSV's values bit for bit")
+            else:
+                print("  (MCAP decode check not run: XRUDDER_MCAP_PY is not set; "
+                      "scripts/ros2-tests.sh sets it)")
+        else:
+            c.ok(False, "the MCAP runs wrote sil.mcap")
         # (d) No peer: a clear error after the time-out, not a hang.
         t0 = time.monotonic()
         proc = start([xrudder_ros2(), "sil", SCENARIO, "--domain", str(DOMAIN + 10),
