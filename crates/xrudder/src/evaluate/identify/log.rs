@@ -1,6 +1,8 @@
 //! Flight logs for identification: the measured channels and fin commands of a logged run,
 //! read from xrudder's sensor log (`simulate --sensor-log`), xrudder's run CSV, or any CSV
-//! through a column map file (docs/identification.md § Logs).
+//! through a column map file (docs/identification.md § Logs), or from an MCAP run log
+//! (`simulate --log-format mcap`, cargo feature `mcap`: `mcap_input`, docs/logs.md § "As input
+//! to identify").
 
 use std::path::{Path, PathBuf};
 
