@@ -99,9 +99,9 @@ fn a_short_fit_finds_the_fin_lift_and_writes_a_file_that_builds() {
         e["value"].as_f64().unwrap(),
         e["std_error"].as_f64().unwrap(),
     );
-    // Measured: 1.40734 ± 0.00066 (0.05 %) from 20 s of the zig-zag.
+    // Measured: 1.40779 ± 0.00021 (1.8 s.e. from the truth) from 20 s of the zig-zag.
     assert!((v - 1.4074).abs() <= 3.0 * se, "{v} ± {se}");
-    assert!(se < 0.005, "std error {se}");
+    assert!(se < 0.004, "std error {se}");
     assert!(j["converged"].as_bool().unwrap(), "{stdout}");
     // The written file is the original with the fitted key replaced, and it builds.
     let fitted = std::fs::read_to_string(&out).unwrap();
@@ -368,7 +368,7 @@ fn mutated_logs_never_panic() {
             d.join("o.toml").to_str().unwrap(),
         ]);
         assert!(!err.contains("panicked"), "case {case}: {err}");
-        assert!(matches!(code, 0 | 1 | 2), "case {case}: exit {code}: {err}");
+        assert!(matches!(code, 0..=2), "case {case}: exit {code}: {err}");
         if code == 2 {
             assert!(err.contains(p.to_str().unwrap()), "case {case}: {err}");
         }

@@ -577,13 +577,12 @@ fn actuator_track(v: &Vehicle, log: &FlightLog, dt_max: f64) -> Vec<[f64; N_FINS
         let steps = (span / dt_max - 1e-9).ceil().max(1.0) as usize;
         let h = span / steps as f64;
         for _ in 0..steps {
-            for i in 0..N_FINS {
-                let c = log.fins_rad[k][i];
-                let k1 = rate(a[i], c);
-                let k2 = rate(a[i] + 0.5 * h * k1, c);
-                let k3 = rate(a[i] + 0.5 * h * k2, c);
-                let k4 = rate(a[i] + h * k3, c);
-                a[i] += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            for (ai, c) in a.iter_mut().zip(log.fins_rad[k]) {
+                let k1 = rate(*ai, c);
+                let k2 = rate(*ai + 0.5 * h * k1, c);
+                let k3 = rate(*ai + 0.5 * h * k2, c);
+                let k4 = rate(*ai + h * k3, c);
+                *ai += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
             }
         }
     }
@@ -1054,7 +1053,8 @@ fn fit_once(
             value,
             std_error: se,
             relative_std_error: rel,
-            not_excited: !(rel <= cfg.flag_relative_se),
+            // NaN (no value) is not excited either.
+            not_excited: rel.is_nan() || rel > cfg.flag_relative_se,
         });
     }
     let correlation = (0..np)
