@@ -127,6 +127,10 @@ fn short_scenarios(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir.join("scenarios")).expect("create scenarios dir");
     for entry in std::fs::read_dir(ws.join("vehicles")).expect("read vehicles") {
         let p = entry.expect("dir entry").path();
+        // Vehicle files only (vehicles/geometry/ holds estimate's inputs).
+        if !p.is_file() {
+            continue;
+        }
         std::fs::copy(&p, dir.join("vehicles").join(p.file_name().unwrap())).expect("copy");
     }
     for entry in std::fs::read_dir(ws.join("scenarios")).expect("read scenarios") {
